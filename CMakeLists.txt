@@ -1,0 +1,69 @@
+cmake_minimum_required(VERSION 3.22)
+project(trg VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(TRG_BUILD_TESTS "Build the tests" ON)
+option(TRG_BUILD_BENCH "Build the benchmarks" ON)
+option(TRG_BUILD_APPS "Build the trg command and the I/O and render layers" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+# --- core: terrain, risk, graph, builder, planner, path (no I/O, no threads) ----------------
+add_library(trg
+  src/core/terrain.cpp
+  src/core/params.cpp
+  src/core/risk.cpp
+  src/core/graph.cpp
+  src/core/builder.cpp
+  src/core/planner.cpp
+  src/core/path.cpp)
+add_library(trg::trg ALIAS trg)
+target_include_directories(trg PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(trg PRIVATE Eigen3::Eigen)
+target_compile_options(trg PRIVATE -Wall -Wextra -Wpedantic)
+
+if(TRG_BUILD_APPS)
+  find_package(GDAL REQUIRED)
+  find_package(yaml-cpp REQUIRED)
+  find_package(nlohmann_json REQUIRED)
+  find_package(CLI11 REQUIRED)
+  find_package(fmt REQUIRED)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+
+  # --- I/O layer: rasters (GDAL), YAML params, path and graph exports -------------------
+  add_library(trg_io src/io/raster.cpp src/io/params_yaml.cpp src/io/export.cpp)
+  add_library(trg::io ALIAS trg_io)
+  target_link_libraries(trg_io PUBLIC trg PRIVATE GDAL::GDAL yaml-cpp nlohmann_json::nlohmann_json)
+  target_compile_options(trg_io PRIVATE -Wall -Wextra)
+
+  # --- pictures (cairo) ----------------------------------------------------------------
+  add_library(trg_render src/render/render.cpp)
+  add_library(trg::render ALIAS trg_render)
+  target_link_libraries(trg_render PUBLIC trg PRIVATE PkgConfig::CAIRO)
+  target_compile_options(trg_render PRIVATE -Wall -Wextra)
+
+  # --- the trg command -----------------------------------------------------------------
+  add_executable(trg_cli apps/trg/main.cpp)
+  set_target_properties(trg_cli PROPERTIES OUTPUT_NAME trg)
+  target_link_libraries(trg_cli PRIVATE trg trg_io trg_render CLI11::CLI11 fmt::fmt)
+  target_compile_options(trg_cli PRIVATE -Wall -Wextra)
+endif()
+
+if(TRG_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+if(TRG_BUILD_BENCH AND TRG_BUILD_APPS)
+  add_subdirectory(bench)
+endif()

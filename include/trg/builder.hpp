@@ -1,0 +1,67 @@
+// trg: wavefront construction of the Traversal Risk Graph from the robot position (Sec. III-B).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "trg/graph.hpp"
+#include "trg/params.hpp"
+#include "trg/risk.hpp"
+#include "trg/terrain.hpp"
+
+namespace trg {
+
+/// Outcome of a build.
+enum class BuildStatus {
+  Ok,
+  StartOffMap,        ///< the start lies outside the map
+  StartUnknown,       ///< too little of the terrain around the start is known
+  StartNotStandable,  ///< the robot cannot stand at the start (eq. 1)
+};
+
+/// Human-readable name of a build status.
+const char* to_string(BuildStatus s);
+
+/// Counters of one build.
+struct BuildStats {
+  std::int64_t samples = 0;               ///< positions sampled on r_exp circles
+  std::int64_t discarded_off_map = 0;     ///< samples off the map
+  std::int64_t discarded_unstable = 0;    ///< case (i): g = 0
+  std::int64_t discarded_unreachable = 0; ///< case (i): no feasible edge from the reference node
+  std::int64_t merged = 0;                ///< case (ii)
+  std::int64_t added = 0;                 ///< case (iii)
+  std::int64_t edge_checks = 0;           ///< edges evaluated by eq. 3-4
+  bool truncated = false;                 ///< stopped at Params::max_nodes
+};
+
+/// A built graph with its status.
+struct BuildResult {
+  BuildStatus status = BuildStatus::Ok;
+  Graph graph;
+  int root = -1;  ///< node at the start position
+  BuildStats stats;
+};
+
+/// Called now and then during a build with the number of nodes so far and the queue length.
+using BuildProgress = std::function<void(int nodes, int queued)>;
+
+/// Builds a TRG by wavefront sampling from a start position.
+class GraphBuilder {
+ public:
+  /// Throws ParamError if the parameters are invalid for this map.
+  /// The map must outlive the builder.
+  GraphBuilder(const ElevationMap& map, const Params& params);
+  GraphBuilder(ElevationMap&&, const Params&) = delete;
+
+  /// Grows a graph from `start` [m] until the expansion queue is empty. Deterministic for
+  /// Params::seed.
+  BuildResult build(Point2 start, const BuildProgress& progress = {}) const;
+
+  const RiskModel& risk() const { return risk_; }
+
+ private:
+  RiskModel risk_;
+};
+
+}  // namespace trg

@@ -1,0 +1,112 @@
+// trg: the Traversal Risk Graph as flat arrays (nodes, edges, intrusive adjacency lists) with a
+// uniform-grid spatial index. No per-node heap allocation.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "trg/terrain.hpp"
+
+namespace trg {
+
+/// Node state (eq. 2; Frontier comes with graph management, eq. 5).
+enum class NodeState : std::uint8_t { Valid = 0, Invalid = 1, Frontier = 2 };
+
+/// Human-readable name of a node state.
+const char* to_string(NodeState s);
+
+/// A standable circle of radius r_robot centred at p (z = median height).
+struct Node {
+  Point3 p;
+  NodeState state = NodeState::Valid;
+  int first_half = -1;  ///< head of this node's adjacency list (a half-edge index)
+  int degree = 0;
+};
+
+/// An undirected edge between nodes a and b with length d [m] and risk weight w (eq. 4).
+struct Edge {
+  int a = -1;
+  int b = -1;
+  double d = 0.0;
+  double w = 0.0;
+};
+
+/// The graph. Node and edge indices are stable: nothing is ever moved.
+class Graph {
+ public:
+  Graph() = default;
+  /// An empty graph whose spatial index covers [x_min, x_max] x [y_min, y_max] with buckets of
+  /// `bucket_size` [m]; nodes outside the box are filed in the nearest border bucket.
+  Graph(double x_min, double y_min, double x_max, double y_max, double bucket_size);
+
+  int node_count() const { return static_cast<int>(nodes_.size()); }
+  int edge_count() const { return static_cast<int>(edges_.size()); }
+  const Node& node(int i) const { return nodes_[i]; }
+  const Edge& edge(int e) const { return edges_[e]; }
+  const std::vector<Node>& nodes() const { return nodes_; }
+  const std::vector<Edge>& edges() const { return edges_; }
+
+  /// Appends a node at p and files it in the spatial index; returns its index.
+  int add_node(const Point3& p, NodeState state = NodeState::Valid);
+  /// Appends the edge a-b and links it into both adjacency lists; returns its index.
+  int add_edge(int a, int b, double d, double w);
+  /// Sets the state of node i.
+  void set_state(int i, NodeState s) {
+    nodes_[i].state = s;
+    ++revision_;
+  }
+  /// Counter that changes with every change to the graph (planners use it to refresh caches).
+  std::uint64_t revision() const { return revision_; }
+  /// Index of the edge a-b, or -1 when there is none.
+  int find_edge(int a, int b) const;
+  /// True when an edge a-b exists.
+  bool has_edge(int a, int b) const { return find_edge(a, b) >= 0; }
+
+  /// Calls f(edge_index, other_node) for every edge of `node`.
+  template <class F>
+  void for_each_edge(int node, F&& f) const {
+    for (int h = nodes_[node].first_half; h >= 0; h = next_half_[h]) {
+      const Edge& e = edges_[h >> 1];
+      f(h >> 1, (h & 1) ? e.a : e.b);
+    }
+  }
+
+  /// Calls f(node_index, distance_xy) for every node within `radius` [m] of p (horizontal
+  /// distance), in no particular order.
+  template <class F>
+  void for_each_node_within(Point2 p, double radius, F&& f) const {
+    if (nodes_.empty()) return;
+    const int c0 = bucket_col(p.x - radius), c1 = bucket_col(p.x + radius);
+    const int r0 = bucket_row(p.y - radius), r1 = bucket_row(p.y + radius);
+    const double r2 = radius * radius;
+    for (int r = r0; r <= r1; ++r)
+      for (int c = c0; c <= c1; ++c)
+        for (int n = bucket_head_[static_cast<std::size_t>(r) * bucket_cols_ + c]; n >= 0;
+             n = bucket_next_[n]) {
+          const double dx = nodes_[n].p.x - p.x, dy = nodes_[n].p.y - p.y;
+          const double dd = dx * dx + dy * dy;
+          if (dd <= r2) f(n, std::sqrt(dd));
+        }
+  }
+
+  /// Index of the nearest node within `radius` [m] of p (horizontal distance), or -1. Ties go
+  /// to the lower index, so the answer does not depend on the index layout.
+  int nearest_node_within(Point2 p, double radius) const;
+
+ private:
+  int bucket_col(double x) const;
+  int bucket_row(double y) const;
+
+  std::vector<Node> nodes_;
+  std::vector<Edge> edges_;
+  std::vector<int> next_half_;  // half-edge 2e belongs to edges_[e].a, 2e+1 to edges_[e].b
+  // spatial index: singly linked lists through bucket_next_, one head per bucket
+  double x_min_ = 0, y_min_ = 0, bucket_size_ = 1;
+  int bucket_rows_ = 1, bucket_cols_ = 1;
+  std::vector<int> bucket_head_ = std::vector<int>(1, -1);
+  std::vector<int> bucket_next_;
+  std::uint64_t revision_ = 0;
+};
+
+}  // namespace trg

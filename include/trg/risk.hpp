@@ -1,0 +1,69 @@
+// trg: traversal risk of the terrain (paper Sec. III-A): node stability (eq. 1), edge
+// feasibility (conditions i-iii, eq. 3) and edge risk (eq. 4).
+#pragma once
+
+#include <vector>
+
+#include "trg/params.hpp"
+#include "trg/terrain.hpp"
+
+namespace trg {
+
+/// Outcome of the stability test of a node circle (eq. 1).
+struct NodeEval {
+  bool stable = false;        ///< g: every known height in the circle is within h_max of the median
+  double z = 0.0;             ///< median height of the circle [m] (NaN when nothing is known)
+  double known_fraction = 0;  ///< known cells / cells in the circle (off-map cells are unknown)
+};
+
+/// Why an edge cannot be wired (or None when it can).
+enum class EdgeReject {
+  None,
+  TooFewPoints,  ///< (i) the ellipse holds three height points or fewer
+  TooUnknown,    ///< the ellipse has less than min_known_fraction of its cells known
+  TooRough,      ///< (ii) a height point deviates h_max or more from the PCA plane
+  StepTooHigh,   ///< neighbouring cells differ by h_max or more (Params::step_check)
+  TooSteep,      ///< (iii) eq. 3: the slope between the nodes reaches atan(h_max / r_robot)
+};
+
+/// Feasibility and risk of an edge between two positions (eq. 3-4).
+struct EdgeEval {
+  EdgeReject reject = EdgeReject::None;
+  double d = 0.0;      ///< |p_i - p_j| [m] (3D)
+  double w = 0.0;      ///< gamma R_lon + (1 - gamma) R_lat (eq. 4)
+  double r_lon = 0.0;  ///< |e_lon . g|
+  double r_lat = 0.0;  ///< |e_lat . g|
+  int points = 0;      ///< known height points inside the ellipse
+  bool feasible() const { return reject == EdgeReject::None; }
+};
+
+/// Human-readable name of a rejection reason.
+const char* to_string(EdgeReject r);
+
+/// Risk evaluation on one map with one parameter set. Keeps scratch memory, so use one
+/// instance per thread (copies are cheap).
+class RiskModel {
+ public:
+  /// Throws ParamError if the parameters are invalid or r_robot is below the map resolution.
+  /// The map must outlive the model (a temporary map is refused at compile time).
+  RiskModel(const ElevationMap& map, const Params& params);
+  RiskModel(ElevationMap&&, const Params&) = delete;
+
+  /// Stability g of the circle of radius r_robot centred at p (eq. 1) and its median height.
+  NodeEval evaluate_node(Point2 p) const;
+
+  /// Feasibility (conditions i-iii) and risk w (eq. 4) of the straight motion a -> b, where a.z
+  /// and b.z are the nodes' heights. The ellipse has foci a, b and semi-minor axis r_robot.
+  EdgeEval evaluate_edge(const Point3& a, const Point3& b) const;
+
+  const ElevationMap& map() const { return *map_; }
+  const Params& params() const { return params_; }
+
+ private:
+  const ElevationMap* map_;
+  Params params_;
+  mutable std::vector<float> scratch_;       // heights of a node circle
+  mutable std::vector<float> edge_scratch_;  // points of an edge ellipse (x | y | z)
+};
+
+}  // namespace trg

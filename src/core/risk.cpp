@@ -1,0 +1,215 @@
+// Traversal risk (paper Sec. III-A).
+#include "trg/risk.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace trg {
+
+const char* to_string(EdgeReject r) {
+  switch (r) {
+    case EdgeReject::None: return "feasible";
+    case EdgeReject::TooFewPoints: return "too few height points in the ellipse";
+    case EdgeReject::TooUnknown: return "too much unknown terrain in the ellipse";
+    case EdgeReject::TooRough: return "a height point deviates h_max or more from the plane";
+    case EdgeReject::TooSteep: return "steeper than atan(h_max / r_robot)";
+    case EdgeReject::StepTooHigh: return "a step of h_max or more between neighbouring cells";
+  }
+  return "?";
+}
+
+RiskModel::RiskModel(const ElevationMap& map, const Params& params) : map_(&map), params_(params) {
+  params_.validate();
+  if (map.empty()) throw ParamError("the map is empty");
+  if (params_.r_robot < map.resolution())
+    throw ParamError("parameter r_robot = " + std::to_string(params_.r_robot) +
+                     ": must be at least the map resolution (" + std::to_string(map.resolution()) +
+                     " m), or the node circle holds no height points");
+  const double cells = std::ceil(params_.r_robot / map.resolution()) + 1;
+  scratch_.reserve(static_cast<std::size_t>((2 * cells + 1) * (2 * cells + 1)));
+}
+
+NodeEval RiskModel::evaluate_node(Point2 p) const {
+  const ElevationMap& m = *map_;
+  const double res = m.resolution();
+  const double r = params_.r_robot, r2 = r * r;
+  // cells whose centre lies within r of p
+  const int r0 = static_cast<int>(std::floor((m.y_max() - (p.y + r)) / res));
+  const int r1 = static_cast<int>(std::floor((m.y_max() - (p.y - r)) / res));
+  scratch_.clear();
+  int total = 0;
+  for (int row = r0; row <= r1; ++row) {
+    const double cy = m.y_max() - (row + 0.5) * res - p.y;
+    const double half2 = r2 - cy * cy;
+    if (half2 < 0.0) continue;
+    const double half = std::sqrt(half2);
+    // columns whose centre x lies in [p.x - half, p.x + half]
+    const int lo = static_cast<int>(std::ceil((p.x - half - m.x_min()) / res - 0.5));
+    const int hi = static_cast<int>(std::floor((p.x + half - m.x_min()) / res - 0.5));
+    if (hi < lo) continue;
+    total += hi - lo + 1;
+    if (row < 0 || row >= m.rows()) continue;
+    const float* line = m.row_data(row);
+    for (int col = std::max(lo, 0), end = std::min(hi, m.cols() - 1); col <= end; ++col)
+      if (!std::isnan(line[col])) scratch_.push_back(line[col]);
+  }
+  NodeEval out;
+  out.z = std::numeric_limits<double>::quiet_NaN();
+  if (total == 0) return out;
+  out.known_fraction = static_cast<double>(scratch_.size()) / total;
+  if (scratch_.empty()) return out;
+  // median of the known heights: the middle value, the lower one for an even count, so that it
+  // is always a measured height (the mean of the two middle values would let a circle that
+  // straddles a step of up to 2 h_max pass as stable)
+  const std::size_t mid = (scratch_.size() - 1) / 2;
+  std::nth_element(scratch_.begin(), scratch_.begin() + mid, scratch_.end());
+  const double median = scratch_[mid];
+  out.z = median;
+  if (out.known_fraction < params_.min_known_fraction) return out;
+  const double hmax = params_.h_max;
+  out.stable = std::all_of(scratch_.begin(), scratch_.end(),
+                           [&](float h) { return std::abs(h - median) < hmax; });
+  return out;
+}
+
+EdgeEval RiskModel::evaluate_edge(const Point3& a, const Point3& b) const {
+  EdgeEval out;
+  const double dx = b.x - a.x, dy = b.y - a.y, dz = b.z - a.z;
+  const double dxy = std::hypot(dx, dy);
+  out.d = std::sqrt(dxy * dxy + dz * dz);
+  // (iii) eq. 3: atan(|dz| / dxy) < atan(h_max / r_robot)  <=>  |dz| r_robot < h_max dxy
+  if (!(std::abs(dz) * params_.r_robot < params_.h_max * dxy)) {
+    out.reject = EdgeReject::TooSteep;
+    return out;
+  }
+  // ellipse with foci a, b and semi-minor axis r_robot: |q - a| + |q - b| <= 2 A
+  const ElevationMap& m = *map_;
+  const double res = m.resolution();
+  const double semi_major = std::sqrt(params_.r_robot * params_.r_robot + 0.25 * dxy * dxy);
+  const double mx = 0.5 * (a.x + b.x), my = 0.5 * (a.y + b.y);
+  const int r0 = static_cast<int>(std::floor((m.y_max() - (my + semi_major)) / res));
+  const int r1 = static_cast<int>(std::floor((m.y_max() - (my - semi_major)) / res));
+  // Per row, the cells whose centre lies in the ellipse form one run of columns: solve the
+  // ellipse equation (X c + Y s)^2 / A^2 + (-X s + Y c)^2 / B^2 <= 1 for X at the row's Y.
+  const double cphi = dxy > 0 ? dx / dxy : 1.0, sphi = dxy > 0 ? dy / dxy : 0.0;
+  const double ia2 = 1.0 / (semi_major * semi_major), ib2 = 1.0 / (params_.r_robot * params_.r_robot);
+  const double qa = cphi * cphi * ia2 + sphi * sphi * ib2;
+  const double qb_per_y = 2.0 * cphi * sphi * (ia2 - ib2);
+  const double qc_per_y2 = sphi * sphi * ia2 + cphi * cphi * ib2;
+  // points relative to a, for numerical stability, as three float arrays (x | y | z) so that
+  // the deviation test below vectorises; sums for the PCA covariance
+  const std::size_t cap = static_cast<std::size_t>(r1 - r0 + 1) *
+                          static_cast<std::size_t>(2.0 * semi_major / res + 3.0);
+  if (edge_scratch_.size() < 3 * cap) edge_scratch_.resize(3 * cap);
+  float* const xs = edge_scratch_.data();
+  float* const ys = xs + cap;
+  float* const zs = ys + cap;
+  int n = 0;
+  int total = 0;
+  double sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0, szz = 0;
+  const bool step_check = params_.step_check;
+  const float hmax = static_cast<float>(params_.h_max);
+  int prev_lo = 1, prev_hi = 0;  // column run of the previous row (empty: lo > hi)
+  for (int row = r0; row <= r1; ++row) {
+    const double qy = m.y_max() - (row + 0.5) * res;
+    const double Y = qy - my;
+    const double qb = qb_per_y * Y, qc = qc_per_y2 * Y * Y - 1.0;
+    const double disc = qb * qb - 4.0 * qa * qc;
+    if (disc < 0.0) {
+      prev_lo = 1, prev_hi = 0;
+      continue;
+    }
+    const double sq = std::sqrt(disc);
+    const double x_lo = mx + (-qb - sq) / (2.0 * qa), x_hi = mx + (-qb + sq) / (2.0 * qa);
+    const int lo = static_cast<int>(std::ceil((x_lo - m.x_min()) / res - 0.5));
+    const int hi = static_cast<int>(std::floor((x_hi - m.x_min()) / res - 0.5));
+    if (hi < lo) {
+      prev_lo = 1, prev_hi = 0;
+      continue;
+    }
+    total += hi - lo + 1;
+    if (row < 0 || row >= m.rows()) {
+      prev_lo = 1, prev_hi = 0;
+      continue;
+    }
+    const float* line = m.row_data(row);
+    // the row to the north, for the step check (the cell to the west is line[col - 1])
+    const float* north = row > 0 ? m.row_data(row - 1) : nullptr;
+    const double py = qy - a.y;
+    const int first = std::max(lo, 0);
+    for (int col = first, end = std::min(hi, m.cols() - 1); col <= end; ++col) {
+      const float h = line[col];
+      if (std::isnan(h)) continue;
+      if (step_check) {
+        // neighbours inside the ellipse: west in this run, north if that row's run covers col
+        const bool west_in = col > first, north_in = north && row > r0 && col >= prev_lo && col <= prev_hi;
+        if ((west_in && std::abs(h - line[col - 1]) >= hmax) || (north_in && std::abs(h - north[col]) >= hmax)) {
+          out.reject = EdgeReject::StepTooHigh;
+          return out;
+        }
+      }
+      const double px = m.x_min() + (col + 0.5) * res - a.x, pz = h - a.z;
+      xs[n] = static_cast<float>(px);
+      ys[n] = static_cast<float>(py);
+      zs[n] = static_cast<float>(pz);
+      ++n;
+      sx += px; sy += py; sz += pz;
+      sxx += px * px; sxy += px * py; sxz += px * pz;
+      syy += py * py; syz += py * pz; szz += pz * pz;
+    }
+    prev_lo = lo;
+    prev_hi = hi;
+  }
+  out.points = n;
+  if (n <= 3) {  // (i) more than three height points
+    out.reject = EdgeReject::TooFewPoints;
+    return out;
+  }
+  if (static_cast<double>(n) < params_.min_known_fraction * total) {
+    out.reject = EdgeReject::TooUnknown;
+    return out;
+  }
+  // PCA plane: normal = eigenvector of the smallest eigenvalue of the covariance
+  const Eigen::Vector3d mean(sx / n, sy / n, sz / n);
+  Eigen::Matrix3d cov;
+  cov(0, 0) = sxx / n - mean.x() * mean.x();
+  cov(1, 1) = syy / n - mean.y() * mean.y();
+  cov(2, 2) = szz / n - mean.z() * mean.z();
+  cov(0, 1) = cov(1, 0) = sxy / n - mean.x() * mean.y();
+  cov(0, 2) = cov(2, 0) = sxz / n - mean.x() * mean.z();
+  cov(1, 2) = cov(2, 1) = syz / n - mean.y() * mean.z();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(cov);
+  Eigen::Vector3d normal = eig.eigenvectors().col(0).normalized();
+  if (normal.z() < 0) normal = -normal;
+  // (ii) every height point within h_max of the plane
+  const float nx = static_cast<float>(normal.x()), ny = static_cast<float>(normal.y()),
+              nz = static_cast<float>(normal.z());
+  const float offset = static_cast<float>(normal.dot(mean));
+  float worst = 0.0f;
+  for (int k = 0; k < n; ++k)
+    worst = std::max(worst, std::abs(nx * xs[k] + ny * ys[k] + nz * zs[k] - offset));
+  if (!(worst < params_.h_max)) {
+    out.reject = EdgeReject::TooRough;
+    return out;
+  }
+  // eq. 4: e_lon = chord projected onto the plane, e_lat = n x e_lon, R_dir = |e_dir . g|
+  const Eigen::Vector3d chord(dx, dy, dz);
+  Eigen::Vector3d e_lon = chord - chord.dot(normal) * normal;
+  const double len = e_lon.norm();
+  if (len < 1e-12) {
+    // a degenerate chord (a == b): take the plane's steepest direction, the worst case
+    e_lon = Eigen::Vector3d(0, 0, 1) - normal.z() * normal;
+    if (e_lon.norm() < 1e-12) e_lon = Eigen::Vector3d(1, 0, 0);
+  }
+  e_lon.normalize();
+  const Eigen::Vector3d e_lat = normal.cross(e_lon).normalized();
+  out.r_lon = std::abs(e_lon.z());
+  out.r_lat = std::abs(e_lat.z());
+  out.w = params_.gamma * out.r_lon + (1.0 - params_.gamma) * out.r_lat;
+  return out;
+}
+
+}  // namespace trg
