@@ -1,0 +1,81 @@
+// Parameters from YAML (yaml-cpp).
+#include <yaml-cpp/yaml.h>
+
+#include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
+
+#include "trg/io.hpp"
+
+namespace trg::io {
+
+namespace {
+template <class T>
+void read_field(const YAML::Node& value, const std::string& key, T& out) {
+  try {
+    out = value.as<T>();
+  } catch (const YAML::Exception&) {
+    std::string what = std::is_same_v<T, double> ? "a number" : std::is_same_v<T, bool> ? "true or false" : "an integer";
+    throw ParamError("parameter " + key + ": expected " + what + ", got '" +
+                     (value.IsScalar() ? value.Scalar() : std::string("a non-scalar value")) + "'");
+  }
+}
+}  // namespace
+
+Params parse_params_yaml(const std::string& text, std::vector<std::string>* warnings) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw IoError(std::string("parameters: not valid YAML: ") + e.what());
+  }
+  Params p;
+  if (root.IsNull()) return p;
+  if (!root.IsMap()) throw IoError("parameters: the YAML document must be a mapping of name: value");
+  // The accepted keys: the field names of Params, plus the paper's symbol for Gamma.
+  using Setter = std::function<void(const YAML::Node&, const std::string&)>;
+  const std::map<std::string, Setter> fields = {
+      {"r_robot", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.r_robot); }},
+      {"r_exp", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.r_exp); }},
+      {"h_max", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.h_max); }},
+      {"gamma", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.gamma); }},
+      {"safety_factor", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.safety_factor); }},
+      {"Gamma", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.safety_factor); }},
+      {"samples_per_expansion", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.samples_per_expansion); }},
+      {"seed", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.seed); }},
+      {"min_known_fraction", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.min_known_fraction); }},
+      {"step_check", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.step_check); }},
+      {"max_nodes", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.max_nodes); }},
+      {"smoothing_window", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.smoothing_window); }},
+      {"smoothing_step", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.smoothing_step); }},
+  };
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    const auto it = fields.find(key);
+    if (it == fields.end()) {
+      if (warnings) warnings->push_back("parameters: unknown key '" + key + "' ignored");
+      continue;
+    }
+    if (!kv.second.IsScalar()) throw ParamError("parameter " + key + ": expected a single value");
+    it->second(kv.second, key);
+  }
+  p.validate();
+  return p;
+}
+
+Params load_params_yaml(const std::string& path, std::vector<std::string>* warnings) {
+  std::ifstream in(path);
+  if (!in) throw IoError("parameters '" + path + "': cannot open the file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  try {
+    return parse_params_yaml(ss.str(), warnings);
+  } catch (const IoError& e) {
+    throw IoError("'" + path + "': " + e.what());
+  } catch (const ParamError& e) {
+    throw ParamError("'" + path + "': " + e.what());
+  }
+}
+
+}  // namespace trg::io

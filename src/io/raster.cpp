@@ -1,0 +1,120 @@
+// Raster loading through GDAL (GeoTIFF, PNG heightmaps, anything single-band GDAL reads).
+#include <gdal_priv.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <mutex>
+
+#include "trg/io.hpp"
+
+namespace trg::io {
+
+namespace {
+struct DatasetCloser {
+  void operator()(GDALDataset* d) const { GDALClose(d); }
+};
+
+void register_gdal_once() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    GDALAllRegister();
+    CPLSetErrorHandler(CPLQuietErrorHandler);  // errors are reported through exceptions
+  });
+}
+
+std::string last_gdal_error() {
+  const char* msg = CPLGetLastErrorMsg();
+  return (msg && *msg) ? std::string(": ") + msg : std::string();
+}
+}  // namespace
+
+ElevationMap load_raster(const std::string& path, const RasterOptions& opt) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw IoError("map '" + path + "': no such file");
+  if (fs::is_directory(path, ec)) throw IoError("map '" + path + "': is a directory, not a raster file");
+  if (opt.z_min.has_value() != opt.z_max.has_value())
+    throw IoError("map '" + path + "': give both z_min and z_max, or neither");
+  if (opt.z_min && !(*opt.z_max > *opt.z_min && std::isfinite(*opt.z_min) && std::isfinite(*opt.z_max)))
+    throw IoError("map '" + path + "': z_max must be larger than z_min");
+  if (opt.resolution && !(*opt.resolution > 0.0 && std::isfinite(*opt.resolution)))
+    throw IoError("map '" + path + "': resolution must be a positive number of metres");
+
+  register_gdal_once();
+  CPLErrorReset();
+  std::unique_ptr<GDALDataset, DatasetCloser> ds(
+      GDALDataset::FromHandle(GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr, nullptr, nullptr)));
+  if (!ds) throw IoError("map '" + path + "': not a raster GDAL can read" + last_gdal_error());
+  const int cols = ds->GetRasterXSize(), rows = ds->GetRasterYSize();
+  if (rows <= 0 || cols <= 0) throw IoError("map '" + path + "': the raster has no cells");
+  if (static_cast<double>(rows) * cols > 2.0e9)
+    throw IoError("map '" + path + "': " + std::to_string(cols) + " x " + std::to_string(rows) +
+                  " cells is more than this build handles (2e9)");
+  if (opt.band < 1 || opt.band > ds->GetRasterCount())
+    throw IoError("map '" + path + "': has " + std::to_string(ds->GetRasterCount()) +
+                  " band(s), band " + std::to_string(opt.band) + " requested");
+  GDALRasterBand* band = ds->GetRasterBand(opt.band);
+  const GDALDataType type = band->GetRasterDataType();
+  if (GDALDataTypeIsComplex(type)) throw IoError("map '" + path + "': complex-valued bands are not heights");
+
+  double res = 0, x_min = 0, y_max = 0;
+  double gt[6];
+  const bool has_gt = ds->GetGeoTransform(gt) == CE_None;
+  if (opt.resolution) {
+    res = *opt.resolution;
+    x_min = 0.0;
+    y_max = rows * res;
+  } else {
+    if (!has_gt)
+      throw IoError("map '" + path + "': has no geotransform; give the resolution (e.g. --resolution) for a heightmap image");
+    if (gt[2] != 0.0 || gt[4] != 0.0)
+      throw IoError("map '" + path + "': rotated rasters are not supported (geotransform has rotation terms)");
+    if (!(gt[1] > 0.0) || !(gt[5] < 0.0))
+      throw IoError("map '" + path + "': pixels must be north-up (positive width, negative height in the geotransform)");
+    if (std::abs(gt[1] + gt[5]) > 1e-6 * gt[1])
+      throw IoError("map '" + path + "': pixels are not square (" + std::to_string(gt[1]) + " x " +
+                    std::to_string(-gt[5]) + "); resample the raster first");
+    res = gt[1];
+    x_min = gt[0];
+    y_max = gt[3];
+  }
+
+  std::vector<float> h;
+  try {
+    h.resize(static_cast<std::size_t>(rows) * cols);
+  } catch (const std::bad_alloc&) {
+    throw IoError("map '" + path + "': not enough memory for " + std::to_string(cols) + " x " + std::to_string(rows) + " cells");
+  }
+  CPLErrorReset();
+  if (band->RasterIO(GF_Read, 0, 0, cols, rows, h.data(), cols, rows, GDT_Float32, 0, 0) != CE_None)
+    throw IoError("map '" + path + "': reading the heights failed (corrupt or truncated file?)" + last_gdal_error());
+
+  int has_nodata = 0;
+  const double nodata = band->GetNoDataValue(&has_nodata);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  if (opt.z_min) {
+    // integer heightmap: [0, type max] -> [z_min, z_max]
+    double type_max = 255.0;
+    switch (type) {
+      case GDT_Byte: type_max = 255.0; break;
+      case GDT_UInt16: type_max = 65535.0; break;
+      case GDT_Int16: type_max = 32767.0; break;
+      default:
+        throw IoError("map '" + path + "': a z range applies to 8- or 16-bit heightmaps, this band is " +
+                      GDALGetDataTypeName(type));
+    }
+    const double scale = (*opt.z_max - *opt.z_min) / type_max;
+    for (float& v : h) {
+      if (has_nodata && v == static_cast<float>(nodata)) v = nan;
+      else v = static_cast<float>(*opt.z_min + scale * v);
+    }
+  } else {
+    for (float& v : h)
+      if (!std::isfinite(v) || (has_nodata && v == static_cast<float>(nodata))) v = nan;
+  }
+  return ElevationMap(rows, cols, res, x_min, y_max, std::move(h));
+}
+
+}  // namespace trg::io
