@@ -1,0 +1,23 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# core tests: no I/O libraries needed
+add_executable(trg_core_tests
+  test_terrain.cpp test_params.cpp test_risk.cpp test_builder.cpp test_planner.cpp test_path.cpp)
+target_link_libraries(trg_core_tests PRIVATE trg GTest::gtest GTest::gtest_main)
+gtest_discover_tests(trg_core_tests DISCOVERY_TIMEOUT 60)
+
+if(TRG_BUILD_APPS)
+  add_executable(trg_io_tests test_io.cpp test_real_terrain.cpp test_render.cpp)
+  target_link_libraries(trg_io_tests PRIVATE trg trg_io trg_render PkgConfig::CAIRO GDAL::GDAL nlohmann_json::nlohmann_json
+                                              GTest::gtest GTest::gtest_main)
+  target_compile_definitions(trg_io_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+  gtest_discover_tests(trg_io_tests DISCOVERY_TIMEOUT 60)
+
+  add_executable(trg_cli_tests test_cli.cpp)
+  target_link_libraries(trg_cli_tests PRIVATE GTest::gtest GTest::gtest_main)
+  target_compile_definitions(trg_cli_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+                                                    TRG_CLI="$<TARGET_FILE:trg_cli>")
+  add_dependencies(trg_cli_tests trg_cli)
+  gtest_discover_tests(trg_cli_tests DISCOVERY_TIMEOUT 60)
+endif()

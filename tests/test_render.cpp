@@ -1,0 +1,311 @@
+// Tests for trg::render::render_png: renders synthetic scenes and reads the PNG back with cairo.
+#include "trg/render.hpp"
+
+#include <cairo.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace {
+
+using trg::ElevationMap;
+using trg::Graph;
+using trg::NodeState;
+using trg::Point2;
+using trg::Point3;
+using trg::render::PathLayer;
+using trg::render::RenderOptions;
+using trg::render::render_png;
+
+struct Rgb {
+  int r = 0, g = 0, b = 0;
+};
+
+/// A PNG read back through cairo.
+class Image {
+ public:
+  explicit Image(const std::string& file)
+      : surface_(cairo_image_surface_create_from_png(file.c_str()), cairo_surface_destroy) {}
+  bool ok() const { return cairo_surface_status(surface_.get()) == CAIRO_STATUS_SUCCESS; }
+  int width() const { return cairo_image_surface_get_width(surface_.get()); }
+  int height() const { return cairo_image_surface_get_height(surface_.get()); }
+  Rgb at(int u, int v) const {
+    cairo_surface_flush(surface_.get());
+    const unsigned char* data = cairo_image_surface_get_data(surface_.get());
+    const int stride = cairo_image_surface_get_stride(surface_.get());
+    std::uint32_t px;
+    std::memcpy(&px, data + static_cast<std::size_t>(v) * stride + 4 * static_cast<std::size_t>(u),
+                sizeof px);
+    return {static_cast<int>((px >> 16) & 0xFF), static_cast<int>((px >> 8) & 0xFF),
+            static_cast<int>(px & 0xFF)};
+  }
+
+ private:
+  std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface_;
+};
+
+std::string temp_file(const std::string& name) { return ::testing::TempDir() + "trg_render_" + name; }
+
+std::string read_bytes(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+int spread(const Rgb& c) {
+  return std::max({c.r, c.g, c.b}) - std::min({c.r, c.g, c.b});
+}
+
+// ---- the reference scene ---------------------------------------------------------------------
+// 200 x 100 cells of 0.05 m: 10 m x 5 m, x in [10, 20], y in [20, 25]. Rendered at 400 px that
+// is 40 px per metre, 400 x 200 pixels, 2 x 2 pixels per cell.
+constexpr int kRows = 100, kCols = 200;
+constexpr double kRes = 0.05, kXMin = 10.0, kYMax = 25.0, kScale = 40.0;
+constexpr int kSide = 400;
+
+// World coordinates of the centre of pixel column u / pixel row v.
+double px_x(int u) { return kXMin + (u + 0.5) / kScale; }
+double px_y(int v) { return kYMax - (v + 0.5) / kScale; }
+
+// Unknown block: rows 20..39, cols 150..179 = pixels u 300..359, v 40..79.
+ElevationMap reference_map() {
+  ElevationMap map(kRows, kCols, kRes, kXMin, kYMax);
+  for (int r = 0; r < kRows; ++r)
+    for (int c = 0; c < kCols; ++c) {
+      const bool hole = r >= 20 && r < 40 && c >= 150 && c < 180;
+      map.at(r, c) = hole ? std::numeric_limits<float>::quiet_NaN()
+                          : static_cast<float>(0.1 * c * kRes + 0.02 * r * kRes);
+    }
+  return map;
+}
+
+// Edges, all through pixel centres so that a 1 px line covers them fully:
+//   0: w = 0.9 (fully red)  horizontal along pixel row 70, u 40..240
+//   1: w = 0   (white)      vertical along pixel column 200, v 50..90, crossing edge 0
+//   2: w = 0.25 (half red)  horizontal along pixel row 100, u 40..240
+Graph reference_graph() {
+  Graph g(kXMin, kYMax - kRows * kRes, kXMin + kCols * kRes, kYMax, 0.5);
+  const auto node = [&](int u, int v) { return g.add_node({px_x(u), px_y(v), 0.0}); };
+  const int a = node(40, 70), b = node(240, 70);
+  const int c = node(200, 50), d = node(200, 90);
+  const int e = node(40, 100), f = node(240, 100);
+  g.add_edge(a, b, 5.0, 0.9);
+  g.add_edge(c, d, 1.0, 0.0);  // added after the red edge, yet must be drawn under it
+  g.add_edge(e, f, 5.0, 0.25);
+  return g;
+}
+
+// A 3 px green path along the pixel boundary y = 22 m (v = 120), covering rows 119 and 120.
+std::vector<PathLayer> reference_paths() {
+  PathLayer p;
+  p.points = {{11.0, 22.0, 0.0}, {13.5, 22.0, 0.0}, {16.0, 22.0, 0.0}, {18.0, 21.5, 0.0}};
+  p.label = "path";
+  return {p};
+}
+
+RenderOptions reference_options() {
+  RenderOptions o;
+  o.max_side_px = kSide;
+  o.start = Point2{11.0, 21.0};  // pixel (40, 160)
+  o.goal = Point2{18.0, 21.5};   // pixel (320, 140)
+  o.title = "render test";
+  return o;
+}
+
+std::string render_reference(const std::string& name) {
+  const ElevationMap map = reference_map();
+  const Graph graph = reference_graph();
+  const std::string file = temp_file(name);
+  render_png(file, map, &graph, reference_paths(), reference_options());
+  return file;
+}
+
+// ---- tests -----------------------------------------------------------------------------------
+
+TEST(RenderPng, ImageSizeFollowsMaxSideAndAspect) {
+  struct Case {
+    int rows, cols, side;
+  };
+  for (const Case c : {Case{100, 200, 400}, Case{150, 40, 300}, Case{3, 7, 100}, Case{64, 64, 16}}) {
+    ElevationMap map(c.rows, c.cols, 0.1, 0.0, 0.0, std::vector<float>(c.rows * c.cols, 1.0f));
+    RenderOptions o;
+    o.max_side_px = c.side;
+    const std::string file = temp_file("size.png");
+    render_png(file, map, nullptr, {}, o);
+    const Image img(file);
+    ASSERT_TRUE(img.ok());
+    EXPECT_EQ(std::max(img.width(), img.height()), c.side) << c.rows << "x" << c.cols;
+    // the short side keeps the aspect within a pixel
+    EXPECT_NEAR(img.height(), static_cast<double>(img.width()) * c.rows / c.cols, 1.0)
+        << c.rows << "x" << c.cols;
+  }
+}
+
+TEST(RenderPng, UnknownCellsAreGreyAndDifferFromTerrain) {
+  const Image img(render_reference("unknown.png"));
+  ASSERT_TRUE(img.ok());
+  ASSERT_EQ(img.width(), 400);
+  ASSERT_EQ(img.height(), 200);
+  // centre of the unknown block and the hatch around it: neutral grey
+  for (int u : {320, 330, 340})
+    for (int v : {50, 60, 70}) {
+      const Rgb c = img.at(u, v);
+      EXPECT_LE(spread(c), 6) << u << "," << v;
+      EXPECT_GT(c.r, 120) << u << "," << v;
+      EXPECT_LT(c.r, 235) << u << "," << v;
+    }
+  // terrain right below the block (same columns) and elsewhere: tinted, not grey
+  const Rgb hole = img.at(330, 60);
+  for (const auto& [u, v] : {std::pair{330, 100}, std::pair{150, 40}, std::pair{300, 120}}) {
+    const Rgb t = img.at(u, v);
+    EXPECT_GT(spread(t), 25) << u << "," << v;
+    EXPECT_GT(std::abs(t.r - hole.r) + std::abs(t.g - hole.g) + std::abs(t.b - hole.b), 40);
+  }
+}
+
+TEST(RenderPng, PathIsDrawnInItsColour) {
+  const Image img(render_reference("path.png"));
+  ASSERT_TRUE(img.ok());
+  for (int u : {80, 140, 200}) {
+    const Rgb c = img.at(u, 120);  // default colour (0, 0.75, 0.15) = (0, 191, 38)
+    EXPECT_GT(c.g, 170) << u;
+    EXPECT_LT(c.r, 40) << u;
+    EXPECT_LT(c.b, 70) << u;
+  }
+}
+
+TEST(RenderPng, EdgesColouredWhiteToRedByRisk) {
+  const Image img(render_reference("edges.png"));
+  ASSERT_TRUE(img.ok());
+  const Rgb red = img.at(140, 70);  // w = 0.9 >= w_full_red
+  EXPECT_GT(red.r, 230);
+  EXPECT_LT(red.g, 30);
+  EXPECT_LT(red.b, 30);
+  const Rgb white = img.at(200, 85);  // w = 0
+  EXPECT_GT(white.r, 245);
+  EXPECT_GT(white.g, 245);
+  EXPECT_GT(white.b, 245);
+  const Rgb half = img.at(140, 100);  // w = 0.25: halfway, (255, 128, 128)
+  EXPECT_GT(half.r, 245);
+  EXPECT_NEAR(half.g, 128, 4);
+  EXPECT_NEAR(half.b, 128, 4);
+}
+
+TEST(RenderPng, HighRiskEdgesDrawnOnTop) {
+  const Image img(render_reference("order.png"));
+  ASSERT_TRUE(img.ok());
+  const Rgb crossing = img.at(200, 70);  // white edge (higher index) crosses the red edge
+  EXPECT_GT(crossing.r, 230);
+  EXPECT_LT(crossing.g, 30);
+  EXPECT_LT(crossing.b, 30);
+}
+
+TEST(RenderPng, StartAndGoalMarkers) {
+  const Image img(render_reference("markers.png"));
+  ASSERT_TRUE(img.ok());
+  const Rgb start = img.at(40, 160);
+  EXPECT_GT(start.b, 200);
+  EXPECT_LT(start.r, 80);
+  const Rgb goal = img.at(320, 140);
+  EXPECT_GT(goal.r, 200);
+  EXPECT_LT(goal.g, 40);
+  EXPECT_LT(goal.b, 40);
+}
+
+TEST(RenderPng, DrawsNodesByState) {
+  const ElevationMap map = reference_map();
+  Graph g(kXMin, 20.0, 20.0, kYMax, 0.5);
+  g.add_node({px_x(100), px_y(150), 0.0}, NodeState::Valid);
+  g.add_node({px_x(150), px_y(150), 0.0}, NodeState::Frontier);
+  g.add_node({px_x(200), px_y(150), 0.0}, NodeState::Invalid);
+  RenderOptions o;
+  o.max_side_px = kSide;
+  o.draw_nodes = true;
+  const std::string file = temp_file("nodes.png");
+  render_png(file, map, &g, {}, o);
+  const Image img(file);
+  ASSERT_TRUE(img.ok());
+  const Rgb valid = img.at(100, 150), frontier = img.at(150, 150), invalid = img.at(200, 150);
+  EXPECT_GT(valid.b, valid.r + 60);
+  EXPECT_LT(valid.r, 60);
+  EXPECT_GT(frontier.r, 220);
+  EXPECT_GT(frontier.g, 100);
+  EXPECT_LT(frontier.g, 180);
+  EXPECT_LT(frontier.b, 50);
+  EXPECT_LT(invalid.r + invalid.g + invalid.b, 40);
+}
+
+TEST(RenderPng, HillshadeLitFromNorthWest) {
+  // A valley along y (then along x): the bank facing the light (west-facing east bank, then
+  // north-facing south bank) must be clearly brighter than the mirror-image bank at the same
+  // heights.
+  const int n = 100;
+  for (const bool along_y : {true, false}) {
+    ElevationMap map(n, n, 0.05, 0.0, 5.0);
+    for (int r = 0; r < n; ++r)
+      for (int c = 0; c < n; ++c)
+        map.at(r, c) = static_cast<float>(0.5 * std::abs((along_y ? c : r) - 49.5) * 0.05);
+    RenderOptions o;
+    o.max_side_px = 200;  // 2 px per cell: cell 25 = pixels 50-51, cell 74 = pixels 148-149
+    const std::string file = temp_file("shade.png");
+    render_png(file, map, nullptr, {}, o);
+    const Image img(file);
+    ASSERT_TRUE(img.ok());
+    const Rgb shaded = along_y ? img.at(50, 100) : img.at(100, 50);  // east- / south-facing
+    const Rgb lit = along_y ? img.at(149, 100) : img.at(100, 149);   // west- / north-facing
+    EXPECT_GT(lit.r + lit.g + lit.b, shaded.r + shaded.g + shaded.b + 60) << along_y;
+  }
+}
+
+TEST(RenderPng, SameInputsGiveIdenticalBytes) {
+  const std::string a = read_bytes(render_reference("same_a.png"));
+  const std::string b = read_bytes(render_reference("same_b.png"));
+  ASSERT_GT(a.size(), 100u);
+  EXPECT_EQ(a, b);
+}
+
+TEST(RenderPng, NullGraphAndUnknownMap) {
+  ElevationMap map(40, 80, 0.1, 0.0, 4.0);  // all unknown
+  RenderOptions o;
+  o.max_side_px = 160;
+  const std::string file = temp_file("unknown_map.png");
+  render_png(file, map, nullptr, {}, o);
+  const Image img(file);
+  ASSERT_TRUE(img.ok());
+  EXPECT_EQ(img.width(), 160);
+  EXPECT_EQ(img.height(), 80);
+  EXPECT_LE(spread(img.at(80, 30)), 6);
+}
+
+TEST(RenderPng, UnwritableFileThrowsRuntimeError) {
+  const ElevationMap map = reference_map();
+  const std::string file = ::testing::TempDir() + "trg_no_such_dir/sub/out.png";
+  try {
+    render_png(file, map, nullptr, {}, reference_options());
+    FAIL() << "expected std::runtime_error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot write PNG '" + file + "'"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(RenderPng, InvalidArgumentsThrow) {
+  EXPECT_THROW(render_png(temp_file("empty.png"), ElevationMap{}, nullptr, {}), std::invalid_argument);
+  const ElevationMap map = reference_map();
+  RenderOptions o;
+  o.max_side_px = 15;
+  EXPECT_THROW(render_png(temp_file("small.png"), map, nullptr, {}, o), std::invalid_argument);
+  o.max_side_px = 20001;
+  EXPECT_THROW(render_png(temp_file("big.png"), map, nullptr, {}, o), std::invalid_argument);
+}
+
+}  // namespace
