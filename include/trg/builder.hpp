@@ -31,6 +31,7 @@ struct BuildStats {
   std::int64_t discarded_unreachable = 0; ///< case (i): no feasible edge from the reference node
   std::int64_t merged = 0;                ///< case (ii)
   std::int64_t added = 0;                 ///< case (iii)
+  std::int64_t node_checks = 0;           ///< circles evaluated by eq. 1
   std::int64_t edge_checks = 0;           ///< edges evaluated by eq. 3-4
   bool truncated = false;                 ///< stopped at Params::max_nodes
 };

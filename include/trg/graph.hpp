@@ -90,6 +90,12 @@ class Graph {
         }
   }
 
+  /// Heap memory held by the graph [bytes].
+  std::size_t memory_bytes() const {
+    return nodes_.capacity() * sizeof(Node) + edges_.capacity() * sizeof(Edge) +
+           (next_half_.capacity() + bucket_head_.capacity() + bucket_next_.capacity()) * sizeof(int);
+  }
+
   /// Index of the nearest node within `radius` [m] of p (horizontal distance), or -1. Ties go
   /// to the lower index, so the answer does not depend on the index layout.
   int nearest_node_within(Point2 p, double radius) const;

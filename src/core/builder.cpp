@@ -69,15 +69,17 @@ BuildResult GraphBuilder::build(Point2 start, const BuildProgress& progress) con
       }
       // A sample within r_robot of an existing node merges with it (case ii) if it is stable,
       // and is discarded otherwise (case i). Either way nothing changes once ref and that node
-      // have been wired (or refused), so the stability test is skipped then: same graph, fewer
-      // tests. The counters below count such samples as merged.
+      // are wired (or the edge was refused), so the stability test is skipped then: the same
+      // graph with fewer tests. The counters count such samples as merged.
       const int near = g.nearest_node_within(s, prm.r_robot);
-      const bool near_done = near >= 0 && (near == ref || std::find(tried.begin(), tried.end(), near) != tried.end());
+      const bool near_done = near >= 0 && (near == ref || std::find(tried.begin(), tried.end(), near) != tried.end() ||
+                                           g.has_edge(ref, near));
       if (near_done) {
         ++st.merged;
         continue;
       }
       // case (i): discard a sample the robot cannot stand on (eq. 1)
+      ++st.node_checks;
       const NodeEval ne = risk_.evaluate_node(s);
       if (!ne.stable) {
         ++st.discarded_unstable;
@@ -87,11 +89,9 @@ BuildResult GraphBuilder::build(Point2 start, const BuildProgress& progress) con
       if (near >= 0) {
         ++st.merged;
         tried.push_back(near);
-        if (!g.has_edge(ref, near)) {
-          ++st.edge_checks;
-          const EdgeEval e = risk_.evaluate_edge(pref, g.node(near).p);
-          if (e.feasible()) g.add_edge(ref, near, e.d, e.w);
-        }
+        ++st.edge_checks;
+        const EdgeEval e = risk_.evaluate_edge(pref, g.node(near).p);
+        if (e.feasible()) g.add_edge(ref, near, e.d, e.w);
         continue;
       }
       // case (i), reachability: the motion from ref to the sample must be feasible (eq. 3)
