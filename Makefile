@@ -3,8 +3,8 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 DEMO_MAP ?= data/olinda_50m.tif
-DEMO_START ?= 5,5
-DEMO_GOAL ?= 45,45
+DEMO_START ?= 5,25
+DEMO_GOAL ?= 45,5
 OUT ?= out
 
 .PHONY: all deps configure build demo test bench clean
@@ -25,13 +25,13 @@ demo: build
 	mkdir -p $(OUT)
 	$(BUILD)/trg plan --map $(DEMO_MAP) --start $(DEMO_START) --goal $(DEMO_GOAL) \
 	  --out $(OUT)/demo_path.csv --out $(OUT)/demo_path.geojson --out $(OUT)/demo_plan.json \
-	  --image $(OUT)/demo.png
+	  --compare --image $(OUT)/demo.png
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
 
 bench: build
-	$(BUILD)/bench/trg_bench
+	$(BUILD)/bench/trg_bench $(BENCH_ARGS)
 
 clean:
 	rm -rf $(BUILD) $(OUT)

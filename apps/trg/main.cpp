@@ -99,27 +99,29 @@ void print_map(const trg::ElevationMap& map, const std::string& file) {
 void print_graph(const trg::BuildResult& r, double secs) {
   int valid = 0;
   for (const auto& n : r.graph.nodes()) valid += n.state == trg::NodeState::Valid;
-  fmt::print("graph     {} nodes ({} valid), {} edges, built in {:.3f} s ({} samples, {} edge checks{})\n",
-             r.graph.node_count(), valid, r.graph.edge_count(), secs, r.stats.samples, r.stats.edge_checks,
+  fmt::print("graph     {} nodes ({} valid), {} edges, built in {:.3f} s ({} samples, {} node and {} edge checks{})\n",
+             r.graph.node_count(), valid, r.graph.edge_count(), secs, r.stats.samples, r.stats.node_checks, r.stats.edge_checks,
              r.stats.truncated ? ", TRUNCATED at max_nodes" : "");
 }
 
-void render(const std::string& file, const trg::ElevationMap& map, const trg::Graph& graph,
-            const std::vector<trg::render::PathLayer>& paths, std::optional<trg::Point2> start,
-            std::optional<trg::Point2> goal, const std::string& title) {
-  trg::render::RenderOptions ro;
-  ro.start = start;
-  ro.goal = goal;
-  ro.title = title;
-  trg::render::render_png(file, map, &graph, paths, ro);
-  fmt::print("wrote     {}\n", file);
+struct PlanOptions {
+  std::string start, goal, image;
+  std::optional<double> safety;
+  std::vector<std::string> outs;
+  bool compare = false;
+  int image_size = 1200;
+};
+
+void print_path(const trg::PlanResult& plan, double safety, double secs) {
+  fmt::print("path      Gamma = {:<4} {:.2f} m ({} waypoints, straight line {:.2f} m), W = {:.4f}, planned in {:.3f} ms ({} nodes expanded)\n",
+             safety, plan.metrics.length, plan.metrics.nodes, plan.metrics.direct_distance, plan.metrics.normalised_risk,
+             secs * 1e3, plan.expanded);
 }
 
-int run_plan(const MapOptions& mo, const std::string& start_s, const std::string& goal_s,
-             std::optional<double> safety, const std::vector<std::string>& outs, const std::string& image) {
-  const trg::Point2 start = parse_xy(start_s, "--start"), goal = parse_xy(goal_s, "--goal");
+int run_plan(const MapOptions& mo, const PlanOptions& po) {
+  const trg::Point2 start = parse_xy(po.start, "--start"), goal = parse_xy(po.goal, "--goal");
   trg::Params params = load_params(mo);
-  if (safety) params.safety_factor = *safety;
+  if (po.safety) params.safety_factor = *po.safety;
   params.validate();
   const trg::ElevationMap map = load_map(mo);
   print_map(map, mo.map);
@@ -130,25 +132,52 @@ int run_plan(const MapOptions& mo, const std::string& start_s, const std::string
   const auto t1 = Clock::now();
   const trg::PlanResult plan = planner.plan(start, goal);
   const double plan_s = seconds_since(t1);
+  trg::render::RenderOptions ro;
+  ro.start = start;
+  ro.goal = goal;
+  ro.max_side_px = po.image_size;
   if (!plan.found()) {
     fmt::print(stderr, "error: no path: {}\n", plan.message);
-    if (!image.empty()) render(image, map, built.graph, {}, start, goal, "no path");
+    if (!po.image.empty()) {
+      ro.title = "no path: " + plan.message;
+      trg::render::render_png(po.image, map, &built.graph, {}, ro);
+    }
     return kNoPath;
   }
-  fmt::print("path      {:.2f} m ({} waypoints, straight line {:.2f} m), W = {:.4f}, Gamma = {}, planned in {:.3f} ms ({} nodes expanded)\n",
-             plan.metrics.length, plan.metrics.nodes, plan.metrics.direct_distance, plan.metrics.normalised_risk,
-             params.safety_factor, plan_s * 1e3, plan.expanded);
-  for (const auto& f : outs) {
+  print_path(plan, params.safety_factor, plan_s);
+  for (const auto& f : po.outs) {
     trg::io::write_plan(f, plan, params.safety_factor);
     fmt::print("wrote     {}\n", f);
   }
-  if (!image.empty()) {
-    trg::render::PathLayer layer;
-    layer.points = plan.smoothed;
-    layer.label = fmt::format("TRG path, Gamma = {}: {:.1f} m, W = {:.3f}", params.safety_factor, plan.metrics.length,
-                              plan.metrics.normalised_risk);
-    render(image, map, built.graph, {layer}, start, goal, "");
+  if (po.image.empty()) return kOk;
+  std::vector<trg::render::PathLayer> layers;
+  const auto layer = [](const trg::PlanResult& r, double safety, const char* name, trg::render::Colour c) {
+    trg::render::PathLayer l;
+    l.points = r.smoothed;
+    l.colour = c;
+    l.label = fmt::format("{}Gamma = {}: L = {:.1f} m, W = {:.3f}", name, safety, r.metrics.length, r.metrics.normalised_risk);
+    return l;
+  };
+  if (po.compare) {
+    // the paper's three strategies side by side (Table II)
+    const struct {
+      double safety;
+      const char* name;
+      trg::render::Colour colour;
+    } strategies[] = {{1.0, "optimistic, ", {0.95, 0.75, 0.0}},
+                      {3.0, "balanced, ", {0.0, 0.75, 0.15}},
+                      {10.0, "conservative, ", {0.1, 0.35, 1.0}}};
+    for (const auto& st : strategies) {
+      const auto t2 = Clock::now();
+      const trg::PlanResult r = planner.plan(start, goal, st.safety);
+      print_path(r, st.safety, seconds_since(t2));
+      if (r.found()) layers.push_back(layer(r, st.safety, st.name, st.colour));
+    }
+  } else {
+    layers.push_back(layer(plan, params.safety_factor, "TRG path, ", {0.0, 0.75, 0.15}));
   }
+  trg::render::render_png(po.image, map, &built.graph, layers, ro);
+  fmt::print("wrote     {}\n", po.image);
   return kOk;
 }
 
@@ -164,7 +193,12 @@ int run_build(const MapOptions& mo, const std::string& start_s, const std::strin
     trg::io::write_graph_json(json, built.graph);
     fmt::print("wrote     {}\n", json);
   }
-  if (!image.empty()) render(image, map, built.graph, {}, start, std::nullopt, "");
+  if (!image.empty()) {
+    trg::render::RenderOptions ro;
+    ro.start = start;
+    trg::render::render_png(image, map, &built.graph, {}, ro);
+    fmt::print("wrote     {}\n", image);
+  }
   return kOk;
 }
 
@@ -176,16 +210,17 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "trg 0.1.0");
 
   MapOptions plan_map;
-  std::string plan_start, plan_goal, plan_image;
-  std::optional<double> plan_safety;
-  std::vector<std::string> plan_outs;
+  PlanOptions plan_opts;
   CLI::App* plan = app.add_subcommand("plan", "build the graph from the start and plan a path to the goal");
   add_map_options(plan, plan_map);
-  plan->add_option("--start", plan_start, "start X,Y [m] in the map frame")->required();
-  plan->add_option("--goal", plan_goal, "goal X,Y [m] in the map frame")->required();
-  plan->add_option("--safety", plan_safety, "safety factor Gamma (eq. 7), >= 0; default from the config (3.0)");
-  plan->add_option("--out", plan_outs, "write the path: .csv, .json or .geojson (repeatable)");
-  plan->add_option("--image", plan_image, "write a PNG of terrain, graph and path");
+  plan->add_option("--start", plan_opts.start, "start X,Y [m] in the map frame")->required();
+  plan->add_option("--goal", plan_opts.goal, "goal X,Y [m] in the map frame")->required();
+  plan->add_option("--safety", plan_opts.safety, "safety factor Gamma (eq. 7), >= 0; default from the config (3.0)");
+  plan->add_option("--out", plan_opts.outs, "write the path: .csv, .json or .geojson (repeatable)");
+  plan->add_option("--image", plan_opts.image, "write a PNG of terrain, graph and path");
+  plan->add_option("--image-size", plan_opts.image_size, "longest side of the PNG in pixels")->check(CLI::Range(16, 20000));
+  plan->add_flag("--compare", plan_opts.compare,
+                 "also plan with Gamma = 1, 3 and 10 (optimistic, balanced, conservative) and draw all three");
 
   MapOptions build_map;
   std::string build_start, build_json, build_image;
@@ -202,7 +237,7 @@ int main(int argc, char** argv) {
     return code == 0 ? kOk : kUsage;
   }
   try {
-    if (*plan) return run_plan(plan_map, plan_start, plan_goal, plan_safety, plan_outs, plan_image);
+    if (*plan) return run_plan(plan_map, plan_opts);
     if (*build) return run_build(build_map, build_start, build_json, build_image);
   } catch (const CLI::ValidationError& e) {
     fmt::print(stderr, "error: {}\n", e.what());
