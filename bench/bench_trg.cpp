@@ -1,0 +1,140 @@
+// Benchmarks: graph build on the bundled olinda_50m terrain (1000 x 1000 cells) and planning for
+// 100 start/goal pairs at each of the paper's Short (10 m), Medium (20 m) and Long (30 m)
+// straight-line distances. Prints figures; asserts nothing.
+//
+//   build/bench/trg_bench [--map FILE] [google-benchmark flags]
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <string>
+
+#include "trg/io.hpp"
+#include "trg/trg.hpp"
+
+namespace {
+
+std::string g_map = std::string(TRG_DATA_DIR) + "/olinda_50m.tif";
+
+/// Peak resident memory of this process [MB] (VmHWM).
+double peak_rss_mb() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  return 0.0;
+}
+
+const trg::ElevationMap& map() {
+  static const trg::ElevationMap m = trg::io::load_raster(g_map);
+  return m;
+}
+
+trg::Point2 centre() { return {0.5 * (map().x_min() + map().x_max()), 0.5 * (map().y_min() + map().y_max())}; }
+
+const trg::BuildResult& graph() {
+  static const trg::BuildResult r = trg::GraphBuilder(map(), trg::Params{}).build(centre());
+  return r;
+}
+
+/// 100 pairs at straight-line distance `dist` [m] with standable start and goal (resampled
+/// otherwise, as in the paper), from a fixed seed.
+std::vector<std::pair<trg::Point2, trg::Point2>> pairs(double dist) {
+  const trg::ElevationMap& m = map();
+  const trg::RiskModel rm(m, trg::Params{});
+  std::mt19937_64 rng(1234 + static_cast<unsigned>(dist));
+  std::uniform_real_distribution<double> ux(m.x_min(), m.x_max()), uy(m.y_min(), m.y_max()),
+      ua(0, 2 * std::numbers::pi);
+  std::vector<std::pair<trg::Point2, trg::Point2>> out;
+  while (out.size() < 100) {
+    const trg::Point2 s{ux(rng), uy(rng)};
+    const double a = ua(rng);
+    const trg::Point2 g{s.x + dist * std::cos(a), s.y + dist * std::sin(a)};
+    if (!m.contains(s) || !m.contains(g)) continue;
+    if (!rm.evaluate_node(s).stable || !rm.evaluate_node(g).stable) continue;
+    out.emplace_back(s, g);
+  }
+  return out;
+}
+
+void BM_BuildGraph(benchmark::State& state) {
+  const trg::ElevationMap& m = map();
+  const trg::GraphBuilder builder(m, trg::Params{});
+  int nodes = 0, edges = 0;
+  std::size_t graph_bytes = 0;
+  for (auto _ : state) {
+    const trg::BuildResult r = builder.build(centre());
+    nodes = r.graph.node_count();
+    edges = r.graph.edge_count();
+    graph_bytes = r.graph.memory_bytes();
+    benchmark::DoNotOptimize(r.graph.node_count());
+  }
+  state.counters["graph_MB"] = graph_bytes / 1048576.0;
+  state.counters["map_MB"] = m.heights().capacity() * sizeof(float) / 1048576.0;
+  state.counters["nodes"] = nodes;
+  state.counters["edges"] = edges;
+  state.counters["peak_rss_MB"] = peak_rss_mb();
+  state.counters["map_cells"] = static_cast<double>(m.rows()) * m.cols();
+}
+
+void BM_Plan(benchmark::State& state) {
+  const double dist = static_cast<double>(state.range(0));
+  const auto problems = pairs(dist);
+  const trg::BuildResult& g = graph();
+  trg::Planner planner(g.graph, map(), trg::Params{});
+  planner.plan(problems[0].first, problems[0].second);  // warm the planner's caches
+  std::vector<double> times;
+  int found = 0, runs = 0;
+  double length = 0, risk = 0;
+  for (auto _ : state) {
+    for (const auto& [s, t] : problems) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const trg::PlanResult r = planner.plan(s, t);
+      times.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      benchmark::DoNotOptimize(r.cost);
+      ++runs;
+      if (r.found()) {
+        ++found;
+        length += r.metrics.length;
+        risk += r.metrics.normalised_risk;
+      }
+    }
+  }
+  std::sort(times.begin(), times.end());
+  state.counters["median_ms"] = times[times.size() / 2];
+  state.counters["p90_ms"] = times[times.size() * 9 / 10];
+  state.counters["max_ms"] = times.back();
+  state.counters["success_%"] = 100.0 * found / runs;
+  state.counters["L_path_m"] = found ? length / found : 0.0;
+  state.counters["W"] = found ? risk / found : 0.0;
+  state.counters["plans"] = static_cast<double>(problems.size());
+  state.SetLabel(dist == 10 ? "Short" : dist == 20 ? "Medium" : "Long");
+}
+
+}  // namespace
+
+BENCHMARK(BM_BuildGraph)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Plan)->Arg(10)->Arg(20)->Arg(30)->Unit(benchmark::kMillisecond);
+
+int main(int argc, char** argv) {
+  // our own flag first: --map FILE
+  std::vector<char*> rest;
+  for (int i = 0; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--map") == 0 && i + 1 < argc) {
+      g_map = argv[++i];
+      continue;
+    }
+    rest.push_back(argv[i]);
+  }
+  int n = static_cast<int>(rest.size());
+  benchmark::Initialize(&n, rest.data());
+  if (benchmark::ReportUnrecognizedArguments(n, rest.data())) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
