@@ -227,3 +227,22 @@ TEST(Planner, SeesNodesAddedAfterItWasMade) {
   for (int i = 0; i < g.node_count(); ++i) g.set_state(i, NodeState::Invalid);
   EXPECT_EQ(pl.plan({5, 5}, {6, 6}).status, PlanStatus::StartNotOnGraph);
 }
+
+TEST(Planner, WorksInAProjectedFrameFarFromTheOrigin) {
+  // the same sine hills, once at (0, 0) and once at UTM-like coordinates: same graph shape
+  const ElevationMap local = test::sine_hills(0.4, 5.0, 12.0);
+  ElevationMap utm(local.rows(), local.cols(), local.resolution(), 500000.0, 4100000.0 + local.rows() * local.resolution(),
+                   local.heights());
+  const Params p;
+  const BuildResult a = GraphBuilder(local, p).build({2, 2});
+  const BuildResult b = GraphBuilder(utm, p).build({500002, 4100002});
+  ASSERT_EQ(a.status, BuildStatus::Ok);
+  ASSERT_EQ(b.status, BuildStatus::Ok);
+  EXPECT_NEAR(b.graph.node_count(), a.graph.node_count(), 0.05 * a.graph.node_count());
+  Planner pa(a.graph, local, p), pb(b.graph, utm, p);
+  const PlanResult ra = pa.plan({2, 2}, {10, 9}), rb = pb.plan({500002, 4100002}, {500010, 4100009});
+  ASSERT_TRUE(ra.found() && rb.found()) << rb.message;
+  EXPECT_NEAR(rb.metrics.length, ra.metrics.length, 0.05 * ra.metrics.length);
+  EXPECT_NEAR(rb.metrics.normalised_risk, ra.metrics.normalised_risk, 0.3 * ra.metrics.normalised_risk + 0.01);
+  EXPECT_NEAR(rb.path.points.back().x, 500010.0, 1e-6);
+}

@@ -2,8 +2,9 @@
 #include "trg/planner.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
-#include <functional>
+#include <cstdio>
 #include <limits>
 #include <utility>
 
@@ -27,16 +28,47 @@ const char* to_string(PlanStatus s) {
 }
 
 Planner::Planner(const Graph& graph, const ElevationMap& map, const Params& params)
-    : graph_(&graph), risk_(map, params), params_(params) {}
+    : graph_(&graph), risk_(map, params), params_(params) {
+  refresh();  // build the compact copy now, so that the first plan costs what the others do
+}
 
 namespace {
+std::string at(Point2 p) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, " at (%.3f, %.3f)", p.x, p.y);
+  return buf;
+}
+
 double dist3(const Point3& a, const Point3& b) {
   const double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
   return std::sqrt(dx * dx + dy * dy + dz * dz);
 }
+
+/// f as an unsigned integer in the same order as f (for every f but NaN; -0 counts as +0).
+std::uint64_t order_bits(double f) {
+  const std::uint64_t b = std::bit_cast<std::uint64_t>(f + 0.0);
+  return b ^ ((std::uint64_t{0} - (b >> 63)) | (std::uint64_t{1} << 63));  // flip negatives
+}
+
+/// Position of cell (x, y) along the Hilbert curve that fills a 2^bits x 2^bits grid.
+std::uint32_t hilbert_index(std::uint32_t x, std::uint32_t y, int bits) {
+  std::uint32_t d = 0;
+  for (int i = bits - 1; i >= 0; --i) {
+    const std::uint32_t rx = (x >> i) & 1u, ry = (y >> i) & 1u;
+    d += ((3u * rx) ^ ry) << (2 * i);
+    // rotate the quadrant (without branches: the bits are random)
+    const std::uint32_t flip = (0u - (rx & (ry ^ 1u))) & ((1u << i) - 1u);  // rx = 1, ry = 0
+    x ^= flip;
+    y ^= flip;
+    const std::uint32_t swap = (x ^ y) & (0u - (ry ^ 1u));  // ry = 0
+    x ^= swap;
+    y ^= swap;
+  }
+  return d;
+}
 }  // namespace
 
-Planner::Attach Planner::attach(Point2 q, bool is_start) const {
+Planner::Attach Planner::attach(Point2 q, bool is_start) {
   Attach out;
   const ElevationMap& map = risk_.map();
   if (!std::isfinite(q.x) || !std::isfinite(q.y)) {
@@ -58,7 +90,8 @@ Planner::Attach Planner::attach(Point2 q, bool is_start) const {
   }
   out.p = {q.x, q.y, ne.z};
   // candidates: usable nodes within r_exp, nearest first (ties by index)
-  std::vector<std::pair<double, int>> cand;
+  std::vector<std::pair<double, int>>& cand = candidates_;
+  cand.clear();
   graph_->for_each_node_within(q, params_.r_exp, [&](int n, double d) {
     if (graph_->node(n).state != NodeState::Invalid) cand.emplace_back(d, n);
   });
@@ -86,18 +119,82 @@ void Planner::refresh() {
   const Graph& g = *graph_;
   if (revision_ == g.revision()) return;
   const int n = g.node_count();
-  first_arc_.assign(static_cast<std::size_t>(n) + 1, 0);
-  arcs_.clear();
-  arcs_.reserve(2 * static_cast<std::size_t>(g.edge_count()));
+  const auto usable = [&](int u) { return g.node(u).state != NodeState::Invalid; };
+
+  // Slot order: usable nodes ordered by the Hilbert index of the cell they fall in, on a grid
+  // over their bounding box with about one cell per node (a counting sort; nodes that share a
+  // cell keep the graph's order).
+  double x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  int m = 0;  // usable nodes
   for (int u = 0; u < n; ++u) {
-    first_arc_[u] = static_cast<int>(arcs_.size());
-    if (g.node(u).state == NodeState::Invalid) continue;
+    if (!usable(u)) continue;
+    const Point3& p = g.node(u).p;
+    if (m++ == 0) {
+      x0 = x1 = p.x;
+      y0 = y1 = p.y;
+    }
+    x0 = std::min(x0, p.x), x1 = std::max(x1, p.x);
+    y0 = std::min(y0, p.y), y1 = std::max(y1, p.y);
+  }
+  const int bits = std::clamp((static_cast<int>(std::bit_width(static_cast<unsigned>(m))) + 1) / 2, 1, 15);
+  const std::uint32_t side = 1u << bits;
+  const double span = std::max(x1 - x0, y1 - y0);
+  const double scale = span > 0 ? (side - 1) / span : 0.0;
+  const auto cell = [&](double offset) {  // grid column or row of an offset, clamped
+    const double c = offset * scale;
+    return c >= 0 ? std::min(static_cast<std::uint32_t>(c), side - 1) : 0u;  // NaN goes to 0
+  };
+  std::vector<std::uint32_t> key(static_cast<std::size_t>(n));
+  std::vector<int> start(static_cast<std::size_t>(side) * side + 1, 0);  // per key: first slot
+  for (int u = 0; u < n; ++u) {
+    if (!usable(u)) continue;
+    const Point3& p = g.node(u).p;
+    key[u] = hilbert_index(cell(p.x - x0), cell(p.y - y0), bits);
+    ++start[key[u] + 1];
+  }
+  for (std::size_t k = 1; k < start.size(); ++k) start[k] += start[k - 1];
+  slot_of_.assign(static_cast<std::size_t>(n), -1);
+  place_.resize(static_cast<std::size_t>(m));
+  for (int u = 0; u < n; ++u) {
+    if (!usable(u)) continue;
+    const int i = start[key[u]]++;
+    slot_of_[u] = i;
+    const Point3& p = g.node(u).p;
+    place_[i] = {p.x, p.y, p.z, u};
+  }
+
+  // Arcs, laid out in slot order: count each slot's arcs in one pass over the edges, then
+  // fill the ranges walking the graph's nodes in their own order. Each node keeps the graph's
+  // order of its edges.
+  first_arc_.assign(static_cast<std::size_t>(m) + 1, 0);
+  for (const Edge& e : g.edges()) {
+    const int a = slot_of_[e.a], b = slot_of_[e.b];
+    if (a < 0 || b < 0) continue;  // an Invalid end
+    ++first_arc_[a + 1];
+    ++first_arc_[b + 1];
+  }
+  for (int i = 0; i < m; ++i) first_arc_[i + 1] += first_arc_[i];
+  arc_to_.resize(static_cast<std::size_t>(first_arc_[m]));
+  arc_data_.resize(static_cast<std::size_t>(first_arc_[m]));
+  for (int u = 0; u < n; ++u) {
+    if (slot_of_[u] < 0) continue;
+    int k = first_arc_[slot_of_[u]];
     g.for_each_edge(u, [&](int e, int v) {
-      if (g.node(v).state == NodeState::Invalid) return;
-      arcs_.push_back({v, g.edge(e).d, g.edge(e).w});
+      if (slot_of_[v] < 0) return;
+      arc_to_[k] = slot_of_[v];
+      arc_data_[k] = {g.edge(e).d, g.edge(e).w};
+      ++k;
     });
   }
-  first_arc_[n] = static_cast<int>(arcs_.size());
+
+  arc_cost_.assign(arc_to_.size(), 0.0);
+  cost_stamp_.assign(static_cast<std::size_t>(m), 0);
+  cost_generation_ = 0;
+  state_.assign(static_cast<std::size_t>(m), State{0.0, 0, -1});
+  heap_pos_.assign(static_cast<std::size_t>(m), 0);
+  // a slot is on the open list at most once; 3 more sentinels let every node have 4 children
+  open_.assign(static_cast<std::size_t>(m) + 4, kSentinel);
+  generation_ = 0;
   revision_ = g.revision();
 }
 
@@ -113,98 +210,176 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) {
   const Attach s = attach(start, true);
   if (s.status != PlanStatus::Found) {
     res.status = s.status;
-    res.message = std::string(to_string(s.status)) + " at (" + std::to_string(start.x) + ", " +
-                  std::to_string(start.y) + ")";
+    res.message = std::string(to_string(s.status)) + at(start);
     return res;
   }
   const Attach t = attach(goal, false);
   if (t.status != PlanStatus::Found) {
     res.status = t.status;
-    res.message = std::string(to_string(t.status)) + " at (" + std::to_string(goal.x) + ", " +
-                  std::to_string(goal.y) + ")";
+    res.message = std::string(to_string(t.status)) + at(goal);
     return res;
   }
 
   refresh();
   const Graph& g = *graph_;
-  const std::size_t n = static_cast<std::size_t>(g.node_count());
-  if (g_.size() < n) {
-    g_.resize(n);
-    parent_.resize(n);
-    stamp_.resize(n, 0);
-    closed_.resize(n);
-  }
-  if (++generation_ == 0) {  // wrapped: forget every old stamp
-    std::fill(stamp_.begin(), stamp_.end(), 0);
+  if (++generation_ >= (1u << 31)) {  // wrapped: forget every old tag
+    for (State& st : state_) st.tag = 0;
     generation_ = 1;
   }
+  const std::uint32_t open_tag = generation_ << 1, closed_tag = open_tag | 1u;
   const double Gamma = safety_factor;
-  const auto heuristic = [&](int v) { return dist3(g.node(v).p, t.p); };
-  using Entry = std::pair<double, int>;  // (f, node)
-  std::vector<Entry> open;
-  open.reserve(256);
-  const auto touch = [&](int v) {
-    if (stamp_[v] != generation_) {
-      stamp_[v] = generation_;
-      g_[v] = std::numeric_limits<double>::infinity();
-      parent_[v] = -1;
-      closed_[v] = 0;
+  if (cost_generation_ == 0 || Gamma != cost_gamma_) {  // the cached arc costs are stale
+    if (++cost_generation_ == 0) {
+      std::fill(cost_stamp_.begin(), cost_stamp_.end(), 0);
+      cost_generation_ = 1;
     }
+    cost_gamma_ = Gamma;
+  }
+  const std::uint32_t cost_generation = cost_generation_;
+
+  // raw views of the buffers for the inner loop
+  State* const state = state_.data();
+  const Place* const place = place_.data();
+  const int* const first_arc = first_arc_.data();
+  const int* const arc_to = arc_to_.data();
+  const ArcData* const arc_data = arc_data_.data();
+  double* const arc_cost = arc_cost_.data();
+  std::uint32_t* const cost_stamp = cost_stamp_.data();
+  int* const pos = heap_pos_.data();
+  OpenEntry* const heap = open_.data();
+  std::size_t size = 0;  // heap[size..] are sentinels
+
+  // open list entry of slot v reached with cost gv: f = gv + h, h the Euclidean distance to the
+  // goal (eq. 7)
+  const double gx = t.p.x, gy = t.p.y, gz = t.p.z;
+  const auto entry = [&](int v, double gv) {
+    const Place& pv = place[v];
+    const double dx = pv.x - gx, dy = pv.y - gy, dz = pv.z - gz;
+    return OpenEntry{order_bits(gv + std::sqrt(dx * dx + dy * dy + dz * dz)),
+                     static_cast<std::uint32_t>(pv.node), static_cast<std::uint32_t>(v)};
   };
-  touch(s.node);
-  g_[s.node] = s.d * (Gamma * s.w + 1.0);
-  open.emplace_back(g_[s.node] + heuristic(s.node), s.node);
+  // The open list: an indexed 4-ary min-heap on (f, graph node index) with decrease-key, so
+  // it pops exactly what a heap of (f, node) pairs with lazy deletion would.
+  const auto sift_up = [&](std::size_t i, OpenEntry e) {  // e goes to index i or above
+    while (i > 0) {
+      const std::size_t parent = (i - 1) >> 2;
+      if (!comes_first(e, heap[parent])) break;
+      heap[i] = heap[parent];
+      pos[heap[i].slot] = static_cast<int>(i);
+      i = parent;
+    }
+    heap[i] = e;
+    pos[e.slot] = static_cast<int>(i);
+  };
+  const auto earlier = [&](std::size_t a, std::size_t b) {  // index of the entry that comes first
+    bool b_first = heap[b].f_bits < heap[a].f_bits;
+    if (heap[b].f_bits == heap[a].f_bits) [[unlikely]]
+      b_first = heap[b].node < heap[a].node;
+    return a + ((b - a) & (std::size_t{0} - b_first));  // no branch to mispredict
+  };
+  const auto pop = [&]() {  // removes the first entry and returns its slot; size > 0
+    const int top = static_cast<int>(heap[0].slot);
+    const OpenEntry last = heap[--size];
+    heap[size] = kSentinel;
+    if (size == 0) return top;
+    std::size_t i = 0;  // the hole, moving down
+    for (;;) {
+      const std::size_t c = 4 * i + 1;  // children c .. c + 3
+      if (c >= size) break;
+      const std::size_t best = earlier(earlier(c, c + 1), earlier(c + 2, c + 3));
+      if (!comes_first(heap[best], last)) break;
+      heap[i] = heap[best];
+      pos[heap[i].slot] = static_cast<int>(i);
+      i = best;
+    }
+    heap[i] = last;
+    pos[last.slot] = static_cast<int>(i);
+    return top;
+  };
+
+  // A* (eq. 7). A closed slot gets g = -inf, so that no arc improves it and one test on g
+  // covers both closed and open slots.
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  const int s_slot = slot_of_[s.node], t_slot = slot_of_[t.node];
+  state[s_slot] = {s.d * (Gamma * s.w + 1.0), open_tag, -1};
+  sift_up(size++, entry(s_slot, state[s_slot].g));
+  double goal_g = 0;
+  int expanded = 0;
   bool reached = false;
-  while (!open.empty()) {
-    std::pop_heap(open.begin(), open.end(), std::greater<>());
-    const int u = open.back().second;
-    open.pop_back();
-    if (closed_[u]) continue;
-    closed_[u] = 1;
-    ++res.expanded;
-    if (u == t.node) {
+  while (size > 0) {
+    const int u = pop();
+#if defined(__GNUC__) || defined(__clang__)
+    if (size > 0) {  // the next slot to expand is often the current first: fetch its arcs
+      __builtin_prefetch(arc_to + first_arc[heap[0].slot]);
+      __builtin_prefetch(arc_cost + first_arc[heap[0].slot]);
+    }
+#endif
+    State& su = state[u];
+    const double gu = su.g;
+    su.g = -inf;
+    su.tag = closed_tag;
+    ++expanded;
+    if (u == t_slot) {
+      goal_g = gu;
       reached = true;
       break;
     }
-    const double gu = g_[u];
-    for (int k = first_arc_[u], end = first_arc_[u + 1]; k < end; ++k) {
-      const Arc& a = arcs_[k];
-      const int v = a.to;
-      touch(v);
-      if (closed_[v]) continue;
-      const double gv = gu + a.d * (Gamma * a.w + 1.0);  // eq. 7
-      if (gv < g_[v]) {
-        g_[v] = gv;
-        parent_[v] = u;
-        open.emplace_back(gv + heuristic(v), v);
-        std::push_heap(open.begin(), open.end(), std::greater<>());
+    const int k0 = first_arc[u], k1 = first_arc[u + 1];
+    if (cost_stamp[u] != cost_generation) {  // first expansion of u with this Gamma
+      for (int k = k0; k < k1; ++k)
+        arc_cost[k] = arc_data[k].d * (Gamma * arc_data[k].w + 1.0);  // eq. 7
+      cost_stamp[u] = cost_generation;
+    }
+    for (int k = k0; k < k1; ++k) {
+      const int v = arc_to[k];
+      State& sv = state[v];
+      const double gv = gu + arc_cost[k];
+      const bool seen = (sv.tag | 1u) == closed_tag;  // open or closed in this search
+      if (!seen | (gv < sv.g)) {  // v is new, or open and reached more cheaply
+        const std::size_t i = seen ? static_cast<std::size_t>(pos[v]) : size++;
+        sv = {gv, open_tag, k};
+        sift_up(i, entry(v, gv));
       }
     }
   }
+  std::fill(heap, heap + size, kSentinel);  // leave the open list empty
+  res.expanded = expanded;
   if (!reached) {
     res.status = PlanStatus::NoPath;
     res.message = "start and goal are not connected on the graph";
     return res;
   }
 
-  // walk back: goal node -> start node
-  std::vector<int> chain;
-  for (int v = t.node; v >= 0; v = parent_[v]) chain.push_back(v);
-  std::reverse(chain.begin(), chain.end());
+  // walk back from the goal slot, arc by arc; the tail of arc k is the slot whose arc range
+  // holds k
+  std::vector<int>& chain = chain_;  // arcs, goal end first
+  chain.clear();
+  for (int v = t_slot; state[v].parent_arc >= 0;) {
+    const int k = state[v].parent_arc;
+    chain.push_back(k);
+    v = static_cast<int>(std::upper_bound(first_arc_.begin(), first_arc_.end(), k) - first_arc_.begin()) - 1;
+  }
   Path& path = res.path;
-  const auto push = [&](const Point3& p, int id, double w_in) {
+  const std::size_t waypoints = chain.size() + 3;
+  path.points.reserve(waypoints);
+  path.node_ids.reserve(waypoints);
+  path.segment_w.reserve(waypoints);
+  const auto add = [&](const Point3& p, int id, double w_in) {
     if (!path.points.empty()) path.segment_w.push_back(w_in);
     path.points.push_back(p);
     path.node_ids.push_back(id);
   };
   const bool start_on_node = s.d == 0.0 && dist3(s.p, g.node(s.node).p) < 1e-9;
   const bool goal_on_node = t.d == 0.0 && dist3(t.p, g.node(t.node).p) < 1e-9;
-  if (!start_on_node) push(s.p, -1, 0.0);
-  for (std::size_t k = 0; k < chain.size(); ++k)
-    push(g.node(chain[k]).p, chain[k], k == 0 ? s.w : g.edge(g.find_edge(chain[k - 1], chain[k])).w);
-  if (!goal_on_node) push(t.p, -1, t.w);
-  if (path.points.size() == 1) push(path.points.front(), path.node_ids.front(), 0.0);
-  res.cost = g_[t.node] + t.d * (Gamma * t.w + 1.0);
+  if (!start_on_node) add(s.p, -1, 0.0);
+  add(g.node(s.node).p, s.node, s.w);
+  for (auto it = chain.rbegin(); it != chain.rend(); ++it) {
+    const int v = place[arc_to[*it]].node;
+    add(g.node(v).p, v, arc_data[*it].w);  // the weight of the edge the search took
+  }
+  if (!goal_on_node) add(t.p, -1, t.w);
+  if (path.points.size() == 1) add(path.points.front(), path.node_ids.front(), 0.0);
+  res.cost = goal_g + t.d * (Gamma * t.w + 1.0);
   res.metrics = path_metrics(path);
   res.metrics.direct_distance = std::hypot(goal.x - start.x, goal.y - start.y);
   res.smoothed = smooth_moving_average(path.points, params_.smoothing_step, params_.smoothing_window);
