@@ -20,6 +20,7 @@
 namespace {
 
 std::string g_map = std::string(TRG_DATA_DIR) + "/olinda_50m.tif";
+double g_rss_at_start_mb = 0.0;  // before any map is loaded: shared libraries (GDAL's dominate)
 
 /// Peak resident memory of this process [MB] (VmHWM).
 double peak_rss_mb() {
@@ -79,6 +80,7 @@ void BM_BuildGraph(benchmark::State& state) {
   state.counters["nodes"] = nodes;
   state.counters["edges"] = edges;
   state.counters["peak_rss_MB"] = peak_rss_mb();
+  state.counters["rss_at_start_MB"] = g_rss_at_start_mb;
   state.counters["map_cells"] = static_cast<double>(m.rows()) * m.cols();
 }
 
@@ -122,6 +124,7 @@ BENCHMARK(BM_BuildGraph)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Plan)->Arg(10)->Arg(20)->Arg(30)->Unit(benchmark::kMillisecond);
 
 int main(int argc, char** argv) {
+  g_rss_at_start_mb = peak_rss_mb();
   // our own flag first: --map FILE
   std::vector<char*> rest;
   for (int i = 0; i < argc; ++i) {

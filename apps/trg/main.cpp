@@ -149,7 +149,6 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
     trg::io::write_plan(f, plan, params.safety_factor);
     fmt::print("wrote     {}\n", f);
   }
-  if (po.image.empty()) return kOk;
   std::vector<trg::render::PathLayer> layers;
   const auto layer = [](const trg::PlanResult& r, double safety, const char* name, trg::render::Colour c) {
     trg::render::PathLayer l;
@@ -176,8 +175,10 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
   } else {
     layers.push_back(layer(plan, params.safety_factor, "TRG path, ", {0.0, 0.75, 0.15}));
   }
-  trg::render::render_png(po.image, map, &built.graph, layers, ro);
-  fmt::print("wrote     {}\n", po.image);
+  if (!po.image.empty()) {
+    trg::render::render_png(po.image, map, &built.graph, layers, ro);
+    fmt::print("wrote     {}\n", po.image);
+  }
   return kOk;
 }
 
