@@ -3,7 +3,9 @@
 
 #include <cstdint>
 #include <functional>
+#include <random>
 #include <string>
+#include <vector>
 
 #include "trg/graph.hpp"
 #include "trg/params.hpp"
@@ -58,6 +60,13 @@ class GraphBuilder {
   /// Grows a graph from `start` [m] until the expansion queue is empty. Deterministic for
   /// Params::seed.
   BuildResult build(Point2 start, const BuildProgress& progress = {}) const;
+
+  /// Grows `graph` from the reference nodes in `queue` (the wavefront of Sec. III-B) until the
+  /// queue is empty. Samples outside `bounds` (when given) are discarded, so the work stays in
+  /// that box. Uses and advances `rng`; adds to `stats`. Returns the nodes it added. Node
+  /// states are not touched (new nodes are Valid).
+  std::vector<int> expand(Graph& graph, std::vector<int> queue, std::mt19937_64& rng, BuildStats& stats,
+                          const Box* bounds = nullptr, const BuildProgress& progress = {}) const;
 
   const RiskModel& risk() const { return risk_; }
 

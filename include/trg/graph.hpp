@@ -25,11 +25,13 @@ struct Node {
 };
 
 /// An undirected edge between nodes a and b with length d [m] and risk weight w (eq. 4).
+/// A removed edge stays in the array with alive = false until add_edge reuses its slot.
 struct Edge {
   int a = -1;
   int b = -1;
   double d = 0.0;
   double w = 0.0;
+  bool alive = true;
 };
 
 /// The graph. Node and edge indices are stable: nothing is ever moved.
@@ -41,7 +43,10 @@ class Graph {
   Graph(double x_min, double y_min, double x_max, double y_max, double bucket_size);
 
   int node_count() const { return static_cast<int>(nodes_.size()); }
+  /// Size of the edge array, removed (not alive) slots included.
   int edge_count() const { return static_cast<int>(edges_.size()); }
+  /// Number of edges that are alive.
+  int live_edge_count() const { return edge_count() - static_cast<int>(free_edges_.size()); }
   const Node& node(int i) const { return nodes_[i]; }
   const Edge& edge(int e) const { return edges_[e]; }
   const std::vector<Node>& nodes() const { return nodes_; }
@@ -49,8 +54,22 @@ class Graph {
 
   /// Appends a node at p and files it in the spatial index; returns its index.
   int add_node(const Point3& p, NodeState state = NodeState::Valid);
-  /// Appends the edge a-b and links it into both adjacency lists; returns its index.
+  /// Adds the edge a-b (in a removed edge's slot if there is one, else at the end) and links it
+  /// into both adjacency lists; returns its index.
   int add_edge(int a, int b, double d, double w);
+  /// Unlinks edge e from both adjacency lists and marks it not alive.
+  void remove_edge(int e);
+  /// Sets the length and weight of edge e.
+  void set_edge(int e, double d, double w) {
+    edges_[e].d = d;
+    edges_[e].w = w;
+    ++revision_;
+  }
+  /// Sets the height of node i (its x, y never change).
+  void set_height(int i, double z) {
+    nodes_[i].p.z = z;
+    ++revision_;
+  }
   /// Sets the state of node i.
   void set_state(int i, NodeState s) {
     nodes_[i].state = s;
@@ -70,6 +89,19 @@ class Graph {
       const Edge& e = edges_[h >> 1];
       f(h >> 1, (h & 1) ? e.a : e.b);
     }
+  }
+
+  /// Calls f(node_index) for every node whose position lies in [x0, x1] x [y0, y1].
+  template <class F>
+  void for_each_node_in_box(double x0, double y0, double x1, double y1, F&& f) const {
+    if (nodes_.empty()) return;
+    const int c0 = bucket_col(x0), c1 = bucket_col(x1), r0 = bucket_row(y0), r1 = bucket_row(y1);
+    for (int r = r0; r <= r1; ++r)
+      for (int c = c0; c <= c1; ++c)
+        for (int n = bucket_head_[static_cast<std::size_t>(r) * bucket_cols_ + c]; n >= 0; n = bucket_next_[n]) {
+          const Point3& p = nodes_[n].p;
+          if (p.x >= x0 && p.x <= x1 && p.y >= y0 && p.y <= y1) f(n);
+        }
   }
 
   /// Calls f(node_index, distance_xy) for every node within `radius` [m] of p (horizontal
@@ -93,7 +125,8 @@ class Graph {
   /// Heap memory held by the graph [bytes].
   std::size_t memory_bytes() const {
     return nodes_.capacity() * sizeof(Node) + edges_.capacity() * sizeof(Edge) +
-           (next_half_.capacity() + bucket_head_.capacity() + bucket_next_.capacity()) * sizeof(int);
+           (next_half_.capacity() + bucket_head_.capacity() + bucket_next_.capacity() + free_edges_.capacity()) *
+               sizeof(int);
   }
 
   /// Index of the nearest node within `radius` [m] of p (horizontal distance), or -1. Ties go
@@ -112,6 +145,7 @@ class Graph {
   int bucket_rows_ = 1, bucket_cols_ = 1;
   std::vector<int> bucket_head_ = std::vector<int>(1, -1);
   std::vector<int> bucket_next_;
+  std::vector<int> free_edges_;  // removed edge slots, reused last-in first-out
   std::uint64_t revision_ = 0;
 };
 

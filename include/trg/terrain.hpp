@@ -36,6 +36,14 @@ struct Point3 {
   double z = 0.0;
 };
 
+/// An axis-aligned box [x0, x1] x [y0, y1] in the map frame [m].
+struct Box {
+  double x0 = 0.0, y0 = 0.0, x1 = 0.0, y1 = 0.0;
+  bool contains(Point2 p) const { return p.x >= x0 && p.x <= x1 && p.y >= y0 && p.y <= y1; }
+  /// The box of half-width r around c.
+  static Box around(Point2 c, double r) { return {c.x - r, c.y - r, c.x + r, c.y + r}; }
+};
+
 /// Regular grid of heights [m], row-major, NaN = unknown.
 class ElevationMap {
  public:

@@ -46,12 +46,23 @@ BuildResult GraphBuilder::build(Point2 start, const BuildProgress& progress) con
     return res;
   }
 
-  Graph& g = res.graph;
-  BuildStats& st = res.stats;
   std::mt19937_64 rng(prm.seed);
-  res.root = g.add_node({start.x, start.y, root_eval.z});
-  std::vector<int> queue{res.root};  // FIFO: queue[head] is the next reference node
-  std::size_t head = 0;
+  res.root = res.graph.add_node({start.x, start.y, root_eval.z});
+  expand(res.graph, {res.root}, rng, res.stats, nullptr, progress);
+  // eq. 2: valid = stable (every node is) and reachable (at least one edge)
+  Graph& g = res.graph;
+  for (int i = 0; i < g.node_count(); ++i)
+    g.set_state(i, g.node(i).degree > 0 ? NodeState::Valid : NodeState::Invalid);
+  if (progress) progress(g.node_count(), 0);
+  return res;
+}
+
+std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt19937_64& rng, BuildStats& st,
+                                      const Box* bounds, const BuildProgress& progress) const {
+  const ElevationMap& map = risk_.map();
+  const Params& prm = risk_.params();
+  std::vector<int> added;
+  std::size_t head = 0;  // FIFO: queue[head] is the next reference node
   std::vector<int> tried;            // nodes already wired (or refused) from the current ref
   const double two_pi = 2.0 * std::numbers::pi;
 
@@ -63,7 +74,7 @@ BuildResult GraphBuilder::build(Point2 start, const BuildProgress& progress) con
       const double theta = two_pi * unit_double(rng);
       const Point2 s{pref.x + prm.r_exp * std::cos(theta), pref.y + prm.r_exp * std::sin(theta)};
       ++st.samples;
-      if (!map.contains(s)) {
+      if (!map.contains(s) || (bounds && !bounds->contains(s))) {
         ++st.discarded_off_map;
         continue;
       }
@@ -72,7 +83,9 @@ BuildResult GraphBuilder::build(Point2 start, const BuildProgress& progress) con
       // are wired (or the edge was refused), so the stability test is skipped then: the same
       // graph with fewer tests. The counters count such samples as merged.
       const int near = g.nearest_node_within(s, prm.r_robot);
-      const bool near_done = near >= 0 && (near == ref || std::find(tried.begin(), tried.end(), near) != tried.end() ||
+      // (an Invalid node, which graph management leaves in place, takes no new edges)
+      const bool near_done = near >= 0 && (near == ref || g.node(near).state == NodeState::Invalid ||
+                                           std::find(tried.begin(), tried.end(), near) != tried.end() ||
                                            g.has_edge(ref, near));
       if (near_done) {
         ++st.merged;
@@ -110,11 +123,12 @@ BuildResult GraphBuilder::build(Point2 start, const BuildProgress& progress) con
       // case (iii): add the node, queue it, wire ref and every node within r_exp
       ++st.added;
       const int id = g.add_node(ps);
+      added.push_back(id);
       queue.push_back(id);
       g.add_edge(ref, id, eref.d, eref.w);
       tried.push_back(id);
       g.for_each_node_within(s, prm.r_exp, [&](int other, double) {
-        if (other == id || other == ref) return;
+        if (other == id || other == ref || g.node(other).state == NodeState::Invalid) return;
         ++st.edge_checks;
         const EdgeEval e = risk_.evaluate_edge(g.node(other).p, ps);
         if (e.feasible()) g.add_edge(other, id, e.d, e.w);
@@ -122,11 +136,7 @@ BuildResult GraphBuilder::build(Point2 start, const BuildProgress& progress) con
     }
     if (progress && (head & 1023) == 0) progress(g.node_count(), static_cast<int>(queue.size() - head));
   }
-  // eq. 2: valid = stable (every node is) and reachable (at least one edge)
-  for (int i = 0; i < g.node_count(); ++i)
-    g.set_state(i, g.node(i).degree > 0 ? NodeState::Valid : NodeState::Invalid);
-  if (progress) progress(g.node_count(), 0);
-  return res;
+  return added;
 }
 
 }  // namespace trg

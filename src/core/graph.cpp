@@ -52,16 +52,39 @@ int Graph::add_node(const Point3& p, NodeState state) {
 int Graph::add_edge(int a, int b, double d, double w) {
   if (a < 0 || b < 0 || a >= node_count() || b >= node_count() || a == b)
     throw std::invalid_argument("Graph::add_edge: bad node index");
-  const int e = edge_count();
-  edges_.push_back({a, b, d, w});
-  next_half_.push_back(nodes_[a].first_half);
+  int e;
+  if (!free_edges_.empty()) {
+    e = free_edges_.back();
+    free_edges_.pop_back();
+    edges_[e] = {a, b, d, w, true};
+  } else {
+    e = edge_count();
+    edges_.push_back({a, b, d, w, true});
+    next_half_.resize(next_half_.size() + 2);
+  }
+  next_half_[2 * e] = nodes_[a].first_half;
   nodes_[a].first_half = 2 * e;
-  next_half_.push_back(nodes_[b].first_half);
+  next_half_[2 * e + 1] = nodes_[b].first_half;
   nodes_[b].first_half = 2 * e + 1;
   ++nodes_[a].degree;
   ++nodes_[b].degree;
   ++revision_;
   return e;
+}
+
+void Graph::remove_edge(int e) {
+  if (e < 0 || e >= edge_count() || !edges_[e].alive) throw std::invalid_argument("Graph::remove_edge: no such edge");
+  const auto unlink = [&](int node, int half) {
+    int* link = &nodes_[node].first_half;
+    while (*link != half) link = &next_half_[*link];
+    *link = next_half_[half];
+    --nodes_[node].degree;
+  };
+  unlink(edges_[e].a, 2 * e);
+  unlink(edges_[e].b, 2 * e + 1);
+  edges_[e].alive = false;
+  free_edges_.push_back(e);
+  ++revision_;
 }
 
 int Graph::find_edge(int a, int b) const {

@@ -168,6 +168,7 @@ void Planner::refresh() {
   // order of its edges.
   first_arc_.assign(static_cast<std::size_t>(m) + 1, 0);
   for (const Edge& e : g.edges()) {
+    if (!e.alive) continue;
     const int a = slot_of_[e.a], b = slot_of_[e.b];
     if (a < 0 || b < 0) continue;  // an Invalid end
     ++first_arc_[a + 1];

@@ -102,7 +102,8 @@ void write_plan(const std::string& file, const PlanResult& plan, double safety_f
 void write_graph_json(const std::string& file, const Graph& graph) {
   json nodes = json::array(), edges = json::array();
   for (const Node& n : graph.nodes()) nodes.push_back({n.p.x, n.p.y, n.p.z, to_string(n.state)});
-  for (const Edge& e : graph.edges()) edges.push_back({e.a, e.b, e.d, e.w});
+  for (const Edge& e : graph.edges())
+    if (e.alive) edges.push_back({e.a, e.b, e.d, e.w});
   json j = {{"nodes", nodes}, {"edges", edges},
             {"node_fields", {"x", "y", "z", "state"}}, {"edge_fields", {"i", "j", "d", "w"}}};
   std::ofstream out = open_out(file);

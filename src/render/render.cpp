@@ -175,6 +175,7 @@ void draw_edges(cairo_t* cr, const Graph& graph, const View& view, double w_full
     const long level = std::lround(t[order[i]] * 255.0);
     for (; i < order.size() && std::lround(t[order[i]] * 255.0) == level; ++i) {
       const Edge& e = graph.edge(order[i]);
+      if (!e.alive) continue;
       const Point3 &a = graph.node(e.a).p, &b = graph.node(e.b).p;
       if (!finite_xy(a) || !finite_xy(b)) continue;
       cairo_move_to(cr, view.u(a.x), view.v(a.y));
