@@ -23,7 +23,9 @@ add_library(trg
   src/core/graph.cpp
   src/core/builder.cpp
   src/core/planner.cpp
-  src/core/path.cpp)
+  src/core/path.cpp
+  src/core/manager.cpp
+  src/core/navigator.cpp)
 add_library(trg::trg ALIAS trg)
 target_include_directories(trg PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

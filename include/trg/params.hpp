@@ -45,6 +45,12 @@ struct Params {
   /// Upper bound on the number of nodes a build may add (guards memory on huge maps).
   int max_nodes = 5'000'000;
 
+  // --- navigation with partial knowledge (graph management) --------------------------------
+  /// The goal counts as reached within this distance [m].
+  double goal_tolerance = 0.5;
+  /// A sub-goal counts as reached within this distance [m].
+  double subgoal_tolerance = 0.5;
+
   // --- path post-processing ----------------------------------------------------------------
   /// Window (number of points, odd) of the moving-average smoothing applied to planned paths;
   /// 1 disables smoothing.

@@ -27,6 +27,8 @@ void Params::validate() const {
   require(std::isfinite(min_known_fraction) && min_known_fraction > 0.0 && min_known_fraction <= 1.0,
           "min_known_fraction", "must lie in (0, 1]", min_known_fraction);
   require(max_nodes >= 1, "max_nodes", "must be at least 1", max_nodes);
+  require(std::isfinite(goal_tolerance) && goal_tolerance > 0.0, "goal_tolerance", "must be a positive length in metres", goal_tolerance);
+  require(std::isfinite(subgoal_tolerance) && subgoal_tolerance > 0.0, "subgoal_tolerance", "must be a positive length in metres", subgoal_tolerance);
   require(smoothing_window >= 1 && smoothing_window <= 1001 && smoothing_window % 2 == 1,
           "smoothing_window", "must be an odd number of points in [1, 1001]", smoothing_window);
   require(std::isfinite(smoothing_step) && smoothing_step > 0.0, "smoothing_step", "must be a positive length in metres", smoothing_step);

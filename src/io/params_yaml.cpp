@@ -47,6 +47,8 @@ Params parse_params_yaml(const std::string& text, std::vector<std::string>* warn
       {"min_known_fraction", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.min_known_fraction); }},
       {"step_check", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.step_check); }},
       {"max_nodes", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.max_nodes); }},
+      {"goal_tolerance", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.goal_tolerance); }},
+      {"subgoal_tolerance", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.subgoal_tolerance); }},
       {"smoothing_window", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.smoothing_window); }},
       {"smoothing_step", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.smoothing_step); }},
   };

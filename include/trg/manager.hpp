@@ -1,0 +1,77 @@
+// trg: hierarchical graph management (paper Sec. III-C): a global graph, the local node set V_l
+// of the current measurement window, frontier nodes (eq. 5), local re-checks, expansion from
+// frontiers and integration (eq. 6). Core: no I/O, no threads.
+#pragma once
+
+#include <random>
+#include <vector>
+
+#include "trg/builder.hpp"
+#include "trg/graph.hpp"
+#include "trg/params.hpp"
+#include "trg/risk.hpp"
+#include "trg/terrain.hpp"
+
+namespace trg {
+
+/// Counters of one management step.
+struct UpdateStats {
+  int local_nodes = 0;       ///< |V_l| before expansion
+  int invalidated = 0;       ///< local nodes that turned invalid (eq. 1-2)
+  int revalidated = 0;       ///< invalid local nodes that became valid again
+  int edges_checked = 0;     ///< local edges re-evaluated (eq. 3-4)
+  int edges_removed = 0;
+  int edges_added = 0;       ///< between local nodes, not counting expansion
+  int nodes_added = 0;       ///< by expansion from frontier nodes
+  int frontier = 0;          ///< |V_f| after the step
+  bool rooted = false;       ///< the graph was empty and got its first node at the robot
+};
+
+/// Keeps the TRG of a robot that sees its terrain through a moving local window.
+class GraphManager {
+ public:
+  /// `known` is the terrain the robot knows at the start: all unknown (NaN) when it has no prior
+  /// map, the full map for a prebuilt one. The manager owns it and updates it from measurements.
+  /// Throws ParamError on invalid parameters.
+  GraphManager(ElevationMap known, const Params& params);
+  GraphManager(const GraphManager&) = delete;  // the builder points at map_
+  GraphManager& operator=(const GraphManager&) = delete;
+
+  /// Builds the global graph on the known terrain by wavefront from `start` (a prebuilt map).
+  BuildStatus build_from(Point2 start);
+
+  /// Writes the known cells of a local measurement (same resolution, aligned to this map's grid)
+  /// into the known terrain; returns the box it covers, clipped to the map. Throws
+  /// std::invalid_argument if resolutions or grids differ.
+  Box integrate(const ElevationMap& local);
+
+  /// One management step for the window `window` [m] around the robot at `robot` (Sec. III-C):
+  /// re-check the stability of the local non-frontier nodes and the edges between valid local
+  /// nodes, wire new feasible edges between them, expand from frontier nodes inside the window,
+  /// and mark frontier nodes (eq. 5). Nothing outside the window changes. If the graph is empty
+  /// it is rooted at the robot when the robot can stand there.
+  UpdateStats update(Point2 robot, const Box& window);
+
+  /// integrate(local) then update(robot, the box local covers).
+  UpdateStats update(const ElevationMap& local, Point2 robot);
+
+  const ElevationMap& map() const { return map_; }
+  const Graph& graph() const { return graph_; }
+  const Params& params() const { return params_; }
+  /// Nodes in state Frontier, ascending.
+  std::vector<int> frontier_nodes() const;
+
+ private:
+  bool covered(Point2 u, int self) const;
+  /// eq. 5 for node i seen from the robot: valid and its outward point outside the graph.
+  bool outward_uncovered(int i, Point2 robot, Point2* outward) const;
+
+  Params params_;
+  ElevationMap map_;
+  GraphBuilder builder_;
+  Graph graph_;
+  std::mt19937_64 rng_;
+  BuildStats stats_;
+};
+
+}  // namespace trg

@@ -1,0 +1,198 @@
+// Hierarchical graph management (paper Sec. III-C).
+#include "trg/manager.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace trg {
+
+namespace {
+// Seed of the management expansions, apart from the initial build's stream.
+constexpr std::uint64_t kManagerStream = 0x9e3779b97f4a7c15ULL;
+
+Box shrink(const Box& b, double by) { return {b.x0 + by, b.y0 + by, b.x1 - by, b.y1 - by}; }
+}  // namespace
+
+GraphManager::GraphManager(ElevationMap known, const Params& params)
+    : params_(params), map_(std::move(known)), builder_(map_, params_),
+      graph_(map_.x_min(), map_.y_min(), map_.x_max(), map_.y_max(), params_.r_exp),
+      rng_(params_.seed ^ kManagerStream) {}
+
+BuildStatus GraphManager::build_from(Point2 start) {
+  BuildResult r = builder_.build(start);
+  if (r.status == BuildStatus::Ok) graph_ = std::move(r.graph);
+  return r.status;
+}
+
+Box GraphManager::integrate(const ElevationMap& local) {
+  const double res = map_.resolution();
+  if (local.empty()) throw std::invalid_argument("local measurement is empty");
+  if (std::abs(local.resolution() - res) > 1e-9 * res)
+    throw std::invalid_argument("local measurement resolution " + std::to_string(local.resolution()) +
+                                " m differs from the map's " + std::to_string(res) + " m");
+  const double fc = (local.x_min() - map_.x_min()) / res, fr = (map_.y_max() - local.y_max()) / res;
+  const double c0 = std::round(fc), r0 = std::round(fr);
+  if (std::abs(fc - c0) > 1e-6 || std::abs(fr - r0) > 1e-6)
+    throw std::invalid_argument("local measurement is not aligned to the map's grid");
+  const int dc = static_cast<int>(c0), dr = static_cast<int>(r0);
+  const int row_lo = std::max(0, dr), row_hi = std::min(map_.rows(), dr + local.rows());
+  const int col_lo = std::max(0, dc), col_hi = std::min(map_.cols(), dc + local.cols());
+  if (row_lo >= row_hi || col_lo >= col_hi) return {0, 0, -1, -1};  // empty: off the map
+  for (int r = row_lo; r < row_hi; ++r)
+    for (int c = col_lo; c < col_hi; ++c) {
+      const float h = local.at(r - dr, c - dc);
+      if (!std::isnan(h)) map_.at(r, c) = h;  // a cell not measured keeps what was known
+    }
+  return {map_.x_min() + col_lo * res, map_.y_max() - row_hi * res, map_.x_min() + col_hi * res,
+          map_.y_max() - row_lo * res};
+}
+
+bool GraphManager::covered(Point2 u, int self) const {
+  bool hit = false;
+  graph_.for_each_node_within(u, params_.r_exp, [&](int n, double) { hit = hit || n != self; });
+  return hit;
+}
+
+bool GraphManager::outward_uncovered(int i, Point2 robot, Point2* outward) const {
+  const Node& n = graph_.node(i);
+  if (n.state == NodeState::Invalid) return false;
+  const double dx = n.p.x - robot.x, dy = n.p.y - robot.y, len = std::hypot(dx, dy);
+  if (len < 1e-9) return false;  // the robot stands on it: no outward direction
+  // eq. 5: u_i = p_i + 2 r_robot (p_i - p_cur) / |p_i - p_cur|
+  const Point2 u{n.p.x + 2.0 * params_.r_robot * dx / len, n.p.y + 2.0 * params_.r_robot * dy / len};
+  if (outward) *outward = u;
+  return !covered(u, i);
+}
+
+UpdateStats GraphManager::update(const ElevationMap& local, Point2 robot) {
+  const Box b = integrate(local);
+  return update(robot, b);
+}
+
+UpdateStats GraphManager::update(Point2 robot, const Box& window) {
+  UpdateStats st;
+  const RiskModel& risk = builder_.risk();
+  const Box expand_box = shrink(window, params_.r_exp);  // expansion wires only inside the window
+
+  if (graph_.node_count() == 0) {  // no prior graph: root it at the robot
+    if (!map_.contains(robot) || !window.contains(robot)) return st;
+    const NodeEval ne = risk.evaluate_node(robot);
+    if (!ne.stable) return st;
+    const int root = graph_.add_node({robot.x, robot.y, ne.z});
+    st.rooted = true;
+    const std::vector<int> added = builder_.expand(graph_, {root}, rng_, stats_, &expand_box);
+    st.nodes_added = static_cast<int>(added.size());
+  }
+
+  // V_l: the nodes in the window, ascending (the spatial index's order is not)
+  std::vector<int> local;
+  graph_.for_each_node_in_box(window.x0, window.y0, window.x1, window.y1, [&](int n) { local.push_back(n); });
+  std::sort(local.begin(), local.end());
+  st.local_nodes = static_cast<int>(local.size());
+
+  // frontier nodes before the update (eq. 5): expansion seeds, not re-checked (Sec. III-C)
+  std::vector<int> seeds;
+  for (int i : local)
+    if (outward_uncovered(i, robot, nullptr)) seeds.push_back(i);
+  const auto is_seed = [&](int i) { return std::binary_search(seeds.begin(), seeds.end(), i); };
+
+  // stability of the other local nodes on the new terrain (eq. 1); an invalid node loses its edges
+  for (int i : local) {
+    if (is_seed(i)) continue;
+    const Node& n = graph_.node(i);
+    const NodeEval ne = risk.evaluate_node({n.p.x, n.p.y});
+    if (ne.stable) {
+      if (ne.z != n.p.z) graph_.set_height(i, ne.z);
+      if (n.state == NodeState::Invalid) {
+        graph_.set_state(i, NodeState::Valid);  // reachability is settled below
+        ++st.revalidated;
+      }
+    } else if (n.state != NodeState::Invalid) {
+      graph_.set_state(i, NodeState::Invalid);
+      ++st.invalidated;
+      while (graph_.node(i).first_half >= 0) {
+        graph_.remove_edge(graph_.node(i).first_half >> 1);
+        ++st.edges_removed;
+      }
+    }
+  }
+
+  // edges between valid local nodes (eq. 3-4): re-check and re-weight the existing ones, wire
+  // the feasible pairs within r_exp that have none (as construction would)
+  const auto usable = [&](int v) {
+    return graph_.node(v).state != NodeState::Invalid && window.contains({graph_.node(v).p.x, graph_.node(v).p.y});
+  };
+  std::vector<int> edges_of;
+  for (int u : local) {
+    if (graph_.node(u).state == NodeState::Invalid) continue;
+    edges_of.clear();
+    graph_.for_each_edge(u, [&](int e, int v) {
+      if (v > u && usable(v)) edges_of.push_back(e);
+    });
+    std::sort(edges_of.begin(), edges_of.end());
+    for (int e : edges_of) {
+      const Edge ed = graph_.edge(e);
+      ++st.edges_checked;
+      const EdgeEval ev = risk.evaluate_edge(graph_.node(ed.a).p, graph_.node(ed.b).p);
+      if (!ev.feasible()) {
+        graph_.remove_edge(e);
+        ++st.edges_removed;
+      } else if (ev.w != ed.w || ev.d != ed.d) {
+        graph_.set_edge(e, ev.d, ev.w);
+      }
+    }
+    std::vector<std::pair<double, int>> near;
+    const Point3 pu = graph_.node(u).p;
+    graph_.for_each_node_within({pu.x, pu.y}, params_.r_exp, [&](int v, double d) {
+      if (v > u && usable(v)) near.emplace_back(d, v);
+    });
+    std::sort(near.begin(), near.end());
+    for (const auto& [d, v] : near) {
+      if (graph_.has_edge(u, v)) continue;
+      ++st.edges_checked;
+      const EdgeEval ev = risk.evaluate_edge(pu, graph_.node(v).p);
+      if (ev.feasible()) {
+        graph_.add_edge(u, v, ev.d, ev.w);
+        ++st.edges_added;
+      }
+    }
+  }
+
+  // expansion from the frontier nodes, inside the window (Sec. III-C), then eq. 6: the new
+  // nodes and edges are part of the global graph already
+  if (!seeds.empty()) {
+    const std::vector<int> added = builder_.expand(graph_, seeds, rng_, stats_, &expand_box);
+    st.nodes_added += static_cast<int>(added.size());
+    for (int n : added)
+      if (window.contains({graph_.node(n).p.x, graph_.node(n).p.y})) local.push_back(n);
+  }
+
+  // reachability (eq. 2) and frontier states (eq. 5) of the local nodes. Ours: a node whose
+  // outward point is known terrain where expansion could place nodes but did not borders
+  // untraversable ground and is no frontier (eq. 5 alone would keep it one forever).
+  for (int i : local) {
+    const Node& n = graph_.node(i);
+    if (n.state == NodeState::Invalid) continue;
+    if (n.degree == 0) {
+      graph_.set_state(i, NodeState::Invalid);
+      continue;
+    }
+    Point2 u;
+    bool frontier = outward_uncovered(i, robot, &u);
+    if (frontier && expand_box.contains(u) && map_.known(u)) frontier = false;
+    const NodeState s = frontier ? NodeState::Frontier : NodeState::Valid;
+    if (n.state != s) graph_.set_state(i, s);
+    st.frontier += frontier;
+  }
+  return st;
+}
+
+std::vector<int> GraphManager::frontier_nodes() const {
+  std::vector<int> out;
+  for (int i = 0; i < graph_.node_count(); ++i)
+    if (graph_.node(i).state == NodeState::Frontier) out.push_back(i);
+  return out;
+}
+
+}  // namespace trg
