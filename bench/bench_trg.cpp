@@ -15,6 +15,8 @@
 #include <string>
 
 #include "trg/io.hpp"
+#include "trg/manager.hpp"
+#include "trg/navigator.hpp"
 #include "trg/trg.hpp"
 
 namespace {
@@ -118,8 +120,79 @@ void BM_Plan(benchmark::State& state) {
   state.SetLabel(dist == 10 ? "Short" : dist == 20 ? "Medium" : "Long");
 }
 
+/// A terrain of `size` metres square at 0.05 m built from olinda_50m tiles mirrored so that
+/// they join without seams (real relief, any size).
+trg::ElevationMap tiled_terrain(double size) {
+  const trg::ElevationMap& src = map();
+  const int n = static_cast<int>(std::lround(size / src.resolution()));
+  std::vector<float> h(static_cast<std::size_t>(n) * n);
+  const int R = src.rows(), C = src.cols();
+  for (int r = 0; r < n; ++r) {
+    const int tr = r / R, rr = (tr % 2 == 0) ? r % R : R - 1 - r % R;
+    for (int c = 0; c < n; ++c) {
+      const int tc = c / C, cc = (tc % 2 == 0) ? c % C : C - 1 - c % C;
+      h[static_cast<std::size_t>(r) * n + c] = src.at(rr, cc);
+    }
+  }
+  return trg::ElevationMap(n, n, src.resolution(), 0.0, n * src.resolution(), std::move(h));
+}
+
+/// Graph management: one update for a 10 m x 10 m window (the robot's local map) that moves
+/// along a line, on a graph over a terrain of state.range(0) metres square (prebuilt prior; the
+/// truth has a 1 m wall across the line, so the updates invalidate nodes and cut edges).
+void BM_LocalUpdate(benchmark::State& state) {
+  const double size = static_cast<double>(state.range(0));
+  const trg::ElevationMap prior = size <= 50 ? map() : tiled_terrain(size);
+  trg::ElevationMap truth = prior;
+  const double c = 0.5 * size;
+  for (int r = 0; r < truth.rows(); ++r)
+    for (int col = 0; col < truth.cols(); ++col) {
+      const trg::Point2 p = truth.center_of({r, col});
+      if (std::abs(p.x - (c + 3.0)) < 0.15 && std::abs(p.y - c) < 4.0) truth.at(r, col) += 1.0f;
+    }
+  trg::GraphManager mgr(prior, trg::Params{});
+  if (mgr.build_from({c, c}) != trg::BuildStatus::Ok) {
+    state.SkipWithError("cannot build from the centre");
+    return;
+  }
+  trg::Navigator nav(mgr, trg::Params{});
+  nav.set_goal({c + 8.0, c});
+  const double half = 5.0, res = truth.resolution();
+  const int w = static_cast<int>(2 * half / res);
+  std::vector<double> update_ms, plan_ms;
+  double x = c - 2.0;
+  for (auto _ : state) {
+    // cut the window of the truth around (x, c)
+    const trg::Cell nw = truth.cell_of({x - half, c + half});
+    trg::ElevationMap local(w, w, res, truth.x_min() + nw.col * res, truth.y_max() - nw.row * res);
+    for (int r = 0; r < w; ++r)
+      for (int col = 0; col < w; ++col) local.at(r, col) = truth.at(nw.row + r, nw.col + col);
+    const auto t0 = std::chrono::steady_clock::now();
+    const trg::UpdateStats st = mgr.update(local, {x, c});
+    const auto t1 = std::chrono::steady_clock::now();
+    nav.step({x, c});
+    const auto t2 = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(st.local_nodes);
+    update_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    plan_ms.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
+    x += 0.1;  // 0.5 m/s at 5 Hz
+    if (x > c + 2.0) x = c - 2.0;
+  }
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  state.counters["update_median_ms"] = median(update_ms);
+  state.counters["update_max_ms"] = *std::max_element(update_ms.begin(), update_ms.end());
+  state.counters["step_median_ms"] = median(plan_ms);
+  state.counters["step_max_ms"] = *std::max_element(plan_ms.begin(), plan_ms.end());
+  state.counters["graph_nodes"] = mgr.graph().node_count();
+  state.counters["terrain_m"] = size;
+}
+
 }  // namespace
 
+BENCHMARK(BM_LocalUpdate)->Arg(50)->Arg(200)->Unit(benchmark::kMillisecond)->Iterations(40);
 BENCHMARK(BM_BuildGraph)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Plan)->Arg(10)->Arg(20)->Arg(30)->Unit(benchmark::kMillisecond);
 
