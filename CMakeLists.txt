@@ -33,6 +33,14 @@ target_include_directories(trg PUBLIC
 target_link_libraries(trg PRIVATE Eigen3::Eigen)
 target_compile_options(trg PRIVATE -Wall -Wextra -Wpedantic)
 
+# --- thread-safe planning service (threads live here, not in the core) -------------------
+find_package(Threads REQUIRED)
+add_library(trg_service src/service/service.cpp)
+add_library(trg::service ALIAS trg_service)
+target_include_directories(trg_service PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
+target_link_libraries(trg_service PUBLIC trg Threads::Threads)
+target_compile_options(trg_service PRIVATE -Wall -Wextra)
+
 if(TRG_BUILD_APPS)
   find_package(GDAL REQUIRED)
   find_package(yaml-cpp REQUIRED)

@@ -7,7 +7,7 @@ DEMO_START ?= 5,25
 DEMO_GOAL ?= 45,5
 OUT ?= out
 
-.PHONY: all deps configure build demo test bench clean
+.PHONY: all deps configure build demo test bench tsan clean
 
 all: build
 
@@ -33,5 +33,13 @@ test: build
 bench: build
 	$(BUILD)/bench/trg_bench $(BENCH_ARGS)
 
+# the concurrent parts (planning service) under ThreadSanitizer: core + service tests only
+tsan: deps
+	cmake -S . -B $(BUILD)-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTRG_BUILD_APPS=OFF \
+	  -DTRG_BUILD_BENCH=OFF -DCMAKE_CXX_FLAGS=-fsanitize=thread -DCMAKE_EXE_LINKER_FLAGS=-fsanitize=thread \
+	  -DCMAKE_CXX_COMPILER_LAUNCHER=ccache
+	cmake --build $(BUILD)-tsan -j $(JOBS) --target trg_service_tests
+	TSAN_OPTIONS=halt_on_error=1 $(BUILD)-tsan/tests/trg_service_tests
+
 clean:
-	rm -rf $(BUILD) $(OUT)
+	rm -rf $(BUILD) $(BUILD)-tsan $(OUT)

@@ -8,6 +8,10 @@ add_executable(trg_core_tests
 target_link_libraries(trg_core_tests PRIVATE trg GTest::gtest GTest::gtest_main)
 gtest_discover_tests(trg_core_tests DISCOVERY_TIMEOUT 60)
 
+add_executable(trg_service_tests test_service.cpp)
+target_link_libraries(trg_service_tests PRIVATE trg_service GTest::gtest GTest::gtest_main)
+gtest_discover_tests(trg_service_tests DISCOVERY_TIMEOUT 60)
+
 if(TRG_BUILD_APPS)
   add_executable(trg_io_tests test_io.cpp test_real_terrain.cpp test_render.cpp)
   target_link_libraries(trg_io_tests PRIVATE trg trg_io trg_render PkgConfig::CAIRO GDAL::GDAL nlohmann_json::nlohmann_json

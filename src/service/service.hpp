@@ -1,0 +1,71 @@
+// trg: a thread-safe planning service around the core (not part of the core, which has no
+// threads). One thread feeds local measurements and updates the graph at its rate (the paper's
+// robot: 5 Hz); others ask for paths at theirs (10 Hz). Readers never see a half-updated graph:
+// an update holds the lock exclusively, a plan holds it shared.
+#pragma once
+
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <shared_mutex>
+#include <thread>
+#include <vector>
+
+#include "trg/manager.hpp"
+#include "trg/navigator.hpp"
+#include "trg/planner.hpp"
+
+namespace trg::service {
+
+/// A snapshot of the graph's size, taken under the lock.
+struct GraphInfo {
+  int nodes = 0;
+  int edges = 0;  ///< alive edges
+  int frontier = 0;
+  std::uint64_t revision = 0;
+};
+
+class PlanningService {
+ public:
+  /// `known` is the terrain known at the start (all NaN for none); see GraphManager.
+  PlanningService(ElevationMap known, const Params& params);
+
+  /// Builds the graph on the known terrain from `start` (prebuilt map); exclusive.
+  BuildStatus build_from(Point2 start);
+  /// Integrates a local measurement and runs one management step; exclusive.
+  UpdateStats update(const ElevationMap& local, Point2 robot);
+  /// Plans start -> goal with safety factor Gamma on the current graph; shared, so several
+  /// threads may plan at once (each gets its own planner).
+  PlanResult plan(Point2 start, Point2 goal, double safety_factor);
+  /// Sets the navigation goal; exclusive.
+  void set_goal(Point2 goal);
+  /// Lets the navigator replan if needed and returns its current path (or sub-goal path);
+  /// exclusive (the navigator keeps state).
+  NavPlan navigate(Point2 robot, std::optional<ReplanReason>* why = nullptr);
+  /// Graph size now.
+  GraphInfo info() const;
+
+ private:
+  Planner& planner_for_this_thread();
+  /// Exclusive access that new readers cannot starve: a writer takes the gate first, so
+  /// readers arriving after it wait until it is done (glibc's shared_mutex prefers readers).
+  struct WriteLock {
+    std::unique_lock<std::mutex> gate;
+    std::unique_lock<std::shared_mutex> lock;
+    explicit WriteLock(PlanningService& s) : gate(s.gate_), lock(s.graph_mutex_) {}
+  };
+  std::shared_lock<std::shared_mutex> read_lock() const {
+    { std::lock_guard pass(gate_); }  // wait while a writer is queued
+    return std::shared_lock<std::shared_mutex>(graph_mutex_);
+  }
+
+  Params params_;
+  mutable std::mutex gate_;                // writers queue here (see WriteLock)
+  mutable std::shared_mutex graph_mutex_;  // guards manager_ and navigator_
+  GraphManager manager_;
+  Navigator navigator_;
+  std::mutex planners_mutex_;  // guards planners_ (the list, not the planners)
+  std::vector<std::pair<std::thread::id, std::unique_ptr<Planner>>> planners_;
+};
+
+}  // namespace trg::service
