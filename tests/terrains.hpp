@@ -73,4 +73,10 @@ inline void make_unknown(ElevationMap& m, double x0, double y0, double x1, doubl
     }
 }
 
+/// The square window of half-width `half` [m] of `truth` around p: what a robot's local
+/// elevation map would hold.
+inline ElevationMap window_of(const ElevationMap& truth, Point2 p, double half) {
+  return truth.crop(Box::around(p, half));
+}
+
 }  // namespace trg::test

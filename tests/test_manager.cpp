@@ -12,16 +12,6 @@ using namespace trg;
 
 namespace {
 // The square window of the true map around p, as a measurement aligned to its grid.
-ElevationMap window_of(const ElevationMap& truth, Point2 p, double half) {
-  const Cell a = truth.cell_of({p.x - half, p.y + half}), b = truth.cell_of({p.x + half, p.y - half});
-  const int r0 = std::max(0, a.row), c0 = std::max(0, a.col);
-  const int r1 = std::min(truth.rows() - 1, b.row), c1 = std::min(truth.cols() - 1, b.col);
-  const double res = truth.resolution();
-  ElevationMap w(r1 - r0 + 1, c1 - c0 + 1, res, truth.x_min() + c0 * res, truth.y_max() - r0 * res);
-  for (int r = r0; r <= r1; ++r)
-    for (int c = c0; c <= c1; ++c) w.at(r - r0, c - c0) = truth.at(r, c);
-  return w;
-}
 
 ElevationMap unknown_like(const ElevationMap& m) {
   return ElevationMap(m.rows(), m.cols(), m.resolution(), m.x_min(), m.y_max());
@@ -34,7 +24,7 @@ TEST(Manager, FromNothingTheGraphGrowsInsideTheWindowWithFrontiersAtItsEdge) {
   const ElevationMap truth = test::flat(20.0);
   GraphManager mgr(unknown_like(truth), Params{});
   EXPECT_EQ(mgr.graph().node_count(), 0);
-  const UpdateStats st = mgr.update(window_of(truth, {5, 5}, 3.0), {5, 5});
+  const UpdateStats st = mgr.update(test::window_of(truth, {5, 5}, 3.0), {5, 5});
   EXPECT_TRUE(st.rooted);
   EXPECT_GT(mgr.graph().node_count(), 60);
   const Box w = Box::around({5, 5}, 3.0);
@@ -49,7 +39,7 @@ TEST(Manager, FromNothingTheGraphGrowsInsideTheWindowWithFrontiersAtItsEdge) {
   }
   // the next window further east adds nodes there and moves the frontier
   int added = 0;  // the robot drives east, half a metre per update
-  for (double x = 5.5; x <= 9.0; x += 0.5) added += mgr.update(window_of(truth, {x, 5}, 3.0), {x, 5}).nodes_added;
+  for (double x = 5.5; x <= 9.0; x += 0.5) added += mgr.update(test::window_of(truth, {x, 5}, 3.0), {x, 5}).nodes_added;
   EXPECT_GT(added, 30);
   double max_x = 0;
   for (const Node& n : mgr.graph().nodes()) max_x = std::max(max_x, n.p.x);
@@ -65,7 +55,7 @@ TEST(Manager, AWallSeenLaterInvalidatesNodesAndCutsEdges) {
   for (const Edge& e : mgr.graph().edges())
     crossing += e.alive && segment_crosses_x(mgr.graph().node(e.a).p, mgr.graph().node(e.b).p, 6.0);
   ASSERT_GT(crossing, 10);
-  const UpdateStats st = mgr.update(window_of(truth, {5, 6}, 3.0), {5, 6});
+  const UpdateStats st = mgr.update(test::window_of(truth, {5, 6}, 3.0), {5, 6});
   EXPECT_GT(st.invalidated, 5);
   EXPECT_GT(st.edges_removed, 10);
   const Graph& g = mgr.graph();
@@ -102,7 +92,7 @@ TEST(Manager, AnUpdateFarAwayLeavesTheRestOfTheGraphUnchanged) {
     }
     return std::make_pair(nodes, edges);
   };
-  const ElevationMap prior_window = window_of(prior, {3, 3}, 2.5);
+  const ElevationMap prior_window = test::window_of(prior, {3, 3}, 2.5);
   const Box window{prior_window.x_min(), prior_window.y_min(), prior_window.x_max(), prior_window.y_max()};
   const auto before = snapshot(window);
   // the truth differs inside the window: a mound the prior did not have
@@ -112,7 +102,7 @@ TEST(Manager, AnUpdateFarAwayLeavesTheRestOfTheGraphUnchanged) {
       const Point2 p = truth.center_of({r, c});
       truth.at(r, c) += static_cast<float>(0.5 * std::exp(-((p.x - 3) * (p.x - 3) + (p.y - 3) * (p.y - 3)) / 0.5));
     }
-  const Box seen = mgr.integrate(window_of(truth, {3, 3}, 2.5));
+  const Box seen = mgr.integrate(test::window_of(truth, {3, 3}, 2.5));
   EXPECT_DOUBLE_EQ(seen.x1, window.x1);
   const UpdateStats st = mgr.update({3, 3}, seen);
   EXPECT_GT(st.local_nodes, 30);
@@ -139,7 +129,7 @@ TEST(Navigator, PlansThroughSubGoalsOnFrontierNodesUntilTheGoalIsKnown) {
   int subgoals = 0;
   bool reached_plan = false;
   for (int it = 0; it < 40 && !reached_plan; ++it) {
-    mgr.update(window_of(truth, robot, 4.0), robot);
+    mgr.update(test::window_of(truth, robot, 4.0), robot);
     nav.step(robot);
     const NavPlan& cur = nav.current();
     ASSERT_TRUE(cur.plan.found()) << "iteration " << it << ": " << cur.plan.message;
@@ -176,7 +166,7 @@ TEST(Navigator, ReplansWhenTheWallInvalidatesThePath) {
   ASSERT_TRUE(nav.current().plan.found());
   EXPECT_EQ(nav.step({2, 8}), std::nullopt);  // nothing changed: the path stands
   // the robot comes close and sees the wall
-  mgr.update(window_of(truth, {5, 7}, 7.0), {5, 8});  // a window that holds the whole wall
+  mgr.update(test::window_of(truth, {5, 7}, 7.0), {5, 8});  // a window that holds the whole wall
   EXPECT_EQ(nav.step({5, 8}), ReplanReason::PathInvalidated);
   const NavPlan& cur = nav.current();
   ASSERT_TRUE(cur.plan.found()) << cur.plan.message;

@@ -12,16 +12,6 @@
 using namespace trg;
 
 namespace {
-ElevationMap window_of(const ElevationMap& truth, Point2 p, double half) {
-  const Cell a = truth.cell_of({p.x - half, p.y + half}), b = truth.cell_of({p.x + half, p.y - half});
-  const int r0 = std::max(0, a.row), c0 = std::max(0, a.col);
-  const int r1 = std::min(truth.rows() - 1, b.row), c1 = std::min(truth.cols() - 1, b.col);
-  const double res = truth.resolution();
-  ElevationMap w(r1 - r0 + 1, c1 - c0 + 1, res, truth.x_min() + c0 * res, truth.y_max() - r0 * res);
-  for (int r = r0; r <= r1; ++r)
-    for (int c = c0; c <= c1; ++c) w.at(r - r0, c - c0) = truth.at(r, c);
-  return w;
-}
 }  // namespace
 
 TEST(PlanningService, ConcurrentPlansDuringUpdatesSeeConsistentGraphs) {
@@ -58,7 +48,7 @@ TEST(PlanningService, ConcurrentPlansDuringUpdatesSeeConsistentGraphs) {
   std::thread p1(planner_thread, 8.0), p2(planner_thread, 12.0);
   int updates = 0;
   for (double x = 2.0; x <= 12.0; x += 0.25, ++updates) {
-    svc.update(window_of(truth, {x, 8.0}, 4.0), {x, 8.0});
+    svc.update(test::window_of(truth, {x, 8.0}, 4.0), {x, 8.0});
     const service::GraphInfo gi = svc.info();
     EXPECT_GE(gi.nodes, nodes_at_start);
   }
@@ -88,7 +78,7 @@ TEST(PlanningService, NavigateReplansWhenTheWallAppears) {
   std::optional<ReplanReason> why;
   ASSERT_TRUE(svc.navigate({2, 8}, &why).plan.found());
   EXPECT_EQ(why, ReplanReason::NewGoal);
-  svc.update(window_of(truth, {6, 8}, 8.0), {6, 8});
+  svc.update(test::window_of(truth, {6, 8}, 8.0), {6, 8});
   const NavPlan np = svc.navigate({6, 8}, &why);
   EXPECT_EQ(why, ReplanReason::PathInvalidated);
   EXPECT_TRUE(np.plan.found());

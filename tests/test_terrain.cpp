@@ -63,3 +63,20 @@ TEST(TestTerrains, TiltedPlaneHasTheRequestedSlope) {
   const float dz = m.at(c.row, c.col + 10) - m.at(c.row, c.col);
   EXPECT_NEAR(dz / 0.5, std::tan(theta), 1e-5);
 }
+
+TEST(ElevationMap, CropKeepsTheGridAndClipsToTheMap) {
+  ElevationMap m(10, 20, 0.5, 100.0, 50.0);  // x [100, 110], y [45, 50]
+  for (int r = 0; r < 10; ++r)
+    for (int c = 0; c < 20; ++c) m.at(r, c) = static_cast<float>(100 * r + c);
+  const ElevationMap w = m.crop({101.0, 46.0, 102.0, 47.0});  // centres 101.25, 101.75 / 46.25, 46.75
+  EXPECT_EQ(w.cols(), 2);
+  EXPECT_EQ(w.rows(), 2);
+  EXPECT_DOUBLE_EQ(w.x_min(), 101.0);
+  EXPECT_DOUBLE_EQ(w.y_max(), 47.0);
+  EXPECT_FLOAT_EQ(w.height_at({101.3, 46.9}), m.height_at({101.3, 46.9}));
+  EXPECT_FLOAT_EQ(w.height_at({101.9, 46.1}), m.height_at({101.9, 46.1}));
+  const ElevationMap edge = m.crop({108.0, 44.0, 120.0, 46.0});  // clipped to the map
+  EXPECT_DOUBLE_EQ(edge.x_max(), 110.0);
+  EXPECT_DOUBLE_EQ(edge.y_min(), 45.0);
+  EXPECT_THROW(m.crop({0, 0, 1, 1}), std::invalid_argument);
+}

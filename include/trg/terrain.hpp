@@ -87,6 +87,11 @@ class ElevationMap {
   /// True when the cell holding (x, y) is on the map and its height is known.
   bool known(Point2 p) const;
 
+  /// The cells whose centres lie in `box` [m], as a map aligned to this one's grid (same
+  /// resolution, origin on a cell corner); clipped to the map. Throws std::invalid_argument
+  /// when the box misses the map.
+  ElevationMap crop(const Box& box) const;
+
   /// Number of cells with a known height.
   std::size_t known_count() const;
   /// Lowest and highest known height [m] (NaN, NaN when nothing is known).

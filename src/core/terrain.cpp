@@ -62,6 +62,19 @@ float ElevationMap::height_at(Point2 p) const {
 
 bool ElevationMap::known(Point2 p) const { return !std::isnan(height_at(p)); }
 
+ElevationMap ElevationMap::crop(const Box& box) const {
+  // columns whose centre x lies in [x0, x1], rows whose centre y lies in [y0, y1]
+  const int c0 = std::max(0, static_cast<int>(std::ceil((box.x0 - x_min_) / resolution_ - 0.5)));
+  const int c1 = std::min(cols_ - 1, static_cast<int>(std::floor((box.x1 - x_min_) / resolution_ - 0.5)));
+  const int r0 = std::max(0, static_cast<int>(std::ceil((y_max_ - box.y1) / resolution_ - 0.5)));
+  const int r1 = std::min(rows_ - 1, static_cast<int>(std::floor((y_max_ - box.y0) / resolution_ - 0.5)));
+  if (c1 < c0 || r1 < r0) throw std::invalid_argument("ElevationMap::crop: the box misses the map");
+  ElevationMap out(r1 - r0 + 1, c1 - c0 + 1, resolution_, x_min_ + c0 * resolution_, y_max_ - r0 * resolution_);
+  for (int r = r0; r <= r1; ++r)
+    std::copy(row_data(r) + c0, row_data(r) + c1 + 1, out.heights_.begin() + static_cast<std::size_t>(r - r0) * out.cols_);
+  return out;
+}
+
 std::size_t ElevationMap::known_count() const {
   return static_cast<std::size_t>(
       std::count_if(heights_.begin(), heights_.end(), [](float h) { return !std::isnan(h); }));
