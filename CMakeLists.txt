@@ -62,10 +62,17 @@ if(TRG_BUILD_APPS)
   target_link_libraries(trg_render PUBLIC trg PRIVATE PkgConfig::CAIRO)
   target_compile_options(trg_render PRIVATE -Wall -Wextra)
 
+  # --- closed-loop simulation: sensor window, pure pursuit, run records ----------------
+  add_library(trg_sim src/sim/sim.cpp)
+  add_library(trg::sim ALIAS trg_sim)
+  target_include_directories(trg_sim PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
+  target_link_libraries(trg_sim PUBLIC trg)
+  target_compile_options(trg_sim PRIVATE -Wall -Wextra)
+
   # --- the trg command -----------------------------------------------------------------
   add_executable(trg_cli apps/trg/main.cpp)
   set_target_properties(trg_cli PROPERTIES OUTPUT_NAME trg)
-  target_link_libraries(trg_cli PRIVATE trg trg_io trg_render CLI11::CLI11 fmt::fmt)
+  target_link_libraries(trg_cli PRIVATE trg trg_io trg_render trg_sim CLI11::CLI11 fmt::fmt)
   target_compile_options(trg_cli PRIVATE -Wall -Wextra)
 endif()
 

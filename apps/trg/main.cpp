@@ -6,10 +6,17 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 
+#include "sim/sim.hpp"
 #include "trg/io.hpp"
+#include "trg/manager.hpp"
+#include "trg/navigator.hpp"
 #include "trg/render.hpp"
 #include "trg/trg.hpp"
 
@@ -203,6 +210,270 @@ int run_build(const MapOptions& mo, const std::string& start_s, const std::strin
   return kOk;
 }
 
+
+// ---- trg sim: closed-loop simulation (issue 3) ---------------------------------------------------
+
+struct SimCliOptions {
+  std::string start, goal, prior = "none", out = "out/sim";
+  std::optional<double> heading_deg;
+  double sensor_radius = 5.0, speed = 0.5, time_limit = 600.0, frame_period = 2.0;
+  bool circular = false;
+  int frame_size = 500;
+  std::vector<std::string> walls;
+};
+
+struct Wall {
+  trg::Point2 a, b;
+  double height = 0;
+};
+
+/// "X1,Y1,X2,Y2,H" -> wall; throws CLI::ValidationError naming the option.
+Wall parse_wall(const std::string& text) {
+  Wall w;
+  char extra = 0;
+  if (std::sscanf(text.c_str(), " %lf , %lf , %lf , %lf , %lf %c", &w.a.x, &w.a.y, &w.b.x, &w.b.y, &w.height, &extra) != 5 ||
+      !std::isfinite(w.a.x) || !std::isfinite(w.a.y) || !std::isfinite(w.b.x) || !std::isfinite(w.b.y) ||
+      !std::isfinite(w.height))
+    throw CLI::ValidationError("--add-wall", "expected X1,Y1,X2,Y2,H in metres, got '" + text + "'");
+  return w;
+}
+
+std::ofstream open_out(const std::string& file) {
+  std::ofstream f(file);
+  if (!f) throw trg::io::IoError("cannot write '" + file + "'");
+  return f;
+}
+
+void write_trajectory_csv(const std::string& file, const trg::sim::SimResult& r) {
+  std::ofstream f = open_out(file);
+  f << "t,x,y,z,heading,nodes,edges,frontier,update_ms,plan_ms\n";
+  for (const auto& s : r.trajectory)
+    f << fmt::format("{:.2f},{:.4f},{:.4f},{:.4f},{:.5f},{},{},{},{:.3f},{:.3f}\n", s.t, s.pose.x, s.pose.y, s.pose.z,
+                     s.heading, s.nodes, s.edges, s.frontier, s.update_ms, s.plan_ms);
+  if (!f) throw trg::io::IoError("cannot write '" + file + "'");
+}
+
+nlohmann::json params_json(const trg::Params& p) {
+  return {{"r_robot", p.r_robot},
+          {"r_exp", p.r_exp},
+          {"h_max", p.h_max},
+          {"gamma", p.gamma},
+          {"safety_factor", p.safety_factor},
+          {"samples_per_expansion", p.samples_per_expansion},
+          {"seed", p.seed},
+          {"min_known_fraction", p.min_known_fraction},
+          {"step_check", p.step_check},
+          {"max_nodes", p.max_nodes},
+          {"goal_tolerance", p.goal_tolerance},
+          {"subgoal_tolerance", p.subgoal_tolerance},
+          {"smoothing_window", p.smoothing_window},
+          {"smoothing_step", p.smoothing_step}};
+}
+
+struct GraphCounts {
+  int nodes = 0, valid = 0, frontier = 0, invalid = 0, edges = 0;
+};
+
+GraphCounts graph_counts(const trg::Graph& g) {
+  GraphCounts c;
+  c.nodes = g.node_count();
+  c.edges = g.live_edge_count();
+  for (const auto& n : g.nodes()) {
+    c.valid += n.state == trg::NodeState::Valid;
+    c.frontier += n.state == trg::NodeState::Frontier;
+    c.invalid += n.state == trg::NodeState::Invalid;
+  }
+  return c;
+}
+
+int run_sim(const MapOptions& mo, const SimCliOptions& so) {
+  namespace fs = std::filesystem;
+  trg::sim::SimOptions opt;
+  opt.start = parse_xy(so.start, "--start");
+  opt.goal = parse_xy(so.goal, "--goal");
+  if (so.heading_deg) opt.start_heading = *so.heading_deg * M_PI / 180.0;
+  opt.sensor_radius = so.sensor_radius;
+  opt.circular_sensor = so.circular;
+  opt.speed = so.speed;
+  opt.time_limit = so.time_limit;
+  std::vector<Wall> walls;
+  for (const auto& w : so.walls) walls.push_back(parse_wall(w));
+  if (!(std::isfinite(so.frame_period) && so.frame_period >= 0.0))
+    throw CLI::ValidationError("--frame-period", "must be >= 0 seconds (0: no frames)");
+  opt.validate();
+  const trg::Params params = load_params(mo);
+
+  // the true terrain: the map plus the walls; the prior: nothing, the map without the walls, or a file
+  const trg::ElevationMap map = load_map(mo);
+  print_map(map, mo.map);
+  trg::ElevationMap truth = map;
+  for (const Wall& w : walls) {
+    const int cells = trg::sim::add_wall(truth, w.a, w.b, w.height);
+    fmt::print("wall      ({:.2f}, {:.2f}) - ({:.2f}, {:.2f}), {:.2f} m high: {} cells raised\n", w.a.x, w.a.y, w.b.x, w.b.y,
+               w.height, cells);
+  }
+  trg::ElevationMap prior;
+  if (so.prior == "none") {
+    prior = trg::ElevationMap(map.rows(), map.cols(), map.resolution(), map.x_min(), map.y_max());
+  } else if (so.prior == "full") {
+    prior = map;
+  } else {
+    MapOptions po = mo;
+    po.map = so.prior;
+    prior = load_map(po);
+    if (prior.rows() != map.rows() || prior.cols() != map.cols() || prior.resolution() != map.resolution() ||
+        prior.x_min() != map.x_min() || prior.y_max() != map.y_max())
+      throw trg::io::IoError(fmt::format(
+          "prior map '{}': {} x {} cells at {} m from ({}, {}) does not match the true map's {} x {} cells at {} m from ({}, {})",
+          so.prior, prior.cols(), prior.rows(), prior.resolution(), prior.x_min(), prior.y_max(), map.cols(), map.rows(),
+          map.resolution(), map.x_min(), map.y_max()));
+    print_map(prior, so.prior);
+  }
+
+  const fs::path out(so.out);
+  const fs::path frames_dir = out / "frames";
+  std::error_code ec;
+  fs::create_directories(frames_dir, ec);
+  if (ec) throw trg::io::IoError("cannot create '" + frames_dir.string() + "': " + ec.message());
+  for (const auto& e : fs::directory_iterator(frames_dir))  // frames of an earlier run
+    if (e.path().extension() == ".png" && e.path().filename().string().rfind("frame_", 0) == 0) fs::remove(e.path());
+
+  const auto path_layer = [](const std::vector<trg::Point3>& pts, trg::render::Colour c, double width, std::string label) {
+    trg::render::PathLayer l;
+    l.points = pts;
+    l.colour = c;
+    l.width_px = width;
+    l.label = std::move(label);
+    return l;
+  };
+  const trg::render::Colour magenta{0.9, 0.0, 0.8}, green{0.0, 0.75, 0.15};
+
+  trg::sim::Simulator sim(truth, std::move(prior), params, opt);
+  int frames = 0;
+  const auto on_frame = [&](const trg::sim::SimFrame& f) {
+    trg::render::RenderOptions ro;
+    ro.max_side_px = so.frame_size;
+    ro.start = opt.start;
+    ro.goal = opt.goal;
+    ro.title = fmt::format("t = {:.1f} s, {} nodes", f.t, f.manager.graph().node_count());
+    std::vector<trg::render::PathLayer> layers;
+    if (f.driven.size() >= 2) layers.push_back(path_layer(f.driven, magenta, 2.0, ""));
+    if (f.plan.plan.found()) layers.push_back(path_layer(f.plan.plan.smoothed, green, 2.0, ""));
+    const std::string file = (frames_dir / fmt::format("frame_{:04d}.png", frames)).string();
+    trg::render::render_png(file, f.manager.map(), &f.manager.graph(), layers, ro);
+    ++frames;
+  };
+  const auto t0 = Clock::now();
+  trg::sim::SimResult r = so.frame_period > 0 ? sim.run(on_frame, so.frame_period) : sim.run();
+  const double wall_s = seconds_since(t0);
+
+  // summary
+  const GraphCounts gc = graph_counts(sim.manager().graph());
+  std::map<std::string, int> by_reason;
+  int subgoals = 0;
+  for (const auto& e : r.events) {
+    if (e.kind == "replan" && e.reason) ++by_reason[trg::to_string(*e.reason)];
+    subgoals += e.kind == "subgoal";
+  }
+  std::string reasons;
+  for (const auto& [k, n] : by_reason) reasons += fmt::format("{}{} {}", reasons.empty() ? "" : ", ", k, n);
+  const std::string ending = r.events.empty() ? std::string() : r.events.back().detail;
+  fmt::print("sim       prior {}, sensor {:.2f} m {}, speed {:.2f} m/s, start ({:.2f}, {:.2f}) goal ({:.2f}, {:.2f}), straight line {:.2f} m\n",
+             so.prior, opt.sensor_radius, opt.circular_sensor ? "disc" : "square", opt.speed, opt.start.x, opt.start.y,
+             opt.goal.x, opt.goal.y, std::hypot(opt.goal.x - opt.start.x, opt.goal.y - opt.start.y));
+  fmt::print("outcome   {} at t = {:.1f} s ({}), driven {:.2f} m, simulated in {:.2f} s\n", r.outcome, r.duration, ending,
+             r.distance_driven, wall_s);
+  fmt::print("replans   {}{}{}, {} sub-goals\n", r.replans, reasons.empty() ? "" : ": ", reasons, subgoals);
+  fmt::print("graph     {} nodes ({} valid, {} frontier, {} invalid), {} edges; {:.1f} % of the map known\n", gc.nodes, gc.valid,
+             gc.frontier, gc.invalid, gc.edges,
+             100.0 * sim.manager().map().known_count() / (static_cast<double>(map.rows()) * map.cols()));
+  fmt::print("update    mean {:.3f} ms, max {:.3f} ms ({} updates at {:.0f} Hz)\n", r.timing.update_ms_mean,
+             r.timing.update_ms_max, r.timing.updates, 1.0 / opt.update_period);
+  fmt::print("plan      mean {:.3f} ms, max {:.3f} ms ({} navigator steps at {:.0f} Hz)\n", r.timing.plan_ms_mean,
+             r.timing.plan_ms_max, r.timing.plans, 1.0 / opt.plan_period);
+
+  // files
+  const std::string csv = (out / "trajectory.csv").string(), json_file = (out / "run.json").string(),
+                    png = (out / "final.png").string();
+  write_trajectory_csv(csv, r);
+  nlohmann::json j;
+  j["outcome"] = r.outcome;
+  j["reached"] = r.reached;
+  j["duration_s"] = r.duration;
+  j["distance_m"] = r.distance_driven;
+  j["straight_line_m"] = std::hypot(opt.goal.x - opt.start.x, opt.goal.y - opt.start.y);
+  j["replans"] = r.replans;
+  j["replans_by_reason"] = by_reason;
+  j["subgoals"] = subgoals;
+  j["timing_ms"] = {{"updates", r.timing.updates},
+                    {"update_mean", r.timing.update_ms_mean},
+                    {"update_max", r.timing.update_ms_max},
+                    {"plans", r.timing.plans},
+                    {"plan_mean", r.timing.plan_ms_mean},
+                    {"plan_max", r.timing.plan_ms_max},
+                    {"simulation_wall_clock_s", wall_s}};
+  j["graph"] = {{"nodes", gc.nodes}, {"valid", gc.valid}, {"frontier", gc.frontier}, {"invalid", gc.invalid}, {"edges", gc.edges}};
+  nlohmann::json walls_j = nlohmann::json::array();
+  for (const Wall& w : walls) walls_j.push_back({{"from", {w.a.x, w.a.y}}, {"to", {w.b.x, w.b.y}}, {"height", w.height}});
+  j["run"] = {{"map", mo.map},
+              {"prior", so.prior},
+              {"walls", walls_j},
+              {"start", {opt.start.x, opt.start.y}},
+              {"start_heading_rad", opt.start_heading},
+              {"goal", {opt.goal.x, opt.goal.y}},
+              {"sensor_radius", opt.sensor_radius},
+              {"circular_sensor", opt.circular_sensor},
+              {"speed", opt.speed},
+              {"lookahead", opt.lookahead},
+              {"max_cut", opt.max_cut},
+              {"max_turn_rate", opt.max_turn_rate},
+              {"dt", opt.dt},
+              {"update_period", opt.update_period},
+              {"plan_period", opt.plan_period},
+              {"time_limit", opt.time_limit},
+              {"no_path_timeout", opt.no_path_timeout},
+              {"stuck_timeout", opt.stuck_timeout},
+              {"stuck_distance", opt.stuck_distance}};
+  j["params"] = params_json(params);
+  nlohmann::json events = nlohmann::json::array();
+  for (const auto& e : r.events) {
+    nlohmann::json ej = {{"t", e.t}, {"kind", e.kind}, {"detail", e.detail}, {"where", {e.where.x, e.where.y}}};
+    if (e.kind == "subgoal") {
+      ej["node"] = e.node;
+      ej["was_frontier"] = e.was_frontier;
+    }
+    events.push_back(std::move(ej));
+  }
+  j["events"] = std::move(events);
+  nlohmann::json last = nlohmann::json::array();
+  for (const auto& p : r.last_path) last.push_back({p.x, p.y, p.z});
+  j["last_path"] = std::move(last);
+  {
+    std::ofstream f = open_out(json_file);
+    f << j.dump(1) << "\n";
+    if (!f) throw trg::io::IoError("cannot write '" + json_file + "'");
+  }
+  trg::render::RenderOptions ro;
+  ro.start = opt.start;
+  ro.goal = opt.goal;
+  ro.title = fmt::format("trg sim: {} at t = {:.1f} s, {:.1f} m driven, {} replans (prior {})", r.outcome, r.duration,
+                         r.distance_driven, r.replans, so.prior);
+  std::vector<trg::render::PathLayer> layers;
+  layers.push_back(path_layer(r.driven, magenta, 3.0, fmt::format("driven: {:.1f} m", r.distance_driven)));
+  if (!r.last_path.empty())
+    layers.push_back(path_layer(r.last_path, green, 3.0, r.last_plan.plan.found() ? "last planned path" : "last path found"));
+  trg::render::render_png(png, sim.manager().map(), &sim.manager().graph(), layers, ro);
+  fmt::print("wrote     {}, {}, {}", csv, json_file, png);
+  if (frames > 0) fmt::print(", {} frames in {}", frames, frames_dir.string());
+  fmt::print("\n");
+  if (!r.reached) {
+    std::fflush(stdout);  // the summary first, also when both go to one pipe
+    fmt::print(stderr, "error: goal not reached: {} ({})\n", r.outcome, ending);
+    return kNoPath;
+  }
+  return kOk;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -231,6 +502,33 @@ int main(int argc, char** argv) {
   build->add_option("--json", build_json, "write nodes (x, y, z, state) and edges (i, j, d, w) as JSON");
   build->add_option("--image", build_image, "write a PNG of terrain and graph");
 
+  MapOptions sim_map;
+  SimCliOptions sim_opts;
+  CLI::App* simc = app.add_subcommand(
+      "sim",
+      "closed-loop simulation: a robot senses the true map through a local window, keeps its graph up to date, "
+      "replans and drives (pure pursuit) to the goal");
+  simc->footer(
+      "The true terrain is --map plus the --add-wall walls. --prior is what the robot knows at the start: none "
+      "(nothing: it explores through frontier sub-goals), full (the map WITHOUT the added walls: the paper's Fig. 5, "
+      "where the prior lacks a wall the robot then meets) or a raster of the same geometry. Writes trajectory.csv, "
+      "run.json, final.png and frames/frame_NNNN.png to --out. Exit code 0 when the goal is reached, 3 otherwise.");
+  add_map_options(simc, sim_map);
+  simc->add_option("--start", sim_opts.start, "start X,Y [m] in the map frame")->required();
+  simc->add_option("--goal", sim_opts.goal, "goal X,Y [m] in the map frame")->required();
+  simc->add_option("--heading", sim_opts.heading_deg, "start heading [deg], 0 = east, counter-clockwise (default 0)");
+  simc->add_option("--prior", sim_opts.prior, "none | full | PRIOR.tif: the robot's map at the start (default none)");
+  simc->add_option("--sensor-radius", sim_opts.sensor_radius, "half-width of the square sensor window [m] (default 5)");
+  simc->add_flag("--circular", sim_opts.circular, "a disc of --sensor-radius instead of a square");
+  simc->add_option("--speed", sim_opts.speed, "forward speed [m/s] (default 0.5)");
+  simc->add_option("--add-wall", sim_opts.walls,
+                   "X1,Y1,X2,Y2,H: a wall 0.3 m thick and H m high on the segment, in the true terrain only (repeatable)");
+  simc->add_option("--time-limit", sim_opts.time_limit, "simulated seconds before giving up (default 600)");
+  simc->add_option("--out", sim_opts.out, "output directory (default out/sim)");
+  simc->add_option("--frame-period", sim_opts.frame_period, "simulated seconds between frames, 0 for none (default 2)");
+  simc->add_option("--frame-size", sim_opts.frame_size, "longest side of a frame in pixels (default 500)")
+      ->check(CLI::Range(16, 20000));
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -240,6 +538,7 @@ int main(int argc, char** argv) {
   try {
     if (*plan) return run_plan(plan_map, plan_opts);
     if (*build) return run_build(build_map, build_start, build_json, build_image);
+    if (*simc) return run_sim(sim_map, sim_opts);
   } catch (const CLI::ValidationError& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return kUsage;

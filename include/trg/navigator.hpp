@@ -50,6 +50,9 @@ class Navigator {
 
  private:
   void replan(Point2 robot);
+  /// Plans robot -> target; where the robot's own position fails the start checks, from the
+  /// nearest usable node instead.
+  PlanResult plan_from(Point2 robot, Point2 target);
   bool path_valid() const;
 
   const GraphManager* manager_;

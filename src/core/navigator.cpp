@@ -22,6 +22,10 @@ namespace {
 // How many frontier nodes, nearest to the goal first, a sub-goal search tries.
 constexpr int kSubGoalCandidates = 16;
 
+bool start_failed(PlanStatus s) {
+  return s == PlanStatus::StartNotStandable || s == PlanStatus::StartNotOnGraph || s == PlanStatus::StartUnknown;
+}
+
 bool goal_missing(PlanStatus s) {
   // the goal is not on the graph yet, or not connected to the robot yet: explore towards it
   return s == PlanStatus::GoalUnknown || s == PlanStatus::GoalNotOnGraph || s == PlanStatus::NoPath;
@@ -65,7 +69,7 @@ std::optional<ReplanReason> Navigator::step(Point2 robot) {
     why = ReplanReason::PathInvalidated;
   } else if (current_.to_subgoal) {
     const Point3& sp = manager_->graph().node(current_.subgoal_node).p;
-    if (planner_.plan(robot, *goal_).found()) {
+    if (plan_from(robot, *goal_).found()) {
       why = ReplanReason::GoalKnown;
     } else if (std::hypot(robot.x - sp.x, robot.y - sp.y) < params_.subgoal_tolerance) {
       why = ReplanReason::SubGoalReached;
@@ -79,10 +83,29 @@ std::optional<ReplanReason> Navigator::step(Point2 robot) {
   return why;
 }
 
+PlanResult Navigator::plan_from(Point2 robot, Point2 target) {
+  PlanResult r = planner_.plan(robot, target);
+  if (!start_failed(r.status)) return r;
+  // The robot drives along edges, which eq. 3-4 check as a whole, not point by point, so it can
+  // stand where a node circle would fail eq. 1. Plan from the nearest usable nodes instead; the
+  // path then starts there and the robot's controller joins it.
+  const Graph& g = manager_->graph();
+  std::vector<std::pair<double, int>> near;
+  g.for_each_node_within(robot, params_.r_exp + params_.r_robot, [&](int n, double d) {
+    if (g.node(n).state != NodeState::Invalid) near.emplace_back(d, n);
+  });
+  std::sort(near.begin(), near.end());
+  for (const auto& [d, n] : near) {
+    PlanResult from_node = planner_.plan({g.node(n).p.x, g.node(n).p.y}, target);
+    if (!start_failed(from_node.status)) return from_node;
+  }
+  return r;
+}
+
 void Navigator::replan(Point2 robot) {
   NavPlan next;
   next.target = *goal_;
-  next.plan = planner_.plan(robot, *goal_);
+  next.plan = plan_from(robot, *goal_);
   if (!next.plan.found() && goal_missing(next.plan.status)) {
     // sub-goal: the frontier node closest to the goal that the robot can reach
     const Graph& g = manager_->graph();
@@ -96,7 +119,7 @@ void Navigator::replan(Point2 robot) {
     if (cand.size() > kSubGoalCandidates) cand.resize(kSubGoalCandidates);
     for (const auto& [d, f] : cand) {
       const Point3& p = g.node(f).p;
-      PlanResult r = planner_.plan(robot, {p.x, p.y});
+      PlanResult r = plan_from(robot, {p.x, p.y});
       if (!r.found()) continue;
       next.plan = std::move(r);
       next.to_subgoal = true;
