@@ -188,3 +188,17 @@ TEST(Navigator, GoalToleranceAndNoGoal) {
   EXPECT_TRUE(nav.goal_reached({3.2, 3.2}));
   EXPECT_FALSE(nav.goal_reached({3.3, 3.3}));
 }
+
+TEST(Manager, WithTheWholeMapKnownNothingIsAFrontier) {
+  // a full prior: the graph already covers what can be covered; nodes at the map border or
+  // facing the wall must not become frontiers (they would lure the robot as sub-goals)
+  const ElevationMap m = test::wall(1.0, 6.0, 0.3, 12.0, 0.05, 4.0, 1e9);
+  GraphManager mgr(m, Params{});
+  ASSERT_EQ(mgr.build_from({2, 6}), BuildStatus::Ok);
+  for (const Point2 robot : {Point2{2, 2}, Point2{5, 6}, Point2{10, 10}}) {
+    const UpdateStats st = mgr.update(test::window_of(m, robot, 4.0), robot);
+    EXPECT_EQ(st.frontier, 0) << "robot at " << robot.x << "," << robot.y;
+    EXPECT_EQ(st.invalidated, 0);
+  }
+  EXPECT_TRUE(mgr.frontier_nodes().empty());
+}

@@ -169,8 +169,9 @@ UpdateStats GraphManager::update(Point2 robot, const Box& window) {
   }
 
   // reachability (eq. 2) and frontier states (eq. 5) of the local nodes. Ours: a node whose
-  // outward point is known terrain where expansion could place nodes but did not borders
-  // untraversable ground and is no frontier (eq. 5 alone would keep it one forever).
+  // outward point is off the map, on known ground the robot cannot stand on, or on known ground
+  // where expansion could have placed a node but did not, borders ground the graph can never
+  // take and is no frontier (eq. 5 alone would keep it one forever and offer it as a sub-goal).
   for (int i : local) {
     const Node& n = graph_.node(i);
     if (n.state == NodeState::Invalid) continue;
@@ -180,7 +181,15 @@ UpdateStats GraphManager::update(Point2 robot, const Box& window) {
     }
     Point2 u;
     bool frontier = outward_uncovered(i, robot, &u);
-    if (frontier && expand_box.contains(u) && map_.known(u)) frontier = false;
+    if (frontier) {
+      if (!map_.contains(u)) {
+        frontier = false;
+      } else {
+        const NodeEval ue = risk.evaluate_node(u);
+        const bool known = ue.known_fraction >= params_.min_known_fraction;
+        if (known && (!ue.stable || expand_box.contains(u))) frontier = false;
+      }
+    }
     const NodeState s = frontier ? NodeState::Frontier : NodeState::Valid;
     if (n.state != s) graph_.set_state(i, s);
     st.frontier += frontier;
