@@ -192,7 +192,7 @@ void BM_LocalUpdate(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_LocalUpdate)->Arg(50)->Arg(200)->Unit(benchmark::kMillisecond)->Iterations(40);
+BENCHMARK(BM_LocalUpdate)->Arg(50)->Arg(400)->Unit(benchmark::kMillisecond)->Iterations(40);
 BENCHMARK(BM_BuildGraph)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Plan)->Arg(10)->Arg(20)->Arg(30)->Unit(benchmark::kMillisecond);
 
