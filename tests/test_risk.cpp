@@ -199,3 +199,17 @@ TEST(EdgeFeasibility, StepCheckRefusesAStepThePcaPlaneWouldHide) {
   const RiskModel rl(low, p);
   EXPECT_TRUE(rl.evaluate_edge({4.7, 5.0, 0.0}, {5.3, 5.0, 0.12}).feasible());
 }
+
+TEST(EdgeRisk, ScoreModeRatesAMotionThatBreaksTheConditions) {
+  // for comparing other planners' paths: the risk of a motion the TRG would refuse
+  const Params p;
+  const double theta = std::atan(p.h_max / p.r_robot) + 3 * kDeg;
+  const ElevationMap m = test::tilted_plane(theta);
+  const RiskModel rm(m, p);
+  const EdgeEval check = edge_on_plane(rm, theta, 0.0, {4.7, 5.0}, {5.3, 5.0});
+  EXPECT_EQ(check.reject, EdgeReject::TooSteep);
+  const EdgeEval score = rm.evaluate_edge({4.7, 5.0, plane_z(theta, 0, 4.7, 5.0)}, {5.3, 5.0, plane_z(theta, 0, 5.3, 5.0)},
+                                          EdgeMode::Score);
+  EXPECT_EQ(score.reject, EdgeReject::TooSteep);
+  EXPECT_NEAR(score.w, p.gamma * std::sin(theta), 1e-3);
+}

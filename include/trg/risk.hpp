@@ -37,6 +37,10 @@ struct EdgeEval {
   bool feasible() const { return reject == EdgeReject::None; }
 };
 
+/// Check: stop at the first failed condition (what the planner needs). Score: compute the risk
+/// w even when a condition fails (reject still names the first failure), to score any path.
+enum class EdgeMode { Check, Score };
+
 /// Human-readable name of a rejection reason.
 const char* to_string(EdgeReject r);
 
@@ -54,7 +58,7 @@ class RiskModel {
 
   /// Feasibility (conditions i-iii) and risk w (eq. 4) of the straight motion a -> b, where a.z
   /// and b.z are the nodes' heights. The ellipse has foci a, b and semi-minor axis r_robot.
-  EdgeEval evaluate_edge(const Point3& a, const Point3& b) const;
+  EdgeEval evaluate_edge(const Point3& a, const Point3& b, EdgeMode mode = EdgeMode::Check) const;
 
   const ElevationMap& map() const { return *map_; }
   const Params& params() const { return params_; }

@@ -74,7 +74,8 @@ NodeEval RiskModel::evaluate_node(Point2 p) const {
   return out;
 }
 
-EdgeEval RiskModel::evaluate_edge(const Point3& a, const Point3& b) const {
+EdgeEval RiskModel::evaluate_edge(const Point3& a, const Point3& b, EdgeMode mode) const {
+  const bool score = mode == EdgeMode::Score;  // go on past a failed condition, to score the risk
   EdgeEval out;
   const double dx = b.x - a.x, dy = b.y - a.y, dz = b.z - a.z;
   const double dxy = std::hypot(dx, dy);
@@ -82,7 +83,7 @@ EdgeEval RiskModel::evaluate_edge(const Point3& a, const Point3& b) const {
   // (iii) eq. 3: atan(|dz| / dxy) < atan(h_max / r_robot)  <=>  |dz| r_robot < h_max dxy
   if (!(std::abs(dz) * params_.r_robot < params_.h_max * dxy)) {
     out.reject = EdgeReject::TooSteep;
-    return out;
+    if (!score) return out;
   }
   // ellipse with foci a, b and semi-minor axis r_robot: |q - a| + |q - b| <= 2 A
   const ElevationMap& m = *map_;
@@ -142,12 +143,12 @@ EdgeEval RiskModel::evaluate_edge(const Point3& a, const Point3& b) const {
     for (int col = first, end = std::min(hi, m.cols() - 1); col <= end; ++col) {
       const float h = line[col];
       if (std::isnan(h)) continue;
-      if (step_check) {
+      if (step_check && out.reject == EdgeReject::None) {
         // neighbours inside the ellipse: west in this run, north if that row's run covers col
         const bool west_in = col > first, north_in = north && row > r0 && col >= prev_lo && col <= prev_hi;
         if ((west_in && std::abs(h - line[col - 1]) >= hmax) || (north_in && std::abs(h - north[col]) >= hmax)) {
           out.reject = EdgeReject::StepTooHigh;
-          return out;
+          if (!score) return out;
         }
       }
       const double px = m.x_min() + (col + 0.5) * res - a.x, pz = h - a.z;
@@ -163,13 +164,13 @@ EdgeEval RiskModel::evaluate_edge(const Point3& a, const Point3& b) const {
     prev_hi = hi;
   }
   out.points = n;
-  if (n <= 3) {  // (i) more than three height points
+  if (n <= 3) {  // (i) more than three height points (no plane to score either)
     out.reject = EdgeReject::TooFewPoints;
     return out;
   }
   if (static_cast<double>(n) < params_.min_known_fraction * total) {
-    out.reject = EdgeReject::TooUnknown;
-    return out;
+    if (out.reject == EdgeReject::None) out.reject = EdgeReject::TooUnknown;
+    if (!score) return out;
   }
   // PCA plane: normal = eigenvector of the smallest eigenvalue of the covariance
   const Eigen::Vector3d mean(sx / n, sy / n, sz / n);
@@ -192,8 +193,8 @@ EdgeEval RiskModel::evaluate_edge(const Point3& a, const Point3& b) const {
   for (int k = 0; k < n; ++k)
     worst = std::max(worst, std::abs(nx * xs[k] + ny * ys[k] + nz * zs[k] - offset));
   if (!(worst < params_.h_max)) {
-    out.reject = EdgeReject::TooRough;
-    return out;
+    if (out.reject == EdgeReject::None) out.reject = EdgeReject::TooRough;
+    if (!score) return out;
   }
   // eq. 4: e_lon = chord projected onto the plane, e_lat = n x e_lon, R_dir = |e_dir . g|
   const Eigen::Vector3d chord(dx, dy, dz);
