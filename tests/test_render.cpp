@@ -1,4 +1,5 @@
-// Tests for trg::render::render_png: renders synthetic scenes and reads the PNG back with cairo.
+// Tests for trg::render::render_png and render_chart_png: renders synthetic scenes and charts and
+// reads the PNGs back with cairo.
 #include "trg/render.hpp"
 
 #include <cairo.h>
@@ -14,6 +15,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace {
@@ -23,8 +25,12 @@ using trg::Graph;
 using trg::NodeState;
 using trg::Point2;
 using trg::Point3;
+using trg::render::Colour;
+using trg::render::Panel;
 using trg::render::PathLayer;
 using trg::render::RenderOptions;
+using trg::render::Series;
+using trg::render::render_chart_png;
 using trg::render::render_png;
 
 struct Rgb {
@@ -306,6 +312,193 @@ TEST(RenderPng, InvalidArgumentsThrow) {
   EXPECT_THROW(render_png(temp_file("small.png"), map, nullptr, {}, o), std::invalid_argument);
   o.max_side_px = 20001;
   EXPECT_THROW(render_png(temp_file("big.png"), map, nullptr, {}, o), std::invalid_argument);
+}
+
+// ---- charts ----------------------------------------------------------------------------------
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+const Colour kRed{0.8, 0.1, 0.1}, kBlue{0.1, 0.2, 0.8};
+
+bool same_colour(const Rgb& c, const Colour& want, int tol = 3) {
+  return std::abs(c.r - static_cast<int>(std::lround(want.r * 255))) <= tol &&
+         std::abs(c.g - static_cast<int>(std::lround(want.g * 255))) <= tol &&
+         std::abs(c.b - static_cast<int>(std::lround(want.b * 255))) <= tol;
+}
+
+/// Runs [first, last] of pixels of colour `want` in row v that are at least min_len long.
+std::vector<std::pair<int, int>> runs_in_row(const Image& img, int v, const Colour& want, int min_len) {
+  std::vector<std::pair<int, int>> runs;
+  int start = -1;
+  for (int u = 0; u <= img.width(); ++u) {
+    const bool hit = u < img.width() && same_colour(img.at(u, v), want);
+    if (hit && start < 0) start = u;
+    if (!hit && start >= 0) {
+      if (u - start >= min_len) runs.emplace_back(start, u - 1);
+      start = -1;
+    }
+  }
+  return runs;
+}
+
+Series series(const std::string& label, std::vector<double> y, Colour colour) {
+  Series s;
+  s.label = label;
+  for (std::size_t i = 0; i < y.size(); ++i) s.x.push_back(static_cast<double>(i));
+  s.y = std::move(y);
+  s.colour = colour;
+  return s;
+}
+
+/// One panel over x = 0..10: red at y = 0.37 (NaN at x = 5 when `gap`), blue at y = 1.
+std::vector<Panel> two_lines(bool gap) {
+  std::vector<double> red(11, 0.37);
+  if (gap) red[5] = kNaN;
+  Panel p;
+  p.title = "two lines";
+  p.y_label = "value";
+  p.series = {series("red", red, kRed), series("blue", std::vector<double>(11, 1.0), kBlue)};
+  return {p};
+}
+
+TEST(RenderChart, ImageSizeFollowsWidthAndPanels) {
+  struct Case {
+    int width, panel_height, panels;
+  };
+  for (const Case c : {Case{900, 260, 3}, Case{300, 100, 1}, Case{640, 180, 2}}) {
+    std::vector<Panel> panels(c.panels, two_lines(false).front());
+    const std::string file = temp_file("chart_size.png");
+    render_chart_png(file, panels, "t [s]", c.width, c.panel_height);
+    const Image img(file);
+    ASSERT_TRUE(img.ok());
+    EXPECT_EQ(img.width(), c.width);
+    EXPECT_EQ(img.height(), c.panels * c.panel_height + trg::render::chart_x_axis_px);
+  }
+}
+
+TEST(RenderChart, ConstantSeriesIsALineInItsColour) {
+  const std::string file = temp_file("chart_lines.png");
+  render_chart_png(file, two_lines(false), "x");
+  const Image img(file);
+  ASSERT_TRUE(img.ok());
+  ASSERT_EQ(img.width(), 900);
+  // each constant series is one horizontal run across most of the plot, blue (y = 1) above red
+  int red_row = -1, blue_row = -1;
+  for (int v = 0; v < img.height(); ++v) {
+    const auto red = runs_in_row(img, v, kRed, 600), blue = runs_in_row(img, v, kBlue, 600);
+    if (!red.empty() && red_row < 0) red_row = v;
+    if (!blue.empty() && blue_row < 0) blue_row = v;
+  }
+  ASSERT_GE(red_row, 0);
+  ASSERT_GE(blue_row, 0);
+  EXPECT_LT(blue_row, red_row);
+  EXPECT_LT(red_row, 260);  // inside the one panel
+  // the background away from the lines is white
+  const Rgb bg = img.at(450, (red_row + blue_row) / 2 + 7);
+  EXPECT_TRUE(bg.r >= 220 && bg.g >= 220 && bg.b >= 220) << bg.r << "," << bg.g << "," << bg.b;
+}
+
+TEST(RenderChart, NanBreaksTheLine) {
+  const std::string file = temp_file("chart_gap.png");
+  render_chart_png(file, two_lines(true), "x");
+  const Image img(file);
+  ASSERT_TRUE(img.ok());
+  bool found = false;
+  for (int v = 0; v < img.height() && !found; ++v) {
+    const auto runs = runs_in_row(img, v, kRed, 40);
+    if (runs.size() != 2) continue;
+    found = true;
+    // x = 0..4 and 6..10: the gap is about a fifth of the line's length
+    const double span = runs[1].second - runs[0].first, gap = runs[1].first - runs[0].second;
+    EXPECT_GT(gap / span, 0.15);
+    EXPECT_LT(gap / span, 0.25);
+    // at x = 4.5, in the gap, the line's row stays background
+    const Rgb c = img.at(runs[0].second + static_cast<int>(gap / 4), v);
+    EXPECT_TRUE(c.r == 255 && c.g == 255 && c.b == 255) << c.r << "," << c.g << "," << c.b;
+  }
+  EXPECT_TRUE(found) << "no row with the red line in two pieces";
+}
+
+/// First row with a legend swatch (a run of 15 to 30 px) of colour `want`, -1 when none.
+int swatch_row(const Image& img, const Colour& want) {
+  for (int v = 0; v < img.height(); ++v)
+    for (const auto& [a, b] : runs_in_row(img, v, want, 15))
+      if (b - a + 1 <= 30) return v;
+  return -1;
+}
+
+TEST(RenderChart, LegendShowsTheLabelledSeries) {
+  // labelled red, unlabelled blue: a red swatch in the header row above the plot, no blue one
+  std::vector<Panel> panels = two_lines(false);
+  panels[0].series[1].label.clear();
+  const std::string file = temp_file("chart_legend.png");
+  render_chart_png(file, panels, "x");
+  const Image img(file);
+  ASSERT_TRUE(img.ok());
+  const int red = swatch_row(img, kRed);
+  EXPECT_GE(red, 0);
+  EXPECT_LT(red, 30);
+  EXPECT_EQ(swatch_row(img, kBlue), -1);
+
+  // a title too long to share its row: the legend moves into a box inside the plot
+  panels[0].title = std::string(120, 'W');
+  render_chart_png(file, panels, "x");
+  const Image boxed(file);
+  ASSERT_TRUE(boxed.ok());
+  EXPECT_GE(swatch_row(boxed, kRed), 30);
+}
+
+TEST(RenderChart, EmptyNanAndSinglePointSeriesAreFine) {
+  Panel a;
+  a.title = "nothing";
+  a.series = {Series{"empty", {}, {}, kRed}, Series{"all NaN", {0.0, 1.0}, {kNaN, kNaN}, kBlue}};
+  Panel b;
+  b.title = "one point";
+  b.y_from_zero = false;
+  b.series = {Series{"", {3.0}, {-2.0}, kRed}};
+  const std::string file = temp_file("chart_degenerate.png");
+  render_chart_png(file, {a, b}, "x", 400, 150);
+  const Image img(file);
+  ASSERT_TRUE(img.ok());
+  EXPECT_EQ(img.height(), 2 * 150 + trg::render::chart_x_axis_px);
+}
+
+TEST(RenderChart, SameInputGivesIdenticalBytes) {
+  const std::string fa = temp_file("chart_same_a.png"), fb = temp_file("chart_same_b.png");
+  std::vector<Panel> panels = two_lines(true);
+  panels.push_back(two_lines(false).front());
+  render_chart_png(fa, panels, "t [s]");
+  render_chart_png(fb, panels, "t [s]");
+  const std::string a = read_bytes(fa), b = read_bytes(fb);
+  ASSERT_GT(a.size(), 100u);
+  EXPECT_EQ(a, b);
+}
+
+TEST(RenderChart, BadInputThrows) {
+  const std::string file = temp_file("chart_bad.png");
+  EXPECT_THROW(render_chart_png(file, {}, "x"), std::invalid_argument);
+  Panel no_series;
+  no_series.title = "empty";
+  EXPECT_THROW(render_chart_png(file, {no_series}, "x"), std::invalid_argument);
+  Panel mismatch;
+  mismatch.series = {Series{"bad", {0.0, 1.0, 2.0}, {1.0, 2.0}, kRed}};
+  try {
+    render_chart_png(file, {mismatch}, "x");
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'bad'"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(render_chart_png(file, two_lines(false), "x", 299), std::invalid_argument);
+  EXPECT_THROW(render_chart_png(file, two_lines(false), "x", 900, 99), std::invalid_argument);
+  EXPECT_THROW(render_chart_png(file, std::vector<Panel>(200, two_lines(false).front()), "x", 900, 200),
+               std::invalid_argument);  // 40048 px high
+
+  const std::string unwritable = ::testing::TempDir() + "trg_no_such_dir/sub/chart.png";
+  try {
+    render_chart_png(unwritable, two_lines(false), "x");
+    FAIL() << "expected std::runtime_error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot write PNG '" + unwritable + "'"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

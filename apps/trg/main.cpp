@@ -394,7 +394,7 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
 
   // files
   const std::string csv = (out / "trajectory.csv").string(), json_file = (out / "run.json").string(),
-                    png = (out / "final.png").string();
+                    png = (out / "final.png").string(), figures = (out / "figures.png").string();
   write_trajectory_csv(csv, r);
   nlohmann::json j;
   j["outcome"] = r.outcome;
@@ -463,7 +463,43 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   if (!r.last_path.empty())
     layers.push_back(path_layer(r.last_path, green, 3.0, r.last_plan.plan.found() ? "last planned path" : "last path found"));
   trg::render::render_png(png, sim.manager().map(), &sim.manager().graph(), layers, ro);
-  fmt::print("wrote     {}, {}, {}", csv, json_file, png);
+
+  // figures over simulated time; the times only at the steps where an update / navigator step ran
+  const auto series = [](std::string label, trg::render::Colour c) {
+    trg::render::Series s;
+    s.label = std::move(label);
+    s.colour = c;
+    return s;
+  };
+  trg::render::Series nodes_s = series("nodes", {0.12, 0.47, 0.71}), edges_s = series("live edges", {0.17, 0.63, 0.17}),
+                      frontier_s = series("frontier nodes", {1.0, 0.55, 0.0}),
+                      update_s = series(fmt::format("graph update ({} at {:.0f} Hz)", r.timing.updates, 1.0 / opt.update_period),
+                                        {0.58, 0.40, 0.74}),
+                      plan_s = series(fmt::format("navigator step ({} at {:.0f} Hz)", r.timing.plans, 1.0 / opt.plan_period),
+                                      {0.84, 0.15, 0.16});
+  const auto add = [](trg::render::Series& s, double t, double y) {
+    s.x.push_back(t);
+    s.y.push_back(y);
+  };
+  for (const trg::sim::SimSample& s : r.trajectory) {
+    add(nodes_s, s.t, s.nodes);
+    add(edges_s, s.t, s.edges);
+    add(frontier_s, s.t, s.frontier);
+    if (s.update_ms > 0.0) add(update_s, s.t, s.update_ms);
+    if (s.plan_ms > 0.0) add(plan_s, s.t, s.plan_ms);
+  }
+  std::vector<trg::render::Panel> panels(3);
+  panels[0].title = "graph size";
+  panels[0].y_label = "count";
+  panels[0].series = {std::move(nodes_s), std::move(edges_s)};
+  panels[1].title = "frontier";
+  panels[1].y_label = "nodes";
+  panels[1].series = {std::move(frontier_s)};
+  panels[2].title = "update and planning time";
+  panels[2].y_label = "time [ms]";
+  panels[2].series = {std::move(update_s), std::move(plan_s)};
+  trg::render::render_chart_png(figures, panels, "simulated time t [s]");
+  fmt::print("wrote     {}, {}, {}, {}", csv, json_file, png, figures);
   if (frames > 0) fmt::print(", {} frames in {}", frames, frames_dir.string());
   fmt::print("\n");
   if (!r.reached) {
@@ -512,7 +548,8 @@ int main(int argc, char** argv) {
       "The true terrain is --map plus the --add-wall walls. --prior is what the robot knows at the start: none "
       "(nothing: it explores through frontier sub-goals), full (the map WITHOUT the added walls: the paper's Fig. 5, "
       "where the prior lacks a wall the robot then meets) or a raster of the same geometry. Writes trajectory.csv, "
-      "run.json, final.png and frames/frame_NNNN.png to --out. Exit code 0 when the goal is reached, 3 otherwise.");
+      "run.json, final.png, figures.png (graph size, frontier and update/planning times over simulated time) and "
+      "frames/frame_NNNN.png to --out. Exit code 0 when the goal is reached, 3 otherwise.");
   add_map_options(simc, sim_map);
   simc->add_option("--start", sim_opts.start, "start X,Y [m] in the map frame")->required();
   simc->add_option("--goal", sim_opts.goal, "goal X,Y [m] in the map frame")->required();

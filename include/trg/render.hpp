@@ -1,4 +1,4 @@
-// trg: pictures of terrain, graph and paths (cairo). Not part of the core.
+// trg: pictures of terrain, graph and paths, and charts (cairo). Not part of the core.
 #pragma once
 
 #include <optional>
@@ -40,5 +40,37 @@ struct RenderOptions {
 /// PNG. `graph` may be null. Throws std::runtime_error naming the file if it cannot be written.
 void render_png(const std::string& file, const ElevationMap& map, const Graph* graph,
                 const std::vector<PathLayer>& paths, const RenderOptions& options = {});
+
+// ---- charts ----------------------------------------------------------------------------------
+
+/// One line of a chart: y[i] over x[i], drawn in order; a non-finite x or y breaks the line.
+struct Series {
+  std::string label;  ///< shown in the panel's legend when not empty
+  std::vector<double> x, y;
+  Colour colour{0.12, 0.47, 0.71};
+};
+
+/// One plot of a chart: its own y axis, title, legend and series.
+struct Panel {
+  std::string title, y_label;
+  std::vector<Series> series;
+  /// The y axis includes 0 (else it spans the data only).
+  bool y_from_zero = true;
+};
+
+/// Height [px] of the strip below the last panel that holds the shared x axis' tick labels and
+/// its label.
+inline constexpr int chart_x_axis_px = 48;
+
+/// Writes a PNG, white background, of the panels stacked top to bottom, each panel_height_px
+/// high (title and legend on top, then the plot), sharing the x axis (range of all the series'
+/// finite x; label x_label, tick labels below the last panel): width_px x
+/// (panels.size() * panel_height_px + chart_x_axis_px) pixels. Ticks at round values (1-2-5
+/// steps). The same input gives the same bytes. Throws std::invalid_argument when there are no
+/// panels, a panel has no series, a series' x and y differ in size, width_px is not in
+/// [300, 20000] or panel_height_px not in [100, 20000] (or the picture would be taller than
+/// 32767 px); std::runtime_error naming the file if it cannot be written.
+void render_chart_png(const std::string& file, const std::vector<Panel>& panels, const std::string& x_label,
+                      int width_px = 900, int panel_height_px = 260);
 
 }  // namespace trg::render

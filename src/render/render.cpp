@@ -8,6 +8,9 @@
 // metre. Pixel (u, v) has its centre at world x = x_min + (u + 0.5) / scale,
 // y = y_max - (v + 0.5) / scale, so image row 0 shows map row 0 (north up) and every pixel takes
 // the colour of the cell under its centre (nearest-cell down- or upsampling).
+//
+// Charts (render_chart_png) share the cairo helpers, the text and the 1-2-5 rounding with the
+// map pictures; their layout is described above draw_chart_panel.
 #include "trg/render.hpp"
 
 #include <cairo.h>
@@ -19,7 +22,9 @@
 #include <limits>
 #include <memory>
 #include <numeric>
+#include <optional>
 #include <stdexcept>
+#include <utility>
 
 namespace trg::render {
 namespace {
@@ -205,22 +210,39 @@ void draw_nodes(cairo_t* cr, const Graph& graph, const View& view) {
   }
 }
 
-/// Adds a path's polyline to the current path; non-finite points break it.
-void add_polyline(cairo_t* cr, const std::vector<Point3>& points, const View& view) {
+/// A position in pixels.
+struct Pixel {
+  double u = 0, v = 0;
+};
+
+/// Adds a polyline of n points to the current path: pixel_of(i) is point i's position, nullopt
+/// where the line breaks. A lone point becomes a zero-length segment, which a round cap shows
+/// as a dot.
+template <class PixelOf>
+void add_broken_polyline(cairo_t* cr, std::size_t n, const PixelOf& pixel_of) {
   bool drawing = false;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const Point3& p = points[i];
-    if (!finite_xy(p)) {
+  std::optional<Pixel> next = n > 0 ? pixel_of(std::size_t{0}) : std::nullopt;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::optional<Pixel> p = next;
+    next = i + 1 < n ? pixel_of(i + 1) : std::nullopt;
+    if (!p) {
       drawing = false;
       continue;
     }
-    const double u = view.u(p.x), v = view.v(p.y);
-    if (!drawing) cairo_move_to(cr, u, v);
-    // a lone point becomes a zero-length segment, which the round cap shows as a dot
-    const bool lone = !drawing && (i + 1 == points.size() || !finite_xy(points[i + 1]));
-    if (drawing || lone) cairo_line_to(cr, u, v);
+    if (!drawing) cairo_move_to(cr, p->u, p->v);
+    const bool lone = !drawing && !next;
+    if (drawing || lone) cairo_line_to(cr, p->u, p->v);
     drawing = true;
   }
+}
+
+/// Adds a path's polyline to the current path; non-finite points break it.
+void add_polyline(cairo_t* cr, const std::vector<Point3>& points, const View& view) {
+  add_broken_polyline(cr, points.size(), [&](std::size_t i) -> std::optional<Pixel> {
+    const Point3& p = points[i];
+    if (!finite_xy(p)) return std::nullopt;
+    return Pixel{view.u(p.x), view.v(p.y)};
+  });
 }
 
 void draw_path(cairo_t* cr, const PathLayer& layer, const View& view) {
@@ -327,8 +349,9 @@ void draw_path_legend(cairo_t* cr, const std::vector<PathLayer>& paths, const Vi
   }
 }
 
-/// The 1-2-5 series length [m] closest (in ratio) to `target` metres.
-double round_length(double target) {
+/// The value of the 1-2-5 series (..., 0.5, 1, 2, 5, 10, ...) closest in ratio to `target` > 0:
+/// scale bar lengths and chart tick steps.
+double round_125(double target) {
   const double decade = std::pow(10.0, std::floor(std::log10(target)));
   double best = decade;
   for (double m : {1.0, 2.0, 5.0, 10.0}) {
@@ -340,7 +363,7 @@ double round_length(double target) {
 
 /// Scale bar in the bottom-left corner, about a fifth of the image width long.
 void draw_scale_bar(cairo_t* cr, const View& view) {
-  const double metres = round_length(view.width / 5.0 / view.scale);
+  const double metres = round_125(view.width / 5.0 / view.scale);
   const double len = metres * view.scale, bar_h = 6.0 * view.ui;
   const double x0 = 10.0 * view.ui, y0 = view.height - 10.0 * view.ui - bar_h;
   cairo_new_path(cr);
@@ -387,6 +410,245 @@ void draw_risk_legend(cairo_t* cr, double w_full_red, const View& view) {
   cairo_show_text(cr, right);
 }
 
+/// An ARGB32 image surface of w x h pixels; throws std::runtime_error when cairo cannot make it.
+SurfacePtr make_surface(int w, int h, const char* who) {
+  SurfacePtr surface(cairo_image_surface_create(CAIRO_FORMAT_ARGB32, w, h));
+  if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS)
+    throw std::runtime_error(std::string(who) + ": cannot create the image: " +
+                             cairo_status_to_string(cairo_surface_status(surface.get())));
+  return surface;
+}
+
+/// Checks that drawing succeeded and writes the surface as a PNG; throws std::runtime_error
+/// naming the file when it cannot be written.
+void write_png(cairo_surface_t* surface, cairo_t* cr, const std::string& file, const char* who) {
+  if (cairo_status(cr) != CAIRO_STATUS_SUCCESS)
+    throw std::runtime_error(std::string(who) + ": drawing failed: " + cairo_status_to_string(cairo_status(cr)));
+  cairo_surface_flush(surface);
+  const cairo_status_t status = cairo_surface_write_to_png(surface, file.c_str());
+  if (status != CAIRO_STATUS_SUCCESS)
+    throw std::runtime_error("cannot write PNG '" + file + "': " + cairo_status_to_string(status));
+}
+
+// ---- charts ----------------------------------------------------------------------------------
+//
+// Chart layout [px]: panel i takes the rows [i * H, (i + 1) * H) of the picture: a header of
+// kChartHeader rows (bold title on the left, legend on the right), the plot, kChartGap empty
+// rows. The chart_x_axis_px rows below the last panel hold the x tick labels and the x label.
+// All plots share their left edge (after the y label and the widest y tick label of any panel)
+// and right edge, so the x axis lines up.
+
+constexpr double kChartPad = 10.0, kChartHeader = 30.0, kChartGap = 10.0, kTickLength = 4.0;
+constexpr double kTitleFont = 14.0, kTickFont = 11.0, kLabelFont = 12.0;
+constexpr double kSeriesWidth = 2.0, kSwatch = 22.0;
+constexpr Colour kInk{0.1, 0.1, 0.1}, kFrame{0.35, 0.35, 0.35}, kGrid{0.88, 0.88, 0.88};
+
+/// Text with its baseline at y, starting at x (align 0), centred on x (0.5) or ending at x (1).
+void show_text_at(cairo_t* cr, double x, double y, const std::string& text, double align = 0.0) {
+  cairo_move_to(cr, x - align * text_advance(cr, text), y);
+  cairo_show_text(cr, text.c_str());
+}
+
+/// The smallest interval holding some values; empty while none was added.
+struct Range {
+  double lo = std::numeric_limits<double>::infinity(), hi = -std::numeric_limits<double>::infinity();
+  bool empty() const { return !(lo <= hi); }
+  void add(double v) {
+    lo = std::min(lo, v);
+    hi = std::max(hi, v);
+  }
+};
+
+/// An axis: the range of values drawn and the tick step (ticks at the multiples of step in it).
+struct Axis {
+  double lo = 0.0, hi = 1.0, step = 0.2;
+  /// Pixel position of value x when lo is at pixel p_lo and hi at p_hi.
+  double to_px(double x, double p_lo, double p_hi) const { return p_lo + (x - lo) / (hi - lo) * (p_hi - p_lo); }
+  std::vector<double> ticks() const {
+    std::vector<double> t;
+    const double k0 = std::ceil(lo / step - 1e-9), k1 = std::floor(hi / step + 1e-9);
+    for (double k = k0; k <= k1 && t.size() < 1000; k += 1.0) t.push_back(k * step);
+    return t;
+  }
+};
+
+/// The x axis: exactly the range of the data (a unit around a single value, [0, 1] without
+/// data), ticks about `intervals` apart.
+Axis x_axis(const Range& r, double intervals) {
+  Axis a;
+  if (!r.empty()) {
+    a.lo = r.lo;
+    a.hi = r.hi;
+    if (!(a.hi > a.lo)) {
+      const double d = a.lo != 0.0 ? 0.05 * std::abs(a.lo) : 0.5;
+      a.lo -= d;
+      a.hi += d;
+    }
+  }
+  a.step = round_125((a.hi - a.lo) / std::max(2.0, intervals));
+  return a;
+}
+
+/// A y axis: the data range (with 0 when from_zero) plus 5 % headroom on the sides away from 0,
+/// widened to the ticks about `intervals` apart around it.
+Axis y_axis(const Range& r, bool from_zero, double intervals) {
+  double lo = r.empty() ? 0.0 : r.lo, hi = r.empty() ? 1.0 : r.hi;
+  if (from_zero) {
+    lo = std::min(lo, 0.0);
+    hi = std::max(hi, 0.0);
+  }
+  if (!(hi > lo)) {  // one value (0 when from_zero)
+    const double d = lo != 0.0 ? 0.1 * std::abs(lo) : 1.0;
+    if (!from_zero) lo -= d;
+    hi += d;
+  }
+  const double pad = 0.05 * (hi - lo);
+  if (!(from_zero && lo == 0.0)) lo -= pad;
+  if (!(from_zero && hi == 0.0)) hi += pad;
+  Axis a;
+  a.step = round_125((hi - lo) / std::max(2.0, intervals));
+  a.lo = std::floor(lo / a.step + 1e-9) * a.step;
+  a.hi = std::ceil(hi / a.step - 1e-9) * a.step;
+  return a;
+}
+
+/// A tick value written with as many decimals as the step needs ("%g" for huge or tiny ones).
+std::string tick_label(double v, double step) {
+  if (std::abs(v) < 1e-9 * step) v = 0.0;  // no "-0"
+  char text[64];
+  if (std::max(std::abs(v), step) >= 1e7 || step < 1e-6) {
+    std::snprintf(text, sizeof text, "%g", v);
+  } else {
+    const int decimals = std::clamp(-static_cast<int>(std::floor(std::log10(step) + 1e-9)), 0, 6);
+    std::snprintf(text, sizeof text, "%.*f", decimals, v);
+  }
+  return text;
+}
+
+/// The plot area of a panel, in whole pixels: columns [left, right), rows [top, bottom).
+struct PlotBox {
+  double left = 0, top = 0, right = 0, bottom = 0;
+};
+
+void draw_chart_panel(cairo_t* cr, const Panel& spec, const Axis& xa, const Axis& ya, const PlotBox& b,
+                      double panel_top, bool x_tick_labels) {
+  const auto u_of = [&](double x) { return xa.to_px(x, b.left, b.right); };
+  const auto v_of = [&](double y) { return ya.to_px(y, b.bottom, b.top); };
+  // 1 px lines on pixel centres, the outermost ones on the frame
+  const auto crisp_u = [&](double x) { return std::clamp(std::floor(u_of(x)) + 0.5, b.left + 0.5, b.right - 0.5); };
+  const auto crisp_v = [&](double y) { return std::clamp(std::floor(v_of(y)) + 0.5, b.top + 0.5, b.bottom - 0.5); };
+  const std::vector<double> xt = xa.ticks(), yt = ya.ticks();
+
+  // grid, frame, tick marks
+  cairo_set_line_width(cr, 1.0);
+  cairo_set_line_cap(cr, CAIRO_LINE_CAP_BUTT);
+  cairo_new_path(cr);
+  for (double x : xt) {
+    cairo_move_to(cr, crisp_u(x), b.top);
+    cairo_line_to(cr, crisp_u(x), b.bottom);
+  }
+  for (double y : yt) {
+    cairo_move_to(cr, b.left, crisp_v(y));
+    cairo_line_to(cr, b.right, crisp_v(y));
+  }
+  set_colour(cr, kGrid);
+  cairo_stroke(cr);
+  cairo_rectangle(cr, b.left + 0.5, b.top + 0.5, b.right - b.left - 1.0, b.bottom - b.top - 1.0);
+  for (double x : xt) {
+    cairo_move_to(cr, crisp_u(x), b.bottom);
+    cairo_line_to(cr, crisp_u(x), b.bottom + kTickLength);
+  }
+  for (double y : yt) {
+    cairo_move_to(cr, b.left - kTickLength, crisp_v(y));
+    cairo_line_to(cr, b.left, crisp_v(y));
+  }
+  set_colour(cr, kFrame);
+  cairo_stroke(cr);
+
+  // the series, over the frame so that a line on an axis stays visible
+  cairo_save(cr);
+  const double m = 0.5 * kSeriesWidth;
+  cairo_rectangle(cr, b.left - m, b.top - m, b.right - b.left + 2.0 * m, b.bottom - b.top + 2.0 * m);
+  cairo_clip(cr);
+  cairo_set_line_width(cr, kSeriesWidth);
+  cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
+  cairo_set_line_join(cr, CAIRO_LINE_JOIN_ROUND);
+  for (const Series& s : spec.series) {
+    cairo_new_path(cr);
+    add_broken_polyline(cr, s.x.size(), [&](std::size_t i) -> std::optional<Pixel> {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) return std::nullopt;
+      return Pixel{u_of(s.x[i]), v_of(s.y[i])};
+    });
+    set_colour(cr, s.colour);
+    cairo_stroke(cr);
+  }
+  cairo_restore(cr);
+
+  // tick labels
+  select_font(cr, kTickFont);
+  set_colour(cr, kInk);
+  for (double y : yt)
+    show_text_at(cr, b.left - kTickLength - 3.0, crisp_v(y) + 0.35 * kTickFont, tick_label(y, ya.step), 1.0);
+  if (x_tick_labels)
+    for (double x : xt)
+      show_text_at(cr, crisp_u(x), b.bottom + kTickLength + 3.0 + 0.8 * kTickFont, tick_label(x, xa.step), 0.5);
+
+  // y label, turned to read upwards, centred on the plot
+  if (!spec.y_label.empty()) {
+    select_font(cr, kLabelFont);
+    cairo_save(cr);
+    cairo_translate(cr, kChartPad + kLabelFont, 0.5 * (b.top + b.bottom));
+    cairo_rotate(cr, -0.5 * kPi);
+    show_text_at(cr, 0.0, 0.0, spec.y_label, 0.5);
+    cairo_restore(cr);
+  }
+
+  // header: title on the left, legend (labelled series) on the right of the same row, or in a
+  // box in the plot's top-right corner when the row is too narrow for both
+  const double header_mid = panel_top + 0.5 * kChartHeader + 2.0;
+  select_font(cr, kTitleFont, true);
+  set_colour(cr, kInk);
+  show_text_at(cr, b.left, header_mid + 0.35 * kTitleFont, spec.title);
+  const double title_w = spec.title.empty() ? 0.0 : text_advance(cr, spec.title) + 24.0;
+
+  select_font(cr, kLabelFont);
+  constexpr double swatch_gap = 5.0, entry_gap = 16.0;
+  std::vector<const Series*> labelled;
+  double row_w = 0.0, widest = 0.0;
+  for (const Series& s : spec.series) {
+    if (s.label.empty()) continue;
+    labelled.push_back(&s);
+    const double w = kSwatch + swatch_gap + text_advance(cr, s.label);
+    row_w += (row_w > 0.0 ? entry_gap : 0.0) + w;
+    widest = std::max(widest, w);
+  }
+  if (labelled.empty()) return;
+  const auto entry = [&](const Series& s, double x, double y_mid) {
+    cairo_new_path(cr);
+    cairo_move_to(cr, x, y_mid);
+    cairo_line_to(cr, x + kSwatch, y_mid);
+    set_colour(cr, s.colour);
+    cairo_set_line_width(cr, kSeriesWidth + 1.0);
+    cairo_set_line_cap(cr, CAIRO_LINE_CAP_BUTT);
+    cairo_stroke(cr);
+    set_colour(cr, kInk);
+    show_text_at(cr, x + kSwatch + swatch_gap, y_mid + 0.35 * kLabelFont, s.label);
+  };
+  if (b.left + title_w + row_w <= b.right) {
+    double x = b.right - row_w;
+    for (const Series* s : labelled) {
+      entry(*s, x, header_mid);
+      x += kSwatch + swatch_gap + text_advance(cr, s->label) + entry_gap;
+    }
+    return;
+  }
+  const double pad = 6.0, row = 1.5 * kLabelFont;
+  const double w = std::ceil(2.0 * pad + widest), h = std::ceil(2.0 * pad + labelled.size() * row);
+  const double x0 = b.right - 8.0 - w + 0.5, y0 = b.top + 8.0 + 0.5;
+  View unit;  // decorations at their 1:1 size
+  panel(cr, x0, y0, w, h, unit);
+  for (std::size_t i = 0; i < labelled.size(); ++i) entry(*labelled[i], x0 + pad, y0 + pad + (i + 0.5) * row);
+}
 }  // namespace
 
 void render_png(const std::string& file, const ElevationMap& map, const Graph* graph,
@@ -409,10 +671,7 @@ void render_png(const std::string& file, const ElevationMap& map, const Graph* g
   view.height = map.rows() >= map.cols() ? side : fit(map.rows());
   view.ui = std::max(0.75, side / 1200.0);
 
-  SurfacePtr surface(cairo_image_surface_create(CAIRO_FORMAT_ARGB32, view.width, view.height));
-  if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS)
-    throw std::runtime_error(std::string("render_png: cannot create the image: ") +
-                             cairo_status_to_string(cairo_surface_status(surface.get())));
+  SurfacePtr surface = make_surface(view.width, view.height, "render_png");
   draw_terrain(surface.get(), map, view);
 
   ContextPtr context(cairo_create(surface.get()));
@@ -429,13 +688,73 @@ void render_png(const std::string& file, const ElevationMap& map, const Graph* g
   draw_scale_bar(cr, view);
   if (edges) draw_risk_legend(cr, options.w_full_red, view);
 
-  if (cairo_status(cr) != CAIRO_STATUS_SUCCESS)
-    throw std::runtime_error(std::string("render_png: drawing failed: ") +
-                             cairo_status_to_string(cairo_status(cr)));
-  cairo_surface_flush(surface.get());
-  const cairo_status_t status = cairo_surface_write_to_png(surface.get(), file.c_str());
-  if (status != CAIRO_STATUS_SUCCESS)
-    throw std::runtime_error("cannot write PNG '" + file + "': " + cairo_status_to_string(status));
+  write_png(surface.get(), cr, file, "render_png");
+}
+
+void render_chart_png(const std::string& file, const std::vector<Panel>& panels, const std::string& x_label,
+                      int width_px, int panel_height_px) {
+  const char* who = "render_chart_png";
+  if (panels.empty()) throw std::invalid_argument("render_chart_png: no panels");
+  if (width_px < 300 || width_px > 20000)
+    throw std::invalid_argument("render_chart_png: width_px must be in [300, 20000], got " + std::to_string(width_px));
+  if (panel_height_px < 100 || panel_height_px > 20000)
+    throw std::invalid_argument("render_chart_png: panel_height_px must be in [100, 20000], got " +
+                                std::to_string(panel_height_px));
+  const long long n = static_cast<long long>(panels.size());
+  const long long height = n * panel_height_px + chart_x_axis_px;
+  if (height > 32767)
+    throw std::invalid_argument("render_chart_png: " + std::to_string(n) + " panels of " + std::to_string(panel_height_px) +
+                                " px make a picture " + std::to_string(height) + " px high (at most 32767)");
+
+  Range xr;
+  std::vector<Range> yr(panels.size());
+  for (std::size_t i = 0; i < panels.size(); ++i) {
+    const Panel& p = panels[i];
+    const std::string name = "panel " + std::to_string(i) + (p.title.empty() ? "" : " '" + p.title + "'");
+    if (p.series.empty()) throw std::invalid_argument("render_chart_png: " + name + " has no series");
+    for (std::size_t k = 0; k < p.series.size(); ++k) {
+      const Series& s = p.series[k];
+      if (s.x.size() != s.y.size())
+        throw std::invalid_argument("render_chart_png: series " + std::to_string(k) +
+                                    (s.label.empty() ? "" : " '" + s.label + "'") + " of " + name + " has " +
+                                    std::to_string(s.x.size()) + " x and " + std::to_string(s.y.size()) + " y values");
+      for (std::size_t j = 0; j < s.x.size(); ++j)
+        if (std::isfinite(s.x[j]) && std::isfinite(s.y[j])) {
+          xr.add(s.x[j]);
+          yr[i].add(s.y[j]);
+        }
+    }
+  }
+
+  const double H = panel_height_px, plot_h = H - kChartHeader - kChartGap;
+  std::vector<Axis> ya;
+  for (std::size_t i = 0; i < panels.size(); ++i) ya.push_back(y_axis(yr[i], panels[i].y_from_zero, plot_h / 45.0));
+
+  SurfacePtr surface = make_surface(width_px, static_cast<int>(height), who);
+  ContextPtr context(cairo_create(surface.get()));
+  cairo_t* cr = context.get();
+  cairo_set_source_rgb(cr, 1.0, 1.0, 1.0);
+  cairo_paint(cr);
+
+  // left of the plots: the y label, the widest y tick label of any panel, the tick marks
+  select_font(cr, kTickFont);
+  double tick_w = 0.0;
+  for (const Axis& a : ya)
+    for (double t : a.ticks()) tick_w = std::max(tick_w, text_advance(cr, tick_label(t, a.step)));
+  const double left = std::ceil(kChartPad + kLabelFont + 8.0 + tick_w + 3.0 + kTickLength);
+  const double right = width_px - 2.0 * kChartPad;
+  const Axis xa = x_axis(xr, (right - left) / 100.0);
+
+  for (std::size_t i = 0; i < panels.size(); ++i) {
+    const double top = static_cast<double>(i) * H;
+    const PlotBox box{left, top + kChartHeader, right, top + H - kChartGap};
+    draw_chart_panel(cr, panels[i], xa, ya[i], box, top, i + 1 == panels.size());
+  }
+  select_font(cr, kLabelFont);
+  set_colour(cr, kInk);
+  show_text_at(cr, 0.5 * (left + right), static_cast<double>(n) * H + chart_x_axis_px - 10.0, x_label, 0.5);
+
+  write_png(surface.get(), cr, file, who);
 }
 
 }  // namespace trg::render
