@@ -69,10 +69,38 @@ if(TRG_BUILD_APPS)
   target_link_libraries(trg_sim PUBLIC trg)
   target_compile_options(trg_sim PRIVATE -Wall -Wextra)
 
+  # --- evaluation: scenarios, methods behind one interface, metrics (the paper's Sec. IV-V) --
+  add_library(trg_eval src/eval/scenario.cpp src/eval/methods.cpp src/eval/metrics.cpp src/eval/prm_star.cpp)
+  add_library(trg::eval ALIAS trg_eval)
+  target_include_directories(trg_eval PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
+  target_link_libraries(trg_eval PUBLIC trg)
+  target_compile_options(trg_eval PRIVATE -Wall -Wextra)
+  # --- OMPL (PRM*) ---
+  # Debian's libompl-dev ships omplConfig.cmake (package "ompl"): variables only, no imported
+  # target. Its OMPL_LIBRARIES also lists the boost .so links of libboost-*-dev, which
+  # libompl-dev does not pull in; libompl.so names its boost runtime libraries itself, so
+  # entries that do not exist are left out. Without OMPL, make_prm_star() returns nullptr.
+  find_package(ompl QUIET)
+  if(OMPL_FOUND)
+    message(STATUS "OMPL ${OMPL_VERSION}: PRM* baseline enabled")
+    set(TRG_OMPL_LIBS "")
+    foreach(_lib IN LISTS OMPL_LIBRARIES)
+      if(NOT IS_ABSOLUTE "${_lib}" OR EXISTS "${_lib}")
+        list(APPEND TRG_OMPL_LIBS "${_lib}")
+      endif()
+    endforeach()
+    target_include_directories(trg_eval SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+    target_link_libraries(trg_eval PRIVATE ${TRG_OMPL_LIBS})
+    target_compile_definitions(trg_eval PRIVATE TRG_HAVE_OMPL=1)
+  else()
+    message(STATUS "OMPL not found: PRM* baseline disabled (make_prm_star returns nullptr)")
+  endif()
+  # --- end OMPL ---
+
   # --- the trg command -----------------------------------------------------------------
-  add_executable(trg_cli apps/trg/main.cpp)
+  add_executable(trg_cli apps/trg/main.cpp apps/trg/bench_paper.cpp)
   set_target_properties(trg_cli PROPERTIES OUTPUT_NAME trg)
-  target_link_libraries(trg_cli PRIVATE trg trg_io trg_render trg_sim CLI11::CLI11 fmt::fmt)
+  target_link_libraries(trg_cli PRIVATE trg trg_io trg_render trg_sim trg_eval CLI11::CLI11 fmt::fmt)
   target_compile_options(trg_cli PRIVATE -Wall -Wextra)
 endif()
 

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 namespace {
@@ -85,4 +86,24 @@ TEST(Cli, ErrorsExitNonZeroWithOneClearLine) {
     EXPECT_FALSE(has(r, "terminate called")) << r.out;
     EXPECT_FALSE(has(r, "Segmentation")) << r.out;
   }
+}
+
+TEST(Cli, BenchPaperWritesRunsReportAndPictures) {
+  const std::string out = tmp("bench");
+  const CliRun r = trg("bench paper --map " + kMap + " --scenarios 2 --out " + out);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(has(r, "TRG (Gamma=3)")) << r.out;
+  EXPECT_TRUE(has(r, "A*")) << r.out;
+  std::ifstream csv(out + "/runs.csv");
+  std::string line;
+  int rows = -1;
+  while (std::getline(csv, line)) ++rows;
+  EXPECT_GE(rows, 6 * 4);  // 6 scenarios x (3 TRG + A*), + PRM* when OMPL is there
+  std::ifstream md(out + "/report.md");
+  std::stringstream ss;
+  ss << md.rdbuf();
+  EXPECT_NE(ss.str().find("Table II"), std::string::npos);
+  EXPECT_NE(ss.str().find("Table III"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(out + "/paths_long_4.png"));
+  EXPECT_NE(trg("bench paper --map " + kMap + " --scenarios 0 --out " + out).code, 0);
 }

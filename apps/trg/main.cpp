@@ -13,6 +13,7 @@
 #include <optional>
 #include <string>
 
+#include "bench_paper.hpp"
 #include "sim/sim.hpp"
 #include "trg/io.hpp"
 #include "trg/manager.hpp"
@@ -566,6 +567,18 @@ int main(int argc, char** argv) {
   simc->add_option("--frame-size", sim_opts.frame_size, "longest side of a frame in pixels (default 500)")
       ->check(CLI::Range(16, 20000));
 
+  MapOptions bench_map;
+  trg::cli::BenchPaperOptions bench_opts;
+  CLI::App* benchc = app.add_subcommand("bench", "benchmarks");
+  benchc->require_subcommand(1);
+  CLI::App* paper = benchc->add_subcommand(
+      "paper", "the paper's experiments: TRG (Gamma 1, 3, 10), grid A* and PRM* on the same Short/Medium/Long scenarios");
+  paper->footer("Writes runs.csv (every run), report.md (the paper's Tables II-IV and Fig. 8 as tables) and "
+                "paths_long_N.png (Fig. 9) to --out.");
+  add_map_options(paper, bench_map);
+  paper->add_option("--scenarios", bench_opts.scenarios, "scenarios per sequence (default 100)")->check(CLI::Range(1, 100000));
+  paper->add_option("--out", bench_opts.out, "output directory (default out/bench)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -576,6 +589,7 @@ int main(int argc, char** argv) {
     if (*plan) return run_plan(plan_map, plan_opts);
     if (*build) return run_build(build_map, build_start, build_json, build_image);
     if (*simc) return run_sim(sim_map, sim_opts);
+    if (*paper) return trg::cli::run_bench_paper(load_map(bench_map), bench_map.map, load_params(bench_map), bench_opts);
   } catch (const CLI::ValidationError& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return kUsage;

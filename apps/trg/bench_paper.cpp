@@ -1,0 +1,173 @@
+// `trg bench paper`: the paper's experiments (Sec. IV-V) on one terrain: every method on the
+// same Short / Medium / Long scenarios, CSV of every run, a Markdown report in the layout of the
+// paper's tables, and pictures of the paths.
+#include "bench_paper.hpp"
+
+#include <fmt/core.h>
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include "eval/eval.hpp"
+#include "trg/io.hpp"
+#include "trg/render.hpp"
+
+namespace trg::cli {
+
+namespace {
+double median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+double mean(const std::vector<double>& v) {
+  if (v.empty()) return std::nan("");
+  double s = 0;
+  for (double x : v) s += x;
+  return s / v.size();
+}
+
+std::string num(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "—"; }
+
+std::ofstream open_out(const std::filesystem::path& p) {
+  std::ofstream out(p);
+  if (!out) throw io::IoError("cannot write '" + p.string() + "'");
+  return out;
+}
+}  // namespace
+
+int run_bench_paper(const ElevationMap& map, const std::string& map_name, const Params& params, const BenchPaperOptions& o) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(o.out, ec);
+  if (ec) throw io::IoError("cannot create '" + o.out + "': " + ec.message());
+  const std::vector<eval::Scenario> scenarios = eval::paper_scenarios(map, params, o.scenarios, params.seed);
+
+  std::vector<std::unique_ptr<eval::Method>> methods;
+  for (double g : {1.0, 3.0, 10.0}) methods.push_back(eval::make_trg(params, g));
+  methods.push_back(eval::make_grid_astar(params));
+  // PRM* gets as many samples as the TRG has nodes (built from the same start)
+  const BuildResult trg_graph = GraphBuilder(map, params).build(scenarios.front().start);
+  if (auto prm = eval::make_prm_star(params, trg_graph.graph.node_count(), params.seed)) methods.push_back(std::move(prm));
+  else fmt::print(stderr, "warning: this build has no OMPL: PRM* left out\n");
+
+  const bool tty = isatty(fileno(stderr));
+  std::vector<double> init_ms;
+  const auto records = eval::run_all(map, params, methods, scenarios, &init_ms, [&](int done, int total) {
+    if (!tty) return;
+    const int width = 40, filled = width * done / total;
+    fmt::print(stderr, "\r[{}{}] {}/{} runs", std::string(filled, '#'), std::string(width - filled, ' '), done, total);
+    if (done == total) fmt::print(stderr, "\n");
+  });
+
+  // every run
+  {
+    std::ofstream csv = open_out(fs::path(o.out) / "runs.csv");
+    csv << "scenario,sequence,method,start_x,start_y,goal_x,goal_y,found,length_m,risk_W,infeasible_pieces,plan_ms\n";
+    for (const auto& r : records)
+      csv << fmt::format("{},{},{},{:.3f},{:.3f},{:.3f},{:.3f},{},{:.4f},{:.5f},{},{:.4f}\n", r.scenario.id,
+                         r.scenario.sequence, r.method, r.scenario.start.x, r.scenario.start.y, r.scenario.goal.x,
+                         r.scenario.goal.y, r.metrics.found ? 1 : 0, r.metrics.length, r.metrics.risk,
+                         r.metrics.infeasible_pieces, r.metrics.plan_ms);
+  }
+
+  // aggregate per (sequence, method)
+  struct Agg {
+    int runs = 0, found = 0;
+    std::vector<double> length, risk, plan_ms, infeasible;
+  };
+  std::map<std::pair<std::string, std::string>, Agg> agg;
+  for (const auto& r : records) {
+    Agg& a = agg[{r.scenario.sequence, r.method}];
+    ++a.runs;
+    a.plan_ms.push_back(r.metrics.plan_ms);
+    if (!r.metrics.found) continue;
+    ++a.found;
+    a.length.push_back(r.metrics.length);
+    a.risk.push_back(r.metrics.risk);
+    a.infeasible.push_back(r.metrics.infeasible_pieces > 0 ? 1.0 : 0.0);
+  }
+  const char* seqs[] = {"Short", "Medium", "Long"};
+  std::ofstream md = open_out(fs::path(o.out) / "report.md");
+  md << "# Paper experiments on " << map_name << "\n\n";
+  md << fmt::format("{} scenarios per sequence (Short 10 m, Medium 20 m, Long 30 m straight-line distance), seed {}, "
+                    "standable start and goal. Every method's path gets the same moving-average smoothing; L_path is "
+                    "the smoothed path's length, W its normalised risk scored with the TRG edge risk (eq. 4) on pieces "
+                    "of about r_exp = {} m, so all methods are on one scale. *Infeasible* is the share of found paths "
+                    "with a piece that breaks the TRG edge conditions.\n\n",
+                    o.scenarios, params.seed, params.r_exp);
+  md << "Not yet here: the traversal simulator (S_trav, T) and the T-Hybrid baseline; see the issue tracker.\n\n";
+
+  md << "## Table II: TRG safety strategies\n\n| sequence | strategy | L_path [m] | W | S_path [%] |\n|---|---|---|---|---|\n";
+  for (const char* s : seqs)
+    for (const auto& [label, name] : {std::pair{"Opti. (Gamma = 1)", "TRG (Gamma=1)"}, std::pair{"Cons. (Gamma = 10)", "TRG (Gamma=10)"},
+                                      std::pair{"Bal. (Gamma = 3)", "TRG (Gamma=3)"}}) {
+      const Agg& a = agg[{s, name}];
+      md << fmt::format("| {} | {} | {} | {} | {} |\n", s, label, num(mean(a.length), 2), num(mean(a.risk), 3),
+                        num(a.runs ? 100.0 * a.found / a.runs : NAN, 1));
+    }
+
+  md << "\n## Table III: planning and initialisation time\n\n| method | init [ms] |";
+  for (const char* s : seqs) md << " " << s << " median [ms] |";
+  md << "\n|---|---|---|---|---|\n";
+  for (std::size_t m = 0; m < methods.size(); ++m) {
+    md << fmt::format("| {} | {} |", methods[m]->name(), num(init_ms[m], 1));
+    for (const char* s : seqs) md << " " << num(median(agg[{s, methods[m]->name()}].plan_ms), 3) << " |";
+    md << "\n";
+  }
+
+  md << "\n## Table IV and Fig. 8: every method per sequence\n\n| sequence | method | S_path [%] | L_path [m] | W | infeasible [%] |\n|---|---|---|---|---|---|\n";
+  for (const char* s : seqs)
+    for (const auto& m : methods) {
+      const Agg& a = agg[{s, m->name()}];
+      md << fmt::format("| {} | {} | {} | {} | {} | {} |\n", s, m->name(), num(a.runs ? 100.0 * a.found / a.runs : NAN, 1),
+                        num(mean(a.length), 2), num(mean(a.risk), 3), num(100.0 * mean(a.infeasible), 1));
+    }
+
+  // Fig. 9: the methods' paths on the first five Long scenarios
+  const render::Colour colours[] = {{0.95, 0.75, 0.0}, {0.0, 0.75, 0.15}, {0.1, 0.35, 1.0}, {0.9, 0.1, 0.9}, {0.0, 0.0, 0.0}};
+  md << "\n## Fig. 9: paths on five Long scenarios\n\n";
+  int shown = 0;
+  for (const auto& sc : scenarios) {
+    if (sc.sequence != "Long" || shown >= 5) continue;
+    std::vector<render::PathLayer> layers;
+    for (std::size_t m = 0; m < methods.size(); ++m)
+      for (const auto& r : records)
+        if (r.scenario.id == sc.id && r.method == methods[m]->name() && r.metrics.found) {
+          render::PathLayer l;
+          l.points = r.smoothed;
+          l.colour = colours[m % 5];
+          l.label = fmt::format("{}: L = {:.1f} m, W = {:.3f}", r.method, r.metrics.length, r.metrics.risk);
+          layers.push_back(l);
+        }
+    render::RenderOptions ro;
+    ro.draw_edges = false;
+    ro.start = sc.start;
+    ro.goal = sc.goal;
+    ro.max_side_px = 700;
+    ro.title = fmt::format("Long scenario {}", sc.id);
+    const std::string png = fmt::format("paths_long_{}.png", sc.id);
+    render::render_png((fs::path(o.out) / png).string(), map, nullptr, layers, ro);
+    md << fmt::format("![Long scenario {}]({})\n", sc.id, png);
+    ++shown;
+  }
+  md << fmt::format("\nMade by `trg bench paper --map {} --scenarios {} --out {}`.\n", map_name, o.scenarios, o.out);
+
+  fmt::print("bench     {} scenarios x {} methods on {}\n", scenarios.size(), methods.size(), map_name);
+  for (const char* s : seqs)
+    for (const auto& m : methods) {
+      const Agg& a = agg[{s, m->name()}];
+      fmt::print("  {:<7} {:<15} S_path {:5.1f} %  L_path {:6.2f} m  W {:.3f}  plan {:8.3f} ms median\n", s, m->name(),
+                 a.runs ? 100.0 * a.found / a.runs : 0.0, mean(a.length), mean(a.risk), median(a.plan_ms));
+    }
+  fmt::print("wrote     {}/runs.csv, {}/report.md and {} pictures\n", o.out, o.out, shown);
+  return 0;
+}
+
+}  // namespace trg::cli
