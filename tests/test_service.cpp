@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <thread>
 
@@ -27,20 +28,21 @@ TEST(PlanningService, ConcurrentPlansDuringUpdatesSeeConsistentGraphs) {
   ASSERT_EQ(svc.build_from({2, 8}), BuildStatus::Ok);
   const int nodes_at_start = svc.info().nodes;
 
-  std::atomic<bool> done{false};
+  // Each thread does a fixed amount of work (no timing in the assertions): two planners, 40
+  // requests each, while the updater runs 41 window updates with a short pause (5 Hz in life).
   std::atomic<int> plans{0}, found{0}, inconsistent{0};
   const auto planner_thread = [&](double goal_y) {
-    while (!done.load()) {
+    for (int k = 0; k < 40; ++k) {
       const PlanResult r = svc.plan({2, 8}, {14, goal_y}, 3.0);
       ++plans;
       if (!r.found()) continue;
       ++found;
       // a path from one graph: its cost is the eq. 7 sum over its own segments
       double cost = 0;
-      for (std::size_t k = 1; k < r.path.points.size(); ++k) {
-        const Point3 a = r.path.points[k - 1], b = r.path.points[k];
+      for (std::size_t i = 1; i < r.path.points.size(); ++i) {
+        const Point3 a = r.path.points[i - 1], b = r.path.points[i];
         const double d = std::sqrt((a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y) + (a.z - b.z) * (a.z - b.z));
-        cost += d * (3.0 * r.path.segment_w[k - 1] + 1.0);
+        cost += d * (3.0 * r.path.segment_w[i - 1] + 1.0);
       }
       if (std::abs(cost - r.cost) > 1e-6) ++inconsistent;
     }
@@ -51,12 +53,12 @@ TEST(PlanningService, ConcurrentPlansDuringUpdatesSeeConsistentGraphs) {
     svc.update(test::window_of(truth, {x, 8.0}, 4.0), {x, 8.0});
     const service::GraphInfo gi = svc.info();
     EXPECT_GE(gi.nodes, nodes_at_start);
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
   }
-  done = true;
   p1.join();
   p2.join();
   EXPECT_EQ(updates, 41);
-  EXPECT_GT(plans.load(), 20);
+  EXPECT_EQ(plans.load(), 80);
   EXPECT_GT(found.load(), 0);
   EXPECT_EQ(inconsistent.load(), 0);
   // after the wall is seen, no path crosses it
