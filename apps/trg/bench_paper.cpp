@@ -69,19 +69,22 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
   // every run
   {
     std::ofstream csv = open_out(fs::path(o.out) / "runs.csv");
-    csv << "scenario,sequence,method,start_x,start_y,goal_x,goal_y,found,length_m,risk_W,infeasible_pieces,plan_ms\n";
+    csv << "scenario,sequence,method,start_x,start_y,goal_x,goal_y,found,length_m,risk_W,infeasible_pieces,plan_ms,trav_success,trav_T,trav_failure\n";
     for (const auto& r : records)
-      csv << fmt::format("{},{},{},{:.3f},{:.3f},{:.3f},{:.3f},{},{:.4f},{:.5f},{},{:.4f}\n", r.scenario.id,
+      csv << fmt::format("{},{},{},{:.3f},{:.3f},{:.3f},{:.3f},{},{:.4f},{:.5f},{},{:.4f},{},{:.4f},{}\n", r.scenario.id,
                          r.scenario.sequence, r.method, r.scenario.start.x, r.scenario.start.y, r.scenario.goal.x,
                          r.scenario.goal.y, r.metrics.found ? 1 : 0, r.metrics.length, r.metrics.risk,
-                         r.metrics.infeasible_pieces, r.metrics.plan_ms);
+                         r.metrics.infeasible_pieces, r.metrics.plan_ms, r.metrics.trav_success ? 1 : 0,
+                         r.metrics.trav_T, r.metrics.trav_failure);
   }
 
   // aggregate per (sequence, method)
   struct Agg {
-    int runs = 0, found = 0;
-    std::vector<double> length, risk, plan_ms, infeasible;
+    int runs = 0, found = 0, travelled = 0;
+    std::vector<double> length, risk, plan_ms, infeasible, trav_T;
+    double s_trav() const { return runs ? 100.0 * travelled / runs : NAN; }
   };
+  std::map<std::pair<std::string, std::string>, int> failures;  // (method, reason) -> runs
   std::map<std::pair<std::string, std::string>, Agg> agg;
   for (const auto& r : records) {
     Agg& a = agg[{r.scenario.sequence, r.method}];
@@ -92,6 +95,12 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
     a.length.push_back(r.metrics.length);
     a.risk.push_back(r.metrics.risk);
     a.infeasible.push_back(r.metrics.infeasible_pieces > 0 ? 1.0 : 0.0);
+    if (r.metrics.trav_success) {
+      ++a.travelled;
+      a.trav_T.push_back(r.metrics.trav_T);
+    } else {
+      ++failures[{r.method, r.metrics.trav_failure}];
+    }
   }
   const char* seqs[] = {"Short", "Medium", "Long"};
   std::ofstream md = open_out(fs::path(o.out) / "report.md");
@@ -100,17 +109,22 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
                     "standable start and goal. Every method's path gets the same moving-average smoothing; L_path is "
                     "the smoothed path's length, W its normalised risk scored with the TRG edge risk (eq. 4) on pieces "
                     "of about r_exp = {} m, so all methods are on one scale. *Infeasible* is the share of found paths "
-                    "with a piece that breaks the TRG edge conditions.\n\n",
+                    "with a piece that breaks the TRG edge conditions. S_trav is the share of all runs whose path "
+                    "was found *and* travelled to its end; T = max(0, (L_trav - L_path) / L_trav) is the mean "
+                    "over the successful travels.\n\n",
                     o.scenarios, params.seed, params.r_exp);
-  md << "Not yet here: the traversal simulator (S_trav, T) and the T-Hybrid baseline; see the issue tracker.\n\n";
+  md << "The travel numbers (S_trav, T) come from our deterministic traversal simulator (a rigid quadruped "
+        "footprint on the elevation map, pure-pursuit control; docs/traversal.md), not from the paper's physics "
+        "simulator, so they are comparable between the methods here but not with the paper's values.\n\n";
+  md << "Not yet here: the T-Hybrid baseline; see the issue tracker.\n\n";
 
-  md << "## Table II: TRG safety strategies\n\n| sequence | strategy | L_path [m] | W | S_path [%] |\n|---|---|---|---|---|\n";
+  md << "## Table II: TRG safety strategies\n\n| sequence | strategy | L_path [m] | W | S_path [%] | S_trav [%] | T |\n|---|---|---|---|---|---|---|\n";
   for (const char* s : seqs)
     for (const auto& [label, name] : {std::pair{"Opti. (Gamma = 1)", "TRG (Gamma=1)"}, std::pair{"Cons. (Gamma = 10)", "TRG (Gamma=10)"},
                                       std::pair{"Bal. (Gamma = 3)", "TRG (Gamma=3)"}}) {
       const Agg& a = agg[{s, name}];
-      md << fmt::format("| {} | {} | {} | {} | {} |\n", s, label, num(mean(a.length), 2), num(mean(a.risk), 3),
-                        num(a.runs ? 100.0 * a.found / a.runs : NAN, 1));
+      md << fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", s, label, num(mean(a.length), 2), num(mean(a.risk), 3),
+                        num(a.runs ? 100.0 * a.found / a.runs : NAN, 1), num(a.s_trav(), 1), num(mean(a.trav_T), 3));
     }
 
   md << "\n## Table III: planning and initialisation time\n\n| method | init [ms] |";
@@ -122,13 +136,21 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
     md << "\n";
   }
 
-  md << "\n## Table IV and Fig. 8: every method per sequence\n\n| sequence | method | S_path [%] | L_path [m] | W | infeasible [%] |\n|---|---|---|---|---|---|\n";
+  md << "\n## Table IV and Fig. 8: every method per sequence\n\n| sequence | method | S_path [%] | S_trav [%] | L_path [m] | W | T | infeasible [%] |\n|---|---|---|---|---|---|---|---|\n";
   for (const char* s : seqs)
     for (const auto& m : methods) {
       const Agg& a = agg[{s, m->name()}];
-      md << fmt::format("| {} | {} | {} | {} | {} | {} |\n", s, m->name(), num(a.runs ? 100.0 * a.found / a.runs : NAN, 1),
-                        num(mean(a.length), 2), num(mean(a.risk), 3), num(100.0 * mean(a.infeasible), 1));
+      md << fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n", s, m->name(),
+                        num(a.runs ? 100.0 * a.found / a.runs : NAN, 1), num(a.s_trav(), 1), num(mean(a.length), 2),
+                        num(mean(a.risk), 3), num(mean(a.trav_T), 3), num(100.0 * mean(a.infeasible), 1));
     }
+
+  // why the travels failed (all sequences)
+  md << "\n### Travel failures (all sequences)\n\n| method | reason | runs |\n|---|---|---|\n";
+  for (const auto& m : methods)
+    for (const auto& [key, n] : failures)
+      if (key.first == m->name())
+        md << fmt::format("| {} | {} | {} |\n", key.first, key.second.empty() ? "no path" : key.second, n);
 
   // Fig. 9: the methods' paths on the first five Long scenarios
   const render::Colour colours[] = {{0.95, 0.75, 0.0}, {0.0, 0.75, 0.15}, {0.1, 0.35, 1.0}, {0.9, 0.1, 0.9}, {0.0, 0.0, 0.0}};
@@ -163,8 +185,9 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
   for (const char* s : seqs)
     for (const auto& m : methods) {
       const Agg& a = agg[{s, m->name()}];
-      fmt::print("  {:<7} {:<15} S_path {:5.1f} %  L_path {:6.2f} m  W {:.3f}  plan {:8.3f} ms median\n", s, m->name(),
-                 a.runs ? 100.0 * a.found / a.runs : 0.0, mean(a.length), mean(a.risk), median(a.plan_ms));
+      fmt::print("  {:<7} {:<15} S_path {:5.1f} %  S_trav {:5.1f} %  L_path {:6.2f} m  W {:.3f}  T {:.3f}  plan {:8.3f} ms median\n",
+                 s, m->name(), a.runs ? 100.0 * a.found / a.runs : 0.0, a.runs ? a.s_trav() : 0.0, mean(a.length),
+                 mean(a.risk), mean(a.trav_T), median(a.plan_ms));
     }
   fmt::print("wrote     {}/runs.csv, {}/report.md and {} pictures\n", o.out, o.out, shown);
   return 0;

@@ -28,7 +28,8 @@ struct Scenario {
 };
 
 /// `count` problems at straight-line distance `distance` [m] whose start and goal the robot can
-/// stand on (eq. 1), resampled otherwise as in the paper; from `seed`. Throws
+/// stand on (eq. 1, with its whole footprint on the map), resampled otherwise as in the paper;
+/// from `seed`. Throws
 /// std::runtime_error if the map has too little standable ground to find them.
 std::vector<Scenario> make_scenarios(const ElevationMap& map, const Params& params, const std::string& sequence,
                                      double distance, int count, std::uint64_t seed);
@@ -71,12 +72,46 @@ struct RunMetrics {
   double risk = 0;         ///< W: sum of eq. 4 weights over r_exp-long pieces / L_path
   int infeasible_pieces = 0;  ///< pieces that break the edge conditions (eq. 3, i-ii)
   double plan_ms = 0;
+  bool trav_success = false;  ///< the smoothed path was travelled in the traversal simulator (traverse())
+  double trav_T = 0;          ///< T of that travel (0 when not travelled)
+  std::string trav_failure;   ///< why the travel failed ("" on success or when no path was found)
 };
 
 /// Post-smooths `path` (moving average, Params::smoothing_*) and scores it: the smoothed path is
 /// cut into pieces of about r_exp, each scored with the TRG edge risk (eq. 4) so that every
 /// method is compared on one scale.
 RunMetrics score_path(const RiskModel& risk, const std::vector<Point3>& path, const Params& params);
+
+/// The deterministic traversal simulator (our stand-in for the paper's physics simulator; see
+/// docs/traversal.md for the model and the reasons for these defaults).
+struct TraverseOptions {
+  double speed = 0.5;            ///< forward speed [m/s]
+  double dt = 0.05;              ///< time step [s]
+  double lookahead = 0.6;        ///< pure-pursuit lookahead along the path [m]
+  double max_roll = 0.436;       ///< largest body roll the controller holds [rad] (25 deg)
+  double max_pitch = 0.524;      ///< largest body pitch the controller holds [rad] (30 deg)
+  double body_clearance = 0.15;  ///< minimum height of the body's underside above the feet plane [m]
+  double body_height = 0.28;     ///< nominal body (hip) height above the feet plane [m] (recorded, not used)
+  double time_factor = 4.0;      ///< give up after time_factor * L_path / speed + 10 s
+};
+
+/// Outcome of one travel.
+struct TraverseResult {
+  bool success = false;
+  /// "" on success, else "roll", "pitch", "step", "body contact", "timeout", "off map",
+  /// "unknown terrain" (or "empty path").
+  std::string failure;
+  double travelled = 0;  ///< L_trav: 3D distance the body centre travelled [m]
+  double T = 0;          ///< max(0, (L_trav - L_path) / L_trav), L_path the smoothed path's 3D length
+  int steps = 0;         ///< time steps simulated
+};
+
+/// Walks a quadruped footprint (r_exp long, 2 r_robot wide) along `smoothed_path` with a
+/// unicycle pure-pursuit controller on `map` and checks, every step, the feet (known, on the map,
+/// no height jump of h_max or more), the body's roll and pitch (plane fitted through the feet)
+/// and the body's clearance. Deterministic: the same input gives the same result.
+TraverseResult traverse(const ElevationMap& map, const Params& params, const std::vector<Point3>& smoothed_path,
+                        const TraverseOptions& o = {});
 
 /// One row of results.
 struct RunRecord {

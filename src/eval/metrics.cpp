@@ -59,6 +59,11 @@ std::vector<RunRecord> run_all(const ElevationMap& map, const Params& params, st
       if (r.found) {
         rec.metrics = score_path(risk, r.path, params);
         rec.smoothed = smooth_moving_average(r.path, params.smoothing_step, params.smoothing_window);
+        // travel the smoothed path in the deterministic traversal simulator (S_trav, T)
+        const TraverseResult tr = traverse(map, params, rec.smoothed);
+        rec.metrics.trav_success = tr.success;
+        rec.metrics.trav_T = tr.T;
+        rec.metrics.trav_failure = tr.failure;
       }
       rec.metrics.plan_ms = r.plan_ms;
       out.push_back(std::move(rec));

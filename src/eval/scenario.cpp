@@ -19,6 +19,7 @@ std::vector<Scenario> make_scenarios(const ElevationMap& map, const Params& para
   std::mt19937_64 rng(seed);
   const double two_pi = 2.0 * std::numbers::pi;
   std::vector<Scenario> out;
+  const double margin = std::hypot(0.5 * params.r_exp, params.r_robot);  // footprint half-diagonal
   const long max_tries = 2000L * count + 100000L;
   for (long tries = 0; static_cast<int>(out.size()) < count; ++tries) {
     if (tries > max_tries)
@@ -32,8 +33,14 @@ std::vector<Scenario> make_scenarios(const ElevationMap& map, const Params& para
     sc.goal = {sc.start.x + distance * std::cos(dir), sc.start.y + distance * std::sin(dir)};
     sc.start_heading = two_pi * unit(rng);
     sc.goal_heading = two_pi * unit(rng);
-    // resampled whenever a position is not suitable for the robot to stand (eq. 1)
-    if (!map.contains(sc.goal) || !risk.evaluate_node(sc.start).stable || !risk.evaluate_node(sc.goal).stable) continue;
+    // resampled whenever a position is not suitable for the robot to stand: eq. 1, and the whole
+    // footprint (r_exp long, 2 r_robot wide, any heading) on the map
+    const auto inside = [&](Point2 p) {
+      return p.x - margin >= map.x_min() && p.x + margin <= map.x_max() && p.y - margin >= map.y_min() &&
+             p.y + margin <= map.y_max();
+    };
+    if (!inside(sc.start) || !inside(sc.goal) || !risk.evaluate_node(sc.start).stable || !risk.evaluate_node(sc.goal).stable)
+      continue;
     out.push_back(sc);
   }
   return out;
