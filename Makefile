@@ -7,7 +7,7 @@ DEMO_START ?= 5,25
 DEMO_GOAL ?= 45,5
 OUT ?= out
 
-.PHONY: all deps configure build demo test bench tsan clean
+.PHONY: all deps configure build demo test bench paper tsan clean
 
 all: build
 
@@ -32,6 +32,13 @@ test: build
 
 bench: build
 	$(BUILD)/bench/trg_bench $(BENCH_ARGS)
+
+# the paper's experiments on the bundled terrains, with the matplotlib figures (docs/results)
+paper: build
+	for m in olinda_50m luxembourg_50m; do \
+	  $(BUILD)/trg bench paper --map data/$$m.tif --scenarios 100 --out docs/results/$$m && \
+	  /usr/bin/python3 scripts/plot_bench.py docs/results/$$m || exit 1; \
+	done
 
 # the concurrent parts (planning service) under ThreadSanitizer: core + service tests only
 tsan: deps

@@ -179,6 +179,8 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
     md << fmt::format("![Long scenario {}]({})\n", sc.id, png);
     ++shown;
   }
+  md << "\n## Fig. 8: success rates\n\n![success rates](fig8_success.png)\n\n(drawn by `scripts/plot_bench.py " << o.out
+     << "` with matplotlib)\n";
   md << fmt::format("\nMade by `trg bench paper --map {} --scenarios {} --out {}`.\n", map_name, o.scenarios, o.out);
 
   fmt::print("bench     {} scenarios x {} methods on {}\n", scenarios.size(), methods.size(), map_name);
