@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "terrains.hpp"
@@ -198,4 +199,34 @@ TEST(Export, PathCsvJsonAndGeoJsonCarryThePathAndMetrics) {
   EXPECT_EQ(gg["nodes"].size(), static_cast<std::size_t>(b.graph.node_count()));
   EXPECT_EQ(gg["edges"].size(), static_cast<std::size_t>(b.graph.edge_count()));
   EXPECT_EQ(gg["nodes"][0][3], "valid");
+}
+
+TEST(ParamsYaml, EveryFieldRoundTripsThroughYaml) {
+  // the one field list (for_each_param) drives the loader: a YAML naming every field with a
+  // non-default value must set every one of them
+  Params want;
+  want.r_robot = 0.25, want.r_exp = 0.55, want.h_max = 0.12, want.gamma = 0.3, want.safety_factor = 7;
+  want.samples_per_expansion = 9, want.seed = 1234, want.min_known_fraction = 0.7, want.step_check = false;
+  want.max_nodes = 777, want.goal_tolerance = 0.4, want.subgoal_tolerance = 0.6, want.smoothing_window = 7;
+  want.smoothing_step = 0.2;
+  std::string yaml;
+  int fields = 0;
+  for_each_param(want, [&](const char* name, const auto& v) {
+    std::ostringstream line;
+    line << std::boolalpha << name << ": " << v << "\n";
+    yaml += line.str();
+    ++fields;
+  });
+  const Params got = io::parse_params_yaml(yaml);
+  int same = 0;
+  for_each_param(got, [&](const char* name, const auto& v) {
+    bool match = false;
+    for_each_param(want, [&](const char* n2, const auto& w) {
+      if (std::string(name) == n2) match = static_cast<double>(v) == static_cast<double>(w);
+    });
+    EXPECT_TRUE(match) << name;
+    same += match;
+  });
+  EXPECT_EQ(same, fields);
+  EXPECT_EQ(fields, 14);
 }

@@ -255,20 +255,9 @@ void write_trajectory_csv(const std::string& file, const trg::sim::SimResult& r)
 }
 
 nlohmann::json params_json(const trg::Params& p) {
-  return {{"r_robot", p.r_robot},
-          {"r_exp", p.r_exp},
-          {"h_max", p.h_max},
-          {"gamma", p.gamma},
-          {"safety_factor", p.safety_factor},
-          {"samples_per_expansion", p.samples_per_expansion},
-          {"seed", p.seed},
-          {"min_known_fraction", p.min_known_fraction},
-          {"step_check", p.step_check},
-          {"max_nodes", p.max_nodes},
-          {"goal_tolerance", p.goal_tolerance},
-          {"subgoal_tolerance", p.subgoal_tolerance},
-          {"smoothing_window", p.smoothing_window},
-          {"smoothing_step", p.smoothing_step}};
+  nlohmann::json j = nlohmann::json::object();
+  trg::for_each_param(p, [&](const char* name, const auto& value) { j[name] = value; });
+  return j;
 }
 
 struct GraphCounts {

@@ -62,4 +62,24 @@ struct Params {
   void validate() const;
 };
 
+/// Calls f(name, field) for every field of `p`, with the field names the YAML files use: the
+/// one list that loaders and writers share. Works on const and non-const Params.
+template <class P, class F>
+void for_each_param(P& p, F&& f) {
+  f("r_robot", p.r_robot);
+  f("r_exp", p.r_exp);
+  f("h_max", p.h_max);
+  f("gamma", p.gamma);
+  f("safety_factor", p.safety_factor);
+  f("samples_per_expansion", p.samples_per_expansion);
+  f("seed", p.seed);
+  f("min_known_fraction", p.min_known_fraction);
+  f("step_check", p.step_check);
+  f("max_nodes", p.max_nodes);
+  f("goal_tolerance", p.goal_tolerance);
+  f("subgoal_tolerance", p.subgoal_tolerance);
+  f("smoothing_window", p.smoothing_window);
+  f("smoothing_step", p.smoothing_step);
+}
+
 }  // namespace trg

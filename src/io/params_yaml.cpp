@@ -35,23 +35,11 @@ Params parse_params_yaml(const std::string& text, std::vector<std::string>* warn
   if (!root.IsMap()) throw IoError("parameters: the YAML document must be a mapping of name: value");
   // The accepted keys: the field names of Params, plus the paper's symbol for Gamma.
   using Setter = std::function<void(const YAML::Node&, const std::string&)>;
-  const std::map<std::string, Setter> fields = {
-      {"r_robot", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.r_robot); }},
-      {"r_exp", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.r_exp); }},
-      {"h_max", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.h_max); }},
-      {"gamma", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.gamma); }},
-      {"safety_factor", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.safety_factor); }},
-      {"Gamma", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.safety_factor); }},
-      {"samples_per_expansion", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.samples_per_expansion); }},
-      {"seed", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.seed); }},
-      {"min_known_fraction", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.min_known_fraction); }},
-      {"step_check", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.step_check); }},
-      {"max_nodes", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.max_nodes); }},
-      {"goal_tolerance", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.goal_tolerance); }},
-      {"subgoal_tolerance", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.subgoal_tolerance); }},
-      {"smoothing_window", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.smoothing_window); }},
-      {"smoothing_step", [&](const YAML::Node& v, const std::string& k) { read_field(v, k, p.smoothing_step); }},
-  };
+  std::map<std::string, Setter> fields;
+  for_each_param(p, [&](const char* name, auto& field) {
+    fields[name] = [&field](const YAML::Node& v, const std::string& k) { read_field(v, k, field); };
+  });
+  fields["Gamma"] = fields["safety_factor"];
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
     const auto it = fields.find(key);
