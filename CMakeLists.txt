@@ -71,7 +71,7 @@ if(TRG_BUILD_APPS)
 
   # --- evaluation: scenarios, methods behind one interface, metrics (the paper's Sec. IV-V) --
   add_library(trg_eval src/eval/scenario.cpp src/eval/methods.cpp src/eval/metrics.cpp src/eval/prm_star.cpp
-                     src/eval/traverse.cpp)
+                     src/eval/traverse.cpp src/eval/thybrid.cpp)
   add_library(trg::eval ALIAS trg_eval)
   target_include_directories(trg_eval PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
   target_link_libraries(trg_eval PUBLIC trg)

@@ -24,7 +24,7 @@ if(TRG_BUILD_APPS)
   target_compile_definitions(trg_sim_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   gtest_discover_tests(trg_sim_tests DISCOVERY_TIMEOUT 60)
 
-  add_executable(trg_eval_tests test_eval.cpp test_prm_star.cpp test_traverse.cpp)
+  add_executable(trg_eval_tests test_eval.cpp test_prm_star.cpp test_traverse.cpp test_thybrid.cpp)
   target_link_libraries(trg_eval_tests PRIVATE trg trg_eval GTest::gtest GTest::gtest_main)
   gtest_discover_tests(trg_eval_tests DISCOVERY_TIMEOUT 60)
 

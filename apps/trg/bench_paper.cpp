@@ -52,6 +52,7 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
   std::vector<std::unique_ptr<eval::Method>> methods;
   for (double g : {1.0, 3.0, 10.0}) methods.push_back(eval::make_trg(params, g));
   methods.push_back(eval::make_grid_astar(params));
+  methods.push_back(eval::make_thybrid(params));
   // PRM* gets as many samples as the TRG has nodes (built from the same start)
   const BuildResult trg_graph = GraphBuilder(map, params).build(scenarios.front().start);
   if (auto prm = eval::make_prm_star(params, trg_graph.graph.node_count(), params.seed)) methods.push_back(std::move(prm));
@@ -116,7 +117,8 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
   md << "The travel numbers (S_trav, T) come from our deterministic traversal simulator (a rigid quadruped "
         "footprint on the elevation map, pure-pursuit control; docs/traversal.md), not from the paper's physics "
         "simulator, so they are comparable between the methods here but not with the paper's values.\n\n";
-  md << "Not yet here: the T-Hybrid baseline; see the issue tracker.\n\n";
+  md << "T-Hybrid is our implementation from the description of Liu et al. (IROS 2023); its choices are in "
+        "docs/thybrid.md.\n\n";
 
   md << "## Table II: TRG safety strategies\n\n| sequence | strategy | L_path [m] | W | S_path [%] | S_trav [%] | T |\n|---|---|---|---|---|---|---|\n";
   for (const char* s : seqs)
@@ -153,7 +155,8 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
         md << fmt::format("| {} | {} | {} |\n", key.first, key.second.empty() ? "no path" : key.second, n);
 
   // Fig. 9: the methods' paths on the first five Long scenarios
-  const render::Colour colours[] = {{0.95, 0.75, 0.0}, {0.0, 0.75, 0.15}, {0.1, 0.35, 1.0}, {0.9, 0.1, 0.9}, {0.0, 0.0, 0.0}};
+  const render::Colour colours[] = {{0.95, 0.75, 0.0}, {0.0, 0.75, 0.15}, {0.1, 0.35, 1.0},
+                                    {0.9, 0.1, 0.9},  {0.0, 0.9, 0.9},  {0.0, 0.0, 0.0}};
   md << "\n## Fig. 9: paths on five Long scenarios\n\n";
   int shown = 0;
   for (const auto& sc : scenarios) {
@@ -164,7 +167,7 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
         if (r.scenario.id == sc.id && r.method == methods[m]->name() && r.metrics.found) {
           render::PathLayer l;
           l.points = r.smoothed;
-          l.colour = colours[m % 5];
+          l.colour = colours[m % 6];
           l.label = fmt::format("{}: L = {:.1f} m, W = {:.3f}", r.method, r.metrics.length, r.metrics.risk);
           layers.push_back(l);
         }
