@@ -105,5 +105,9 @@ TEST(Cli, BenchPaperWritesRunsReportAndPictures) {
   EXPECT_NE(ss.str().find("Table II"), std::string::npos);
   EXPECT_NE(ss.str().find("Table III"), std::string::npos);
   EXPECT_TRUE(std::filesystem::exists(out + "/paths_long_4.png"));
+  std::ifstream scen(out + "/scenarios.csv");
+  int scenario_rows = -1;
+  while (std::getline(scen, line)) ++scenario_rows;
+  EXPECT_EQ(scenario_rows, 6);
   EXPECT_NE(trg("bench paper --map " + kMap + " --scenarios 0 --out " + out).code, 0);
 }

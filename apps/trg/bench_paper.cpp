@@ -67,6 +67,14 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
     if (done == total) fmt::print(stderr, "\n");
   });
 
+  // the problems, so that any other planner can be run on exactly these
+  {
+    std::ofstream sc = open_out(fs::path(o.out) / "scenarios.csv");
+    sc << "scenario,sequence,distance_m,start_x,start_y,start_heading_rad,goal_x,goal_y,goal_heading_rad\n";
+    for (const auto& s : scenarios)
+      sc << fmt::format("{},{},{:.1f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f}\n", s.id, s.sequence, s.distance, s.start.x,
+                        s.start.y, s.start_heading, s.goal.x, s.goal.y, s.goal_heading);
+  }
   // every run
   {
     std::ofstream csv = open_out(fs::path(o.out) / "runs.csv");
@@ -194,7 +202,7 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
                  s, m->name(), a.runs ? 100.0 * a.found / a.runs : 0.0, a.runs ? a.s_trav() : 0.0, mean(a.length),
                  mean(a.risk), mean(a.trav_T), median(a.plan_ms));
     }
-  fmt::print("wrote     {}/runs.csv, {}/report.md and {} pictures\n", o.out, o.out, shown);
+  fmt::print("wrote     {}/scenarios.csv, {}/runs.csv, {}/report.md and {} pictures\n", o.out, o.out, o.out, shown);
   return 0;
 }
 
