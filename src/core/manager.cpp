@@ -124,6 +124,7 @@ UpdateStats GraphManager::update(Point2 robot, const Box& window) {
     return graph_.node(v).state != NodeState::Invalid && window.contains({graph_.node(v).p.x, graph_.node(v).p.y});
   };
   std::vector<int> edges_of;
+  std::vector<std::pair<double, int>> near;  // reused for every local node
   for (int u : local) {
     if (graph_.node(u).state == NodeState::Invalid) continue;
     edges_of.clear();
@@ -142,7 +143,7 @@ UpdateStats GraphManager::update(Point2 robot, const Box& window) {
         graph_.set_edge(e, ev.d, ev.w);
       }
     }
-    std::vector<std::pair<double, int>> near;
+    near.clear();
     const Point3 pu = graph_.node(u).p;
     graph_.for_each_node_within({pu.x, pu.y}, params_.r_exp, [&](int v, double d) {
       if (v > u && usable(v)) near.emplace_back(d, v);

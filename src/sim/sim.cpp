@@ -115,25 +115,22 @@ ElevationMap sensor_window(const ElevationMap& truth, Point2 robot, double radiu
   if (!(std::isfinite(radius) && radius > 0.0))
     throw std::invalid_argument("sensor_window: radius must be a positive length in metres, got " + num(radius));
   if (truth.empty() || !finite(robot)) return {};
-  const double res = truth.resolution();
-  // cell (r, c) has its centre at (x_min + (c + 0.5) res, y_max - (r + 0.5) res)
-  const int c0 = std::max(0, to_index(std::ceil((robot.x - radius - truth.x_min()) / res - 0.5)));
-  const int c1 = std::min(truth.cols() - 1, to_index(std::floor((robot.x + radius - truth.x_min()) / res - 0.5)));
-  const int r0 = std::max(0, to_index(std::ceil((truth.y_max() - robot.y - radius) / res - 0.5)));
-  const int r1 = std::min(truth.rows() - 1, to_index(std::floor((truth.y_max() - robot.y + radius) / res - 0.5)));
-  if (c0 > c1 || r0 > r1) return {};
-  ElevationMap w(r1 - r0 + 1, c1 - c0 + 1, res, truth.x_min() + c0 * res, truth.y_max() - r0 * res);
-  const double r2 = radius * radius;
-  for (int r = r0; r <= r1; ++r) {
-    const float* src = truth.row_data(r);
-    for (int c = c0; c <= c1; ++c) {
-      if (circular) {
-        const Point2 p = truth.center_of({r, c});
+  const Box box = Box::around(robot, radius);
+  if (box.x1 < truth.x_min() || box.x0 > truth.x_max() || box.y1 < truth.y_min() || box.y0 > truth.y_max()) return {};
+  ElevationMap w;
+  try {
+    w = truth.crop(box);  // the cells whose centres lie in the square, on truth's grid
+  } catch (const std::invalid_argument&) {
+    return {};  // the square holds no cell centre of the map
+  }
+  if (circular) {
+    const double r2 = radius * radius;
+    for (int r = 0; r < w.rows(); ++r)
+      for (int c = 0; c < w.cols(); ++c) {
+        const Point2 p = w.center_of({r, c});
         const double dx = p.x - robot.x, dy = p.y - robot.y;
-        if (dx * dx + dy * dy > r2) continue;  // stays NaN
+        if (dx * dx + dy * dy > r2) w.at(r, c) = std::numeric_limits<float>::quiet_NaN();
       }
-      w.at(r - r0, c - c0) = src[c];
-    }
   }
   return w;
 }
