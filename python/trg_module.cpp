@@ -330,7 +330,7 @@ PYBIND11_MODULE(trg, m) {
   py::class_<PlanResult>(m, "PlanResult", "The answer to a planning request.")
       .def_property_readonly("found", &PlanResult::found)
       .def_property_readonly("status", [](const PlanResult& r) { return std::string(to_string(r.status)); },
-                             "'found', or why not: 'goal not on graph', 'start off map', ...")
+                             "'found', or why not: 'goal_not_on_graph', 'start_off_map', ... (the same names as the CLI's JSON, HTTP and ROS)")
       .def_readonly("message", &PlanResult::message)
       .def_property_readonly("path", [](const PlanResult& r) { return points_array(r.path.points); }, "Waypoints, N x 3.")
       .def_property_readonly("smoothed", [](const PlanResult& r) { return points_array(r.smoothed); }, "The smoothed path, M x 3.")

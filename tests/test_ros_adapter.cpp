@@ -135,10 +135,10 @@ TEST(RosAdapter, OffMapAndUnreachableGoalsGiveAClearStatus) {
   a.set_pose(5, 25, 0);
   a.set_goal(80, 80);
   EXPECT_FALSE(a.path().found);
-  EXPECT_EQ(a.path().status, "goal off map");
+  EXPECT_EQ(a.path().status, "goal_off_map");
   EXPECT_FALSE(a.path().message.empty());
   EXPECT_TRUE(a.path().raw.empty());
-  EXPECT_EQ(nlohmann::json::parse(a.metrics_json())["status"], "goal off map");
+  EXPECT_EQ(nlohmann::json::parse(a.metrics_json())["status"], "goal_off_map");
   // a later tick does not report the same failure again
   EXPECT_FALSE(a.tick().path_changed);
 

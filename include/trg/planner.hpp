@@ -29,8 +29,11 @@ enum class PlanStatus {
   InvalidRequest,     ///< non-finite coordinates or a negative safety factor
 };
 
-/// Human-readable name of a status.
+/// The status's one name, the same in every output (CLI JSON, HTTP, Python, ROS): "found",
+/// "no_path", "goal_off_map", ...
 const char* to_string(PlanStatus s);
+/// The status in words, for messages: "goal off map", "start not on graph", ...
+const char* describe(PlanStatus s);
 
 /// The answer to a planning request.
 struct PlanResult {

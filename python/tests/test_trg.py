@@ -128,7 +128,7 @@ def test_errors_carry_the_cpp_message():
     with pytest.raises(ValueError, match="cannot build"):
         trg.build(m, (50, 50))
     r = trg.Planner(trg.build(m, (5, 5)), m).plan((5, 5), (50, 5))
-    assert not r.found and r.status == "goal off map"
+    assert not r.found and r.status == "goal_off_map"
 
 
 def test_params_keywords_yaml_and_names(tmp_path):

@@ -13,6 +13,23 @@ namespace trg {
 const char* to_string(PlanStatus s) {
   switch (s) {
     case PlanStatus::Found: return "found";
+    case PlanStatus::NoPath: return "no_path";
+    case PlanStatus::StartOffMap: return "start_off_map";
+    case PlanStatus::GoalOffMap: return "goal_off_map";
+    case PlanStatus::StartUnknown: return "start_unknown";
+    case PlanStatus::GoalUnknown: return "goal_unknown";
+    case PlanStatus::StartNotStandable: return "start_not_standable";
+    case PlanStatus::GoalNotStandable: return "goal_not_standable";
+    case PlanStatus::StartNotOnGraph: return "start_not_on_graph";
+    case PlanStatus::GoalNotOnGraph: return "goal_not_on_graph";
+    case PlanStatus::InvalidRequest: return "invalid_request";
+  }
+  return "?";
+}
+
+const char* describe(PlanStatus s) {
+  switch (s) {
+    case PlanStatus::Found: return "found";
     case PlanStatus::NoPath: return "no path";
     case PlanStatus::StartOffMap: return "start off map";
     case PlanStatus::GoalOffMap: return "goal off map";
@@ -211,13 +228,13 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) {
   const Attach s = attach(start, true);
   if (s.status != PlanStatus::Found) {
     res.status = s.status;
-    res.message = std::string(to_string(s.status)) + at(start);
+    res.message = std::string(describe(s.status)) + at(start);
     return res;
   }
   const Attach t = attach(goal, false);
   if (t.status != PlanStatus::Found) {
     res.status = t.status;
-    res.message = std::string(to_string(t.status)) + at(goal);
+    res.message = std::string(describe(t.status)) + at(goal);
     return res;
   }
 

@@ -67,12 +67,6 @@ Point2 xy_field(const json& body, const char* name) {
   return p;
 }
 
-std::string status_name(PlanStatus s) {
-  std::string n = to_string(s);
-  std::replace(n.begin(), n.end(), ' ', '_');
-  return n;
-}
-
 void append_xyz(std::string& out, const std::vector<Point3>& pts) {
   char buf[96];
   out += '[';
@@ -241,7 +235,7 @@ struct Server::Impl {
     const auto t0 = std::chrono::steady_clock::now();
     const PlanResult r = service->plan(start, goal, safety);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    json head = {{"status", status_name(r.status)},
+    json head = {{"status", to_string(r.status)},
                  {"message", r.message},
                  {"safety", safety},
                  {"time_ms", ms},
