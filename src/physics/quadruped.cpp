@@ -1,0 +1,502 @@
+// trg physics: the quadruped's trotting controller (see quadruped.hpp for what it does).
+#include "physics/quadruped.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace trg::physics {
+namespace {
+
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+using RowMat3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
+
+constexpr const char* kLegNames[4] = {"FR", "FL", "RR", "RL"};
+constexpr double kPhaseOffset[4] = {0.0, 0.5, 0.5, 0.0};  // diagonal pairs FR+RL, FL+RR
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kGravity = 9.81;
+
+Matrix3d skew(const Vector3d& v) {
+  Matrix3d s;
+  s << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return s;
+}
+
+Matrix3d rot_x(double a) { return Eigen::AngleAxisd(a, Vector3d::UnitX()).toRotationMatrix(); }
+Matrix3d rot_y(double a) { return Eigen::AngleAxisd(a, Vector3d::UnitY()).toRotationMatrix(); }
+Matrix3d rot_z(double a) { return Eigen::AngleAxisd(a, Vector3d::UnitZ()).toRotationMatrix(); }
+
+double clampd(double v, double lo, double hi) { return std::min(std::max(v, lo), hi); }
+
+int need_id(const mjModel* m, mjtObj type, const std::string& name, const char* what) {
+  const int id = mj_name2id(m, type, name.c_str());
+  if (id < 0)
+    throw PhysicsError("quadruped controller: the model has no " + std::string(what) + " '" + name + "'");
+  return id;
+}
+
+/// Projection onto the friction cone {|f_t| <= mu f_n} about unit normal n, capped at f_n <= fmax.
+Vector3d project_cone(const Vector3d& f, const Vector3d& n, double mu, double fmax) {
+  double fn = f.dot(n);
+  Vector3d ft = f - fn * n;
+  const double s = ft.norm();
+  if (s > mu * fn) {
+    if (mu * s <= -fn) return Vector3d::Zero();
+    fn = (fn + mu * s) / (1 + mu * mu);
+    ft *= mu * fn / s;
+  }
+  if (fn > fmax) {
+    const double st = ft.norm();
+    if (st > mu * fmax) ft *= mu * fmax / st;
+    fn = fmax;
+  }
+  return fn * n + ft;
+}
+
+/// Stance forces: minimise |A f - b|_S^2 + alpha |f|^2 over f_i in the friction cones, where
+/// A f is the wrench of the forces about the CoM (r_i the feet relative to the CoM). Returns
+/// the number of projected-gradient iterations (0 when the unconstrained optimum is feasible).
+int solve_forces(int n, const Vector3d* r, const Vector3d* normal, const double* fmax, double mu,
+                 const Eigen::Matrix<double, 6, 1>& b, Vector3d* f) {
+  using MatX = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 12, 12>;
+  using VecX = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 12, 1>;
+  const int nv = 3 * n;
+  Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, 12> A(6, nv);
+  for (int i = 0; i < n; ++i) {
+    A.block<3, 3>(0, 3 * i).setIdentity();
+    A.block<3, 3>(3, 3 * i) = skew(r[i]);
+  }
+  Eigen::Matrix<double, 6, 1> w;
+  w << 1, 1, 1, 30, 30, 30;  // torque rows weigh more: they are smaller numbers
+  const double alpha = 1e-4;
+  MatX H = A.transpose() * w.asDiagonal() * A;
+  H.diagonal().array() += alpha;
+  VecX g = A.transpose() * (w.asDiagonal() * b);
+  VecX x = H.llt().solve(g);
+  bool feasible = true;
+  for (int i = 0; i < n; ++i) {
+    const Vector3d fi = x.segment<3>(3 * i);
+    if ((project_cone(fi, normal[i], mu, fmax[i]) - fi).squaredNorm() > 1e-12) feasible = false;
+  }
+  int iters = 0;
+  if (!feasible) {
+    // accelerated projected gradient (FISTA) from the projected unconstrained optimum
+    double L = 0;  // Gershgorin bound on the largest eigenvalue of H
+    for (int r0 = 0; r0 < nv; ++r0) L = std::max(L, H.row(r0).cwiseAbs().sum());
+    VecX xk(nv), y(nv), xn(nv);
+    for (int i = 0; i < n; ++i)
+      xk.segment<3>(3 * i) = project_cone(x.segment<3>(3 * i), normal[i], mu, fmax[i]);
+    y = xk;
+    double t = 1;
+    for (iters = 1; iters <= 80; ++iters) {
+      VecX grad = H * y - g;
+      xn = y - grad / L;
+      for (int i = 0; i < n; ++i)
+        xn.segment<3>(3 * i) = project_cone(xn.segment<3>(3 * i), normal[i], mu, fmax[i]);
+      const double tn = 0.5 * (1 + std::sqrt(1 + 4 * t * t));
+      y = xn + ((t - 1) / tn) * (xn - xk);
+      const double change = (xn - xk).squaredNorm();
+      xk = xn;
+      t = tn;
+      if (change < 1e-8) break;
+    }
+    x = xk;
+  }
+  for (int i = 0; i < n; ++i) f[i] = x.segment<3>(3 * i);
+  return iters;
+}
+
+/// Cycloid from 0 to 1 over s in [0, 1] with zero slope at both ends, and its derivative.
+double cycloid(double s) { return s - std::sin(2 * kPi * s) / (2 * kPi); }
+double cycloid_d(double s) { return 1 - std::cos(2 * kPi * s); }
+
+}  // namespace
+
+QuadrupedController::QuadrupedController(QuadrupedParams params) : params_(params) {
+  if (!(params_.control_period > 0) || !(params_.gait_period > 0) || !(params_.duty > 0.3) ||
+      !(params_.duty < 0.95))
+    throw std::invalid_argument("quadruped controller: control_period and gait_period must be > 0 and duty in (0.3, 0.95)");
+}
+
+void QuadrupedController::reset(const mjModel* m, mjData* d) {
+  trunk_ = need_id(m, mjOBJ_BODY, "trunk", "body");
+  const int root = m->body_jntadr[trunk_];
+  if (root < 0 || m->jnt_type[root] != mjJNT_FREE)
+    throw PhysicsError("quadruped controller: body 'trunk' has no free joint");
+  root_qadr_ = m->jnt_qposadr[root];
+  root_dadr_ = m->jnt_dofadr[root];
+  static const char* kJoint[3] = {"_hip_joint", "_thigh_joint", "_calf_joint"};
+  for (int i = 0; i < 4; ++i) {
+    Leg& leg = legs_[i];
+    leg = Leg{};
+    const std::string name = kLegNames[i];
+    int jid[3];
+    for (int k = 0; k < 3; ++k) {
+      jid[k] = need_id(m, mjOBJ_JOINT, name + kJoint[k], "joint");
+      if (m->jnt_type[jid[k]] != mjJNT_HINGE)
+        throw PhysicsError("quadruped controller: joint '" + name + kJoint[k] + "' is not a hinge");
+      leg.qadr[k] = m->jnt_qposadr[jid[k]];
+      leg.dadr[k] = m->jnt_dofadr[jid[k]];
+      leg.act[k] = -1;
+      for (int a = 0; a < m->nu; ++a)
+        if (m->actuator_trntype[a] == mjTRN_JOINT && m->actuator_trnid[2 * a] == jid[k]) leg.act[k] = a;
+      if (leg.act[k] < 0)
+        throw PhysicsError("quadruped controller: no actuator drives joint '" + name + kJoint[k] + "'");
+    }
+    leg.hip_body = m->jnt_bodyid[jid[0]];
+    const int thigh_body = m->jnt_bodyid[jid[1]];
+    const int calf_body = m->jnt_bodyid[jid[2]];
+    leg.foot_site = need_id(m, mjOBJ_SITE, name + "_foot", "site");
+    leg.foot_geom = need_id(m, mjOBJ_GEOM, name + "_foot", "geom");
+    if (m->body_parentid[leg.hip_body] != trunk_ || m->body_parentid[thigh_body] != leg.hip_body ||
+        m->body_parentid[calf_body] != thigh_body || m->site_bodyid[leg.foot_site] != calf_body)
+      throw PhysicsError("quadruped controller: leg " + name + " is not trunk > hip > thigh > calf > foot");
+    // geometry (the analytic inverse kinematics assumes the model's layout: thigh joint offset
+    // sideways from the abduction axis, knee straight below the thigh joint, foot below the knee)
+    const mjtNum* hp = m->body_pos + 3 * leg.hip_body;
+    const mjtNum* tp = m->body_pos + 3 * thigh_body;
+    leg.thigh_dy = tp[1];
+    leg.shoulder = Vector3d(hp[0] + tp[0], hp[1] + tp[1], hp[2] + tp[2]);
+    l1_ = -m->body_pos[3 * calf_body + 2];
+    l2_ = -m->site_pos[3 * leg.foot_site + 2];
+    foot_radius_ = m->geom_size[3 * leg.foot_geom];
+  }
+  if (!(l1_ > 0.05) || !(l2_ > 0.05))
+    throw PhysicsError("quadruped controller: leg segments must point down (calf body and foot site below their joints)");
+
+  // mass and inertia about the CoM (trunk frame) in the current posture
+  mass_ = 0;
+  Vector3d com = Vector3d::Zero();
+  for (int b = 1; b < m->nbody; ++b)
+    if (m->body_rootid[b] == trunk_) {
+      mass_ += m->body_mass[b];
+      com += m->body_mass[b] * Vector3d(d->xipos + 3 * b);
+    }
+  com /= mass_;
+  Matrix3d I = Matrix3d::Zero();
+  for (int b = 1; b < m->nbody; ++b)
+    if (m->body_rootid[b] == trunk_) {
+      const Eigen::Map<const RowMat3> Rb(d->ximat + 9 * b);
+      const Vector3d rb = Vector3d(d->xipos + 3 * b) - com;
+      I += Rb * Vector3d(m->body_inertia + 3 * b).asDiagonal() * Rb.transpose() +
+           m->body_mass[b] * (rb.squaredNorm() * Matrix3d::Identity() - rb * rb.transpose());
+    }
+  const Eigen::Map<const RowMat3> R(d->xmat + 9 * trunk_);
+  inertia_ = R.transpose() * I * R;
+
+  jac_.assign(3 * m->nv, 0.0);
+  steps_ = 0;
+  state_ = QuadrupedState{};
+  v_cmd_.setZero();
+  yaw_rate_cmd_ = 0;
+  yaw_des_ = std::atan2(R(1, 0), R(0, 0));
+  p_des_ = Vector3d(d->xpos + 3 * trunk_);
+  // the initial ground plane: under the feet as they are
+  for (Leg& leg : legs_) {
+    leg.touchdown = Vector3d(d->site_xpos + 3 * leg.foot_site) - foot_radius_ * Vector3d::UnitZ();
+    leg.target = leg.liftoff = Vector3d(d->site_xpos + 3 * leg.foot_site);
+    leg.mode = LegMode::Stance;
+  }
+  fit_ground();
+  slope_a_ = fit_a_;
+  slope_b_ = fit_b_;
+}
+
+void QuadrupedController::read_contacts(const mjModel* m, const mjData* d) {
+  for (Leg& leg : legs_) leg.contact = false;
+  for (int c = 0; c < d->ncon; ++c) {
+    const mjContact& con = d->contact[c];
+    for (Leg& leg : legs_) {
+      int other = -1;
+      double sign = 1;
+      if (con.geom1 == leg.foot_geom) {
+        other = con.geom2;
+        sign = -1;  // the normal points from geom1 to geom2: from the foot into the ground
+      } else if (con.geom2 == leg.foot_geom) {
+        other = con.geom1;
+      }
+      if (other < 0 || m->body_rootid[m->geom_bodyid[other]] == trunk_) continue;
+      if (con.dist > 0.002) continue;  // inside the margin but not touching
+      leg.contact = true;
+      leg.contact_normal = sign * Vector3d(con.frame[0], con.frame[1], con.frame[2]);
+    }
+  }
+}
+
+void QuadrupedController::fit_ground() {
+  // least-squares plane z = a x + b y + c through the four last touchdown points
+  double xc = 0, yc = 0, zc = 0;
+  for (const Leg& leg : legs_) {
+    xc += leg.touchdown.x();
+    yc += leg.touchdown.y();
+    zc += leg.touchdown.z();
+  }
+  xc /= 4;
+  yc /= 4;
+  zc /= 4;
+  Eigen::Matrix2d N = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d r = Eigen::Vector2d::Zero();
+  for (const Leg& leg : legs_) {
+    const Eigen::Vector2d p(leg.touchdown.x() - xc, leg.touchdown.y() - yc);
+    N += p * p.transpose();
+    r += p * (leg.touchdown.z() - zc);
+  }
+  N.diagonal().array() += 1e-6;
+  const Eigen::Vector2d ab = N.ldlt().solve(r);
+  fit_a_ = clampd(ab.x(), -1.5, 1.5);
+  fit_b_ = clampd(ab.y(), -1.5, 1.5);
+  xc_ = xc;
+  yc_ = yc;
+  zc_ = zc;
+}
+
+double QuadrupedController::ground_z(double x, double y) const {
+  return zc_ + slope_a_ * (x - xc_) + slope_b_ * (y - yc_);
+}
+
+Vector3d QuadrupedController::leg_ik(const Leg& leg, const Vector3d& p) const {
+  // p: foot centre relative to the abduction joint, trunk axes
+  const double dy = leg.thigh_dy;
+  const double r2 = p.y() * p.y() + p.z() * p.z();
+  const double zz = -std::sqrt(std::max(r2 - dy * dy, 1e-4));  // leg length in the leg plane
+  const double q0 = std::atan2(p.z(), p.y()) - std::atan2(zz, dy);
+  const double lmax = l1_ + l2_ - 1e-3, lmin = std::abs(l1_ - l2_) + 0.05;
+  double L = std::sqrt(p.x() * p.x() + zz * zz);
+  double px = p.x();
+  if (L > lmax || L < lmin) {
+    const double s = clampd(L, lmin, lmax) / L;
+    px *= s;
+    L = clampd(L, lmin, lmax);
+  }
+  const double zs = -std::sqrt(std::max(L * L - px * px, 0.0));
+  const double c2 = clampd((L * L - l1_ * l1_ - l2_ * l2_) / (2 * l1_ * l2_), -1.0, 1.0);
+  const double q2 = -std::acos(c2);
+  const double q1 = std::atan2(-px, -zs) - std::atan2(l2_ * std::sin(q2), l1_ + l2_ * std::cos(q2));
+  return Vector3d(q0, q1, q2);
+}
+
+void QuadrupedController::control(const mjModel* m, mjData* d, const MotionCommand& cmd_in) {
+  const QuadrupedParams& P = params_;
+  const double dt = P.control_period;
+  const double t = steps_ * dt;
+  ++steps_;
+
+  // --- state -------------------------------------------------------------------------------
+  const Eigen::Map<const RowMat3> Rm(d->xmat + 9 * trunk_);
+  const Matrix3d R = Rm;
+  const Vector3d p(d->xpos + 3 * trunk_);
+  const Vector3d com(d->subtree_com + 3 * trunk_);
+  const Vector3d v(d->qvel + root_dadr_);
+  const Vector3d omega = R * Vector3d(d->qvel + root_dadr_ + 3);  // free joint: local frame
+  const double yaw = std::atan2(R(1, 0), R(0, 0));
+  read_contacts(m, d);
+
+  // --- command: clamp and rate-limit ---------------------------------------------------------
+  const bool walking = t >= P.settle_time;
+  Vector3d target(clampd(cmd_in.v_forward, -0.5 * P.max_speed, P.max_speed),
+                  clampd(cmd_in.v_lateral, -P.max_lateral, P.max_lateral), 0);
+  double target_wz = clampd(cmd_in.yaw_rate, -P.max_yaw_rate, P.max_yaw_rate);
+  if (!walking || !std::isfinite(target.x()) || !std::isfinite(target.y()) || !std::isfinite(target_wz)) {
+    target.setZero();
+    target_wz = 0;
+  }
+  const Vector3d dv = target - v_cmd_;
+  const double dvn = dv.norm(), dv_max = P.max_accel * dt;
+  v_cmd_ += dvn > dv_max ? Vector3d(dv * (dv_max / dvn)) : dv;
+  yaw_rate_cmd_ += clampd(target_wz - yaw_rate_cmd_, -P.max_yaw_accel * dt, P.max_yaw_accel * dt);
+
+  // --- gait schedule and contact events ------------------------------------------------------
+  const double T = P.gait_period, duty = P.duty;
+  const double t_stance = duty * T, t_swing = (1 - duty) * T;
+  double phase = walking ? std::fmod((t - P.settle_time) / T, 1.0) : 0.0;
+  bool touched = false;
+  for (int i = 0; i < 4; ++i) {
+    Leg& leg = legs_[i];
+    const double ph = walking ? std::fmod(phase + kPhaseOffset[i], 1.0) : 0.0;
+    const bool sched_stance = ph < duty;
+    const bool up_normal = leg.contact && leg.contact_normal.z() > 0.5;
+    if (!walking) {
+      leg.mode = LegMode::Stance;
+    } else if (sched_stance) {
+      if (leg.mode == LegMode::Swing) {  // scheduled touchdown
+        leg.mode = up_normal ? LegMode::Stance : LegMode::Late;
+        leg.late_time = 0;
+        if (up_normal) touched = true;
+      } else if (leg.mode == LegMode::Late) {
+        leg.late_time += dt;
+        if (up_normal) {
+          leg.mode = LegMode::Stance;
+          touched = true;
+        }
+      }
+    } else {
+      const double s = (ph - duty) / (1 - duty);
+      if (leg.sched_stance) {  // scheduled lift-off
+        leg.mode = LegMode::Swing;
+        leg.liftoff = Vector3d(d->site_xpos + 3 * leg.foot_site);
+      } else if (leg.mode == LegMode::Swing && s > 0.6 && up_normal) {
+        leg.mode = LegMode::Stance;  // early touchdown
+        touched = true;
+      }
+    }
+    leg.sched_stance = !walking || sched_stance;
+  }
+  if (touched) {  // a foot landed: refresh the touchdown points of the feet on the ground, refit
+    for (Leg& leg : legs_)
+      if (leg.mode == LegMode::Stance && leg.contact)
+        leg.touchdown = Vector3d(d->site_xpos + 3 * leg.foot_site) - foot_radius_ * leg.contact_normal;
+    fit_ground();
+  }
+  // the slope follows the fitted plane smoothly
+  const double a_f = std::min(1.0, dt / 0.15);
+  slope_a_ += a_f * (fit_a_ - slope_a_);
+  slope_b_ += a_f * (fit_b_ - slope_b_);
+  const Vector3d n_ground = Vector3d(-slope_a_, -slope_b_, 1).normalized();
+
+  // --- desired trunk motion --------------------------------------------------------------------
+  const Vector3d head(std::cos(yaw), std::sin(yaw), 0), left(-std::sin(yaw), std::cos(yaw), 0);
+  Vector3d v_des = v_cmd_.x() * head + v_cmd_.y() * left;
+  v_des.z() = slope_a_ * v_des.x() + slope_b_ * v_des.y();
+  yaw_des_ += yaw_rate_cmd_ * dt;
+  const double yaw_err = std::remainder(yaw_des_ - yaw, 2 * kPi);
+  yaw_des_ = yaw + clampd(yaw_err, -0.3, 0.3);
+  p_des_.head<2>() += v_des.head<2>() * dt;
+  for (int k = 0; k < 2; ++k) p_des_[k] = p[k] + clampd(p_des_[k] - p[k], -0.1, 0.1);
+  const double z_ground = ground_z(p.x(), p.y());
+  // height: held while settling on the joints, then rate-limited towards body_height above the plane
+  if (t < 0.5 * P.settle_time)
+    p_des_.z() = p.z();
+  else
+    p_des_.z() += clampd(z_ground + P.body_height - p_des_.z(), -0.3 * dt, 0.3 * dt);
+  const double s_fwd = slope_a_ * head.x() + slope_b_ * head.y();
+  const double s_lat = slope_a_ * left.x() + slope_b_ * left.y();
+  const double pitch_des = clampd(-std::atan(s_fwd), -P.max_tilt, P.max_tilt);
+  const double roll_des = clampd(std::atan(s_lat), -P.max_tilt, P.max_tilt);
+  const Matrix3d R_des = rot_z(yaw_des_) * rot_y(pitch_des) * rot_x(roll_des);
+  const Eigen::AngleAxisd err_aa(R_des * R.transpose());
+  const Vector3d e_R = err_aa.angle() * err_aa.axis();
+  const Vector3d omega_des(0, 0, yaw_rate_cmd_);
+
+  // --- stance: desired wrench, forces, torques --------------------------------------------------
+  Vector3d acc(P.kp_xy * (p_des_.x() - p.x()) + P.kd_xy * (v_des.x() - v.x()),
+               P.kp_xy * (p_des_.y() - p.y()) + P.kd_xy * (v_des.y() - v.y()),
+               P.kp_z * (p_des_.z() - p.z()) + P.kd_z * (v_des.z() - v.z()));
+  const Vector3d F = mass_ * (acc + Vector3d(0, 0, kGravity));
+  const Matrix3d I_world = R * inertia_ * R.transpose();
+  const Vector3d tau = I_world * (P.kp_att * e_R + P.kd_att * (omega_des - omega));
+  Eigen::Matrix<double, 6, 1> wrench;
+  wrench << F, tau;
+
+  int n = 0, idx[4];
+  Vector3d r[4], nrm[4], f[4];
+  double fmax[4];
+  for (int i = 0; i < 4; ++i) {
+    const Leg& leg = legs_[i];
+    if (leg.mode != LegMode::Stance) continue;
+    idx[n] = i;
+    r[n] = Vector3d(d->site_xpos + 3 * leg.foot_site) - com;
+    nrm[n] = leg.contact && leg.contact_normal.z() > 0.5 ? leg.contact_normal : n_ground;
+    fmax[n] = P.fz_max;
+    ++n;
+  }
+  for (Leg& leg : legs_) leg.force.setZero();
+  state_.qp_iterations = 0;
+  if (n > 0) {
+    state_.qp_iterations = solve_forces(n, r, nrm, fmax, P.mu, wrench, f);
+    for (int k = 0; k < n; ++k) legs_[idx[k]].force = f[k];
+  }
+
+  // --- per leg: torques ---------------------------------------------------------------------
+  const double* qvel = d->qvel;
+  for (int i = 0; i < 4; ++i) {
+    Leg& leg = legs_[i];
+    mj_jac(m, d, jac_.data(), nullptr, d->site_xpos + 3 * leg.foot_site, m->site_bodyid[leg.foot_site]);
+    Matrix3d J;  // foot point velocity per leg joint velocity (world)
+    for (int row = 0; row < 3; ++row)
+      for (int k = 0; k < 3; ++k) J(row, k) = jac_[row * m->nv + leg.dadr[k]];
+    Vector3d qd(qvel[leg.dadr[0]], qvel[leg.dadr[1]], qvel[leg.dadr[2]]);
+    Vector3d q(d->qpos[leg.qadr[0]], d->qpos[leg.qadr[1]], d->qpos[leg.qadr[2]]);
+    Vector3d torque = Vector3d::Zero();
+    if (!walking && t < 0.5 * P.settle_time) {
+      // settling: joint PD to the standing posture, whatever the spawn posture was
+      const Vector3d q_home(home_[0], home_[1], home_[2]);
+      torque = P.kp_swing * (q_home - q) - P.kd_swing * qd;
+    } else if (leg.mode == LegMode::Stance) {
+      torque = -J.transpose() * leg.force;
+    } else {
+      const Vector3d p_foot(d->site_xpos + 3 * leg.foot_site);
+      // where the shoulder will be at touchdown, and the Raibert foothold below it
+      const double ph = std::fmod(phase + kPhaseOffset[i], 1.0);
+      const double s = leg.mode == LegMode::Late ? 1.0 : clampd((ph - duty) / (1 - duty), 0.0, 1.0);
+      const double t_left = (1 - s) * t_swing;
+      const Vector3d shoulder_now = p + R * leg.shoulder;
+      const Vector3d arm = shoulder_now - com;
+      const Vector3d arm_td = rot_z(yaw_rate_cmd_ * t_left) * arm;
+      Vector3d foothold = com + arm_td + v_des * t_left;
+      Vector3d v_h = v;
+      v_h.z() = 0;
+      Vector3d v_dh = v_des;
+      v_dh.z() = 0;
+      Vector3d offset = v_h * (0.5 * t_stance) + P.raibert_gain * (v_h - v_dh);
+      if (offset.norm() > P.max_step) offset *= P.max_step / offset.norm();
+      foothold += offset;
+      foothold.z() = ground_z(foothold.x(), foothold.y()) + foot_radius_;
+      if (leg.mode == LegMode::Swing) leg.target = foothold;
+      Vector3d p_sw, v_sw;
+      if (leg.mode == LegMode::Swing) {
+        const double c = cycloid(s), cd = cycloid_d(s) / t_swing;
+        const Vector3d delta = leg.target - leg.liftoff;
+        p_sw = leg.liftoff + c * delta;
+        v_sw = cd * delta;
+        p_sw.z() += P.swing_height * 0.5 * (1 - std::cos(2 * kPi * s)) - 0.01 * c;
+        v_sw.z() += P.swing_height * kPi * std::sin(2 * kPi * s) / t_swing - 0.01 * cd;
+      } else {  // late: keep reaching down below the planned foothold
+        p_sw = leg.target;
+        p_sw.z() -= std::min(0.3 * leg.late_time + 0.01, 0.1);
+        v_sw = Vector3d(0, 0, -0.3);
+      }
+      // joint targets by inverse kinematics, joint velocities through the leg Jacobian
+      const Vector3d hip(d->xpos + 3 * leg.hip_body);
+      const Vector3d q_des = leg_ik(leg, R.transpose() * (p_sw - hip));
+      Vector3d v_frozen = Vector3d::Zero();  // foot velocity with the leg joints held
+      for (int row = 0; row < 3; ++row) {
+        double acc_v = 0;
+        for (int k = 0; k < m->nv; ++k) acc_v += jac_[row * m->nv + k] * qvel[k];
+        v_frozen[row] = acc_v;
+      }
+      v_frozen -= J * qd;
+      const Vector3d qd_des = (J.transpose() * J + 1e-4 * Matrix3d::Identity()).ldlt().solve(J.transpose() * (v_sw - v_frozen));
+      torque = P.kp_swing * (q_des - q) + P.kd_swing * (qd_des - qd);
+      for (int k = 0; k < 3; ++k) torque[k] += d->qfrc_bias[leg.dadr[k]];
+      (void)p_foot;
+    }
+    for (int k = 0; k < 3; ++k) {
+      const int a = leg.act[k];
+      const double gain = m->actuator_gainprm[a * mjNGAIN];
+      const double* bias = m->actuator_biasprm + a * mjNBIAS;
+      double u = (torque[k] - bias[0] - bias[1] * q[k] - bias[2] * qd[k]) / (gain != 0 ? gain : 1.0);
+      if (m->actuator_ctrllimited[a]) u = clampd(u, m->actuator_ctrlrange[2 * a], m->actuator_ctrlrange[2 * a + 1]);
+      d->ctrl[a] = u;
+    }
+  }
+
+  // --- report ---------------------------------------------------------------------------------
+  for (int i = 0; i < 4; ++i) {
+    state_.stance[i] = legs_[i].mode == LegMode::Stance;
+    state_.contact[i] = legs_[i].contact;
+  }
+  state_.ground_normal = n_ground;
+  state_.ground_height = z_ground;
+  state_.v_des = v_des;
+  state_.yaw_rate_des = yaw_rate_cmd_;
+  state_.walking = walking;
+}
+
+std::unique_ptr<Controller> make_quadruped_controller(const RobotSpec&, const mjModel*) {
+  return std::make_unique<QuadrupedController>();
+}
+
+}  // namespace trg::physics
