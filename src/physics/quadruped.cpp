@@ -193,7 +193,7 @@ void QuadrupedController::reset(const mjModel* m, mjData* d) {
   v_cmd_.setZero();
   yaw_rate_cmd_ = 0;
   yaw_des_ = std::atan2(R(1, 0), R(0, 0));
-  p_des_ = Vector3d(d->xpos + 3 * trunk_);
+  p_des_ = Vector3d(d->subtree_com[3 * trunk_], d->subtree_com[3 * trunk_ + 1], d->xpos[3 * trunk_ + 2]);
   // the initial ground plane: under the feet as they are
   for (Leg& leg : legs_) {
     leg.touchdown = Vector3d(d->site_xpos + 3 * leg.foot_site) - foot_radius_ * Vector3d::UnitZ();
@@ -344,6 +344,13 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
     }
     leg.sched_stance = !walking || sched_stance;
   }
+  if (!walking) {  // standing: the plane under the feet as they touch
+    for (Leg& leg : legs_)
+      if (leg.contact) {
+        leg.touchdown = Vector3d(d->site_xpos + 3 * leg.foot_site) - foot_radius_ * leg.contact_normal;
+        touched = true;
+      }
+  }
   if (touched) {  // a foot landed: refresh the touchdown points of the feet on the ground, refit
     for (Leg& leg : legs_)
       if (leg.mode == LegMode::Stance && leg.contact)
@@ -364,10 +371,11 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
   const double yaw_err = std::remainder(yaw_des_ - yaw, 2 * kPi);
   yaw_des_ = yaw + clampd(yaw_err, -0.3, 0.3);
   p_des_.head<2>() += v_des.head<2>() * dt;
-  for (int k = 0; k < 2; ++k) p_des_[k] = p[k] + clampd(p_des_[k] - p[k], -0.1, 0.1);
+  // the CoM's xy and the trunk origin's height are controlled
+  for (int k = 0; k < 2; ++k) p_des_[k] = com[k] + clampd(p_des_[k] - com[k], -0.1, 0.1);
   const double z_ground = ground_z(p.x(), p.y());
   // height: held while settling on the joints, then rate-limited towards body_height above the plane
-  if (t < 0.5 * P.settle_time)
+  if (t < P.stand_up_time)
     p_des_.z() = p.z();
   else
     p_des_.z() += clampd(z_ground + P.body_height - p_des_.z(), -0.3 * dt, 0.3 * dt);
@@ -381,8 +389,8 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
   const Vector3d omega_des(0, 0, yaw_rate_cmd_);
 
   // --- stance: desired wrench, forces, torques --------------------------------------------------
-  Vector3d acc(P.kp_xy * (p_des_.x() - p.x()) + P.kd_xy * (v_des.x() - v.x()),
-               P.kp_xy * (p_des_.y() - p.y()) + P.kd_xy * (v_des.y() - v.y()),
+  Vector3d acc(P.kp_xy * (p_des_.x() - com.x()) + P.kd_xy * (v_des.x() - v.x()),
+               P.kp_xy * (p_des_.y() - com.y()) + P.kd_xy * (v_des.y() - v.y()),
                P.kp_z * (p_des_.z() - p.z()) + P.kd_z * (v_des.z() - v.z()));
   const Vector3d F = mass_ * (acc + Vector3d(0, 0, kGravity));
   const Matrix3d I_world = R * inertia_ * R.transpose();
@@ -420,19 +428,24 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
     Vector3d qd(qvel[leg.dadr[0]], qvel[leg.dadr[1]], qvel[leg.dadr[2]]);
     Vector3d q(d->qpos[leg.qadr[0]], d->qpos[leg.qadr[1]], d->qpos[leg.qadr[2]]);
     Vector3d torque = Vector3d::Zero();
-    if (!walking && t < 0.5 * P.settle_time) {
+    if (t < P.stand_up_time) {
       // settling: joint PD to the standing posture, whatever the spawn posture was
       const Vector3d q_home(home_[0], home_[1], home_[2]);
       torque = P.kp_swing * (q_home - q) - P.kd_swing * qd;
     } else if (leg.mode == LegMode::Stance) {
+      // the force at the foot, plus what holds the leg's own links (gravity, Coriolis)
       torque = -J.transpose() * leg.force;
+      for (int k = 0; k < 3; ++k) torque[k] += d->qfrc_bias[leg.dadr[k]];
     } else {
       const Vector3d p_foot(d->site_xpos + 3 * leg.foot_site);
       // where the shoulder will be at touchdown, and the Raibert foothold below it
       const double ph = std::fmod(phase + kPhaseOffset[i], 1.0);
       const double s = leg.mode == LegMode::Late ? 1.0 : clampd((ph - duty) / (1 - duty), 0.0, 1.0);
       const double t_left = (1 - s) * t_swing;
-      const Vector3d shoulder_now = p + R * leg.shoulder;
+      // the neutral foothold: below the shoulder, shifted with the CoM's offset from the trunk
+      // origin so that the feet surround the CoM
+      Vector3d shoulder_now = p + R * leg.shoulder;
+      shoulder_now.head<2>() += (com - p).head<2>();
       const Vector3d arm = shoulder_now - com;
       const Vector3d arm_td = rot_z(yaw_rate_cmd_ * t_left) * arm;
       Vector3d foothold = com + arm_td + v_des * t_left;
@@ -487,6 +500,7 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
   for (int i = 0; i < 4; ++i) {
     state_.stance[i] = legs_[i].mode == LegMode::Stance;
     state_.contact[i] = legs_[i].contact;
+    state_.force[i] = legs_[i].force;
   }
   state_.ground_normal = n_ground;
   state_.ground_height = z_ground;

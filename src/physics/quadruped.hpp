@@ -38,7 +38,8 @@ struct QuadrupedParams {
   double duty = 0.58;          ///< share of the cycle a foot is on the ground
   double swing_height = 0.09;  ///< swing apex above the straight lift-off -> touchdown line [m]
   double body_height = 0.28;   ///< trunk origin above the ground plane [m]
-  double settle_time = 0.6;    ///< standing before the first step [s]
+  double stand_up_time = 0.3;  ///< joint PD to the standing posture after reset [s]
+  double settle_time = 0.6;    ///< standing (force control) until the first step [s]
   // command limits (the path follower's command is clamped and rate limited to these)
   double max_speed = 1.0;      ///< forward [m/s]
   double max_lateral = 0.3;    ///< sideways [m/s]
@@ -64,6 +65,7 @@ struct QuadrupedParams {
 struct QuadrupedState {
   std::array<bool, 4> stance{};    ///< per leg (FR, FL, RR, RL): in force-controlled stance
   std::array<bool, 4> contact{};   ///< per leg: foot touching something that is not the robot
+  std::array<Eigen::Vector3d, 4> force{};  ///< per leg: commanded ground reaction force (world) [N]
   Eigen::Vector3d ground_normal = Eigen::Vector3d::UnitZ();  ///< of the fitted plane
   double ground_height = 0;        ///< of the fitted plane under the trunk [m]
   Eigen::Vector3d v_des = Eigen::Vector3d::Zero();  ///< filtered velocity command (world) [m/s]
@@ -91,7 +93,7 @@ class QuadrupedController final : public Controller {
     int qadr[3]{}, dadr[3]{}, act[3]{};
     int hip_body = -1, foot_site = -1, foot_geom = -1;
     double thigh_dy = 0;        // lateral offset hip -> thigh joint (signed) [m]
-    Eigen::Vector3d shoulder;   // thigh joint in the trunk frame at zero abduction [m]
+    Eigen::Vector3d shoulder = Eigen::Vector3d::Zero();  // thigh joint in the trunk frame at zero abduction [m]
     LegMode mode = LegMode::Stance;
     bool contact = false;
     bool sched_stance = true;  // the schedule's state at the previous control step
