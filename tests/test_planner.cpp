@@ -218,6 +218,24 @@ TEST(Planner, StartEqualsGoal) {
   EXPECT_GE(r.path.points.size(), 2u);
 }
 
+// Off the graph's nodes (the server's graph grows from the map centre, not from the start): no
+// out-and-back to the nearest node, the answer is the place itself with nothing to travel.
+TEST(Planner, StartEqualsGoalAwayFromAnyNodeIsAZeroLengthPath) {
+  World w(test::sine_hills(0.2, 6.0, 10.0, 0.05), {5, 5});
+  Planner pl(w.built.graph, w.map, w.params);
+  const Point2 p{3.13, 6.71};
+  const PlanResult r = pl.plan(p, p, 3.0);
+  ASSERT_TRUE(r.found()) << r.message;
+  EXPECT_EQ(r.metrics.length, 0.0);
+  EXPECT_EQ(r.metrics.normalised_risk, 0.0);
+  EXPECT_EQ(r.cost, 0.0);
+  ASSERT_EQ(r.path.points.size(), 2u);
+  EXPECT_EQ(r.path.points[0].x, p.x);
+  EXPECT_EQ(r.path.points[1].y, p.y);
+  // still a real request: an unstandable or off-map place is refused as for any goal
+  EXPECT_EQ(pl.plan({30, 5}, {30, 5}).status, PlanStatus::StartOffMap);
+}
+
 TEST(Planner, SeesNodesAddedAfterItWasMade) {
   World w(test::flat(), {5, 5});
   Graph g = w.built.graph;

@@ -5,9 +5,12 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <random>
 #include <thread>
+#include <vector>
 
 #include "service/service.hpp"
+#include "trg/builder.hpp"
 #include "terrains.hpp"
 
 using namespace trg;
@@ -84,4 +87,70 @@ TEST(PlanningService, NavigateReplansWhenTheWallAppears) {
   const NavPlan np = svc.navigate({6, 8}, &why);
   EXPECT_EQ(why, ReplanReason::PathInvalidated);
   EXPECT_TRUE(np.plan.found());
+}
+
+// One Planner shared by several threads (the Python module and the service hand out one): every
+// query gets its own search state, so the answers are exactly the ones a lone thread gets.
+TEST(Planner, SharedByFourThreadsGivesTheSerialAnswers) {
+  ElevationMap map = test::sine_hills(0.25, 5.0, 16.0, 0.1);
+  test::add_noise(map, 0.01, 3);
+  Params params;
+  const BuildResult built = GraphBuilder(map, params).build({2, 2});
+  ASSERT_EQ(built.status, BuildStatus::Ok);
+  const Planner planner(built.graph, map, params);
+  struct Query {
+    Point2 start, goal;
+    double gamma;
+  };
+  std::vector<Query> queries;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(1.0, 15.0);
+  const double gammas[] = {0.0, 1.0, 3.0, 10.0};
+  for (int k = 0; k < 48; ++k) queries.push_back({{u(rng), u(rng)}, {u(rng), u(rng)}, gammas[k % 4]});
+  std::vector<PlanResult> serial;
+  for (const Query& q : queries) serial.push_back(planner.plan(q.start, q.goal, q.gamma));
+  int found = 0;
+  for (const PlanResult& r : serial) found += r.found();
+  ASSERT_GT(found, 20);
+
+  std::vector<std::vector<PlanResult>> got(4);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t)
+    threads.emplace_back([&, t] {
+      // each thread walks the queries from a different place, several times over
+      for (int rep = 0; rep < 3; ++rep)
+        for (std::size_t k = 0; k < queries.size(); ++k) {
+          const Query& q = queries[(k + 12 * t) % queries.size()];
+          got[t].push_back(planner.plan(q.start, q.goal, q.gamma));
+        }
+    });
+  for (std::thread& th : threads) th.join();
+  for (int t = 0; t < 4; ++t)
+    for (std::size_t k = 0; k < got[t].size(); ++k) {
+      const PlanResult& a = got[t][k];
+      const PlanResult& b = serial[(k % queries.size() + 12 * t) % queries.size()];
+      ASSERT_EQ(a.status, b.status);
+      EXPECT_EQ(a.path.node_ids, b.path.node_ids);
+      EXPECT_EQ(a.cost, b.cost);
+      EXPECT_EQ(a.expanded, b.expanded);
+    }
+}
+
+// A graph change while nobody plans: the next plan of the shared planner uses the new graph.
+TEST(Planner, SharedPlannerFollowsTheGraphsRevision) {
+  const ElevationMap prior = test::flat(12.0, 0.1);
+  const ElevationMap truth = test::wall(1.0, 6.0, 0.4, 12.0, 0.1, 3.0, 1e9);
+  Params params;
+  service::PlanningService svc(prior, params);
+  ASSERT_EQ(svc.build_from({2, 6}), BuildStatus::Ok);
+  const PlanResult before = svc.plan({2, 6}, {10, 6}, 3.0);
+  ASSERT_TRUE(before.found());
+  svc.update(test::window_of(truth, {6, 6}, 6.0), {6, 6});
+  const PlanResult after = svc.plan({2, 6}, {10, 6}, 3.0);
+  ASSERT_TRUE(after.found()) << after.message;
+  EXPECT_GT(after.metrics.length, before.metrics.length + 0.5);  // round the wall now
+  for (std::size_t k = 1; k < after.path.points.size(); ++k) {
+    const Point3 a = after.path.points[k - 1], b = after.path.points[k];
+    if ((a.x - 6.0) * (b.x - 6.0) < 0) EXPECT_LT(std::max(a.y, b.y), 3.0);
+  }
 }

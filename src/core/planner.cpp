@@ -44,11 +44,6 @@ const char* describe(PlanStatus s) {
   return "?";
 }
 
-Planner::Planner(const Graph& graph, const ElevationMap& map, const Params& params)
-    : graph_(&graph), risk_(map, params), params_(params) {
-  refresh();  // build the compact copy now, so that the first plan costs what the others do
-}
-
 namespace {
 std::string at(Point2 p) {
   char buf[96];
@@ -83,11 +78,126 @@ std::uint32_t hilbert_index(std::uint32_t x, std::uint32_t y, int bits) {
   }
   return d;
 }
+
+// Open list entry, ordered by (f, graph node index): ties resolve as with the graph's own
+// numbering, whatever the slot order. f_bits is f mapped to an integer of the same order.
+struct OpenEntry {
+  std::uint64_t f_bits;
+  std::uint32_t node;  ///< graph node index
+  std::uint32_t slot;
+};
+bool comes_first(const OpenEntry& a, const OpenEntry& b) {
+  return (a.f_bits < b.f_bits) | ((a.f_bits == b.f_bits) & (a.node < b.node));
+}
+// fills the open list past its end; comes after every real entry
+constexpr OpenEntry kSentinel{~std::uint64_t{0}, ~std::uint32_t{0}, 0};
 }  // namespace
 
-Planner::Attach Planner::attach(Point2 q, bool is_start) {
+// The search runs on a compact copy of the usable part of the graph (CSR), made when the
+// graph's revision changes. Its nodes ("slots") are the graph's non-Invalid nodes renumbered
+// along a Hilbert curve over their positions, so that nodes near each other on the terrain are
+// near each other in memory. Never changed once made: any number of queries read it at once.
+struct Planner::SearchGraph {
+  struct Place {  // per slot; read when the heuristic of the slot is needed
+    double x, y, z;
+    int node;  ///< graph node index
+  };
+  struct ArcData {
+    double d;  ///< edge length [m]
+    double w;  ///< edge risk weight
+  };
+  std::uint64_t revision = 0;
+  std::vector<int> slot_of;    // graph node -> slot, -1 for Invalid nodes
+  std::vector<Place> place;    // slot -> position and graph node
+  std::vector<int> first_arc;  // slot -> its first arc, size slots + 1
+  std::vector<int> arc_to;     // arc -> head slot
+  std::vector<ArcData> arc_data;
+  int slots() const { return static_cast<int>(place.size()); }
+
+  explicit SearchGraph(const Graph& g);
+};
+
+// One query's state, sized for one search graph and reused by later queries on it.
+struct Planner::Search {
+  struct State {  // per slot; g and parent_arc are valid where (tag >> 1) == generation
+    double g;           ///< best cost so far, -inf once closed
+    std::uint32_t tag;  ///< generation << 1, bit 0 set once closed
+    int parent_arc;     ///< arc by which the slot was reached (-1 at the start)
+  };
+  RiskModel risk;                       // its own: the model keeps scratch buffers
+  const SearchGraph* sized_for = nullptr;  // the buffers below fit this graph (compared, never read)
+  std::uint64_t sized_revision = ~std::uint64_t{0};
+  std::vector<State> state;
+  std::vector<OpenEntry> open;  // indexed 4-ary min-heap, padded with sentinels
+  std::vector<int> heap_pos;    // slot -> its index in open while open
+  std::uint32_t generation = 0;
+  // arc -> its eq. 7 cost d (Gamma w + 1) for Gamma = cost_gamma, computed when the tail slot
+  // is first expanded with that Gamma (then cost_stamp[tail] == cost_generation)
+  std::vector<double> arc_cost;
+  std::vector<std::uint32_t> cost_stamp;
+  std::uint32_t cost_generation = 0;  // 0: no costs yet
+  double cost_gamma = 0;
+  std::vector<std::pair<double, int>> candidates;  // attach() scratch
+  std::vector<int> chain;                          // path reconstruction scratch
+
+  Search(const ElevationMap& map, const Params& params) : risk(map, params) {}
+  /// Makes the buffers fit `sg` (a new search graph forgets every tag and cached cost).
+  void fit(const SearchGraph& sg) {
+    if (sized_for == &sg && sized_revision == sg.revision) return;
+    const std::size_t m = static_cast<std::size_t>(sg.slots());
+    arc_cost.assign(sg.arc_to.size(), 0.0);
+    cost_stamp.assign(m, 0);
+    cost_generation = 0;
+    state.assign(m, State{0.0, 0, -1});
+    heap_pos.assign(m, 0);
+    // a slot is on the open list at most once; 3 more sentinels let every node have 4 children
+    open.assign(m + 4, kSentinel);
+    generation = 0;
+    sized_for = &sg;
+    sized_revision = sg.revision;
+  }
+};
+
+Planner::Planner(const Graph& graph, const ElevationMap& map, const Params& params)
+    : graph_(&graph), map_(&map), params_(params) {
+  params_.validate();
+  // build the compact copy and one search state now, so that the first plan costs what the
+  // others do
+  auto q = take_search();
+  q->fit(*search_graph());
+  give_back(std::move(q));
+}
+
+Planner::~Planner() = default;
+
+std::shared_ptr<const Planner::SearchGraph> Planner::search_graph() const {
+  std::lock_guard lock(mutex_);
+  if (!graph_copy_ || graph_copy_->revision != graph_->revision())
+    graph_copy_ = std::make_shared<const SearchGraph>(*graph_);  // queries running keep theirs
+  return graph_copy_;
+}
+
+std::unique_ptr<Planner::Search> Planner::take_search() const {
+  {
+    std::lock_guard lock(mutex_);
+    if (!idle_.empty()) {
+      std::unique_ptr<Search> q = std::move(idle_.back());
+      idle_.pop_back();
+      return q;
+    }
+  }
+  return std::make_unique<Search>(*map_, params_);
+}
+
+void Planner::give_back(std::unique_ptr<Search> q) const {
+  std::lock_guard lock(mutex_);
+  idle_.push_back(std::move(q));
+}
+
+Planner::Attach Planner::attach(Search& search, Point2 q, bool is_start) const {
   Attach out;
-  const ElevationMap& map = risk_.map();
+  const RiskModel& risk = search.risk;
+  const ElevationMap& map = *map_;
   if (!std::isfinite(q.x) || !std::isfinite(q.y)) {
     out.status = PlanStatus::InvalidRequest;
     return out;
@@ -96,7 +206,7 @@ Planner::Attach Planner::attach(Point2 q, bool is_start) {
     out.status = is_start ? PlanStatus::StartOffMap : PlanStatus::GoalOffMap;
     return out;
   }
-  const NodeEval ne = risk_.evaluate_node(q);
+  const NodeEval ne = risk.evaluate_node(q);
   if (ne.known_fraction < params_.min_known_fraction) {
     out.status = is_start ? PlanStatus::StartUnknown : PlanStatus::GoalUnknown;
     return out;
@@ -107,7 +217,7 @@ Planner::Attach Planner::attach(Point2 q, bool is_start) {
   }
   out.p = {q.x, q.y, ne.z};
   // candidates: usable nodes within r_exp, nearest first (ties by index)
-  std::vector<std::pair<double, int>>& cand = candidates_;
+  std::vector<std::pair<double, int>>& cand = search.candidates;
   cand.clear();
   graph_->for_each_node_within(q, params_.r_exp, [&](int n, double d) {
     if (graph_->node(n).state != NodeState::Invalid) cand.emplace_back(d, n);
@@ -120,7 +230,7 @@ Planner::Attach Planner::attach(Point2 q, bool is_start) {
       out.d = std::abs(pn.z - out.p.z);
       return out;
     }
-    const EdgeEval e = is_start ? risk_.evaluate_edge(out.p, pn) : risk_.evaluate_edge(pn, out.p);
+    const EdgeEval e = is_start ? risk.evaluate_edge(out.p, pn) : risk.evaluate_edge(pn, out.p);
     if (e.feasible()) {
       out.node = n;
       out.d = e.d;
@@ -132,9 +242,7 @@ Planner::Attach Planner::attach(Point2 q, bool is_start) {
   return out;
 }
 
-void Planner::refresh() {
-  const Graph& g = *graph_;
-  if (revision_ == g.revision()) return;
+Planner::SearchGraph::SearchGraph(const Graph& g) : revision(g.revision()) {
   const int n = g.node_count();
   const auto usable = [&](int u) { return g.node(u).state != NodeState::Invalid; };
 
@@ -170,108 +278,119 @@ void Planner::refresh() {
     ++start[key[u] + 1];
   }
   for (std::size_t k = 1; k < start.size(); ++k) start[k] += start[k - 1];
-  slot_of_.assign(static_cast<std::size_t>(n), -1);
-  place_.resize(static_cast<std::size_t>(m));
+  slot_of.assign(static_cast<std::size_t>(n), -1);
+  place.resize(static_cast<std::size_t>(m));
   for (int u = 0; u < n; ++u) {
     if (!usable(u)) continue;
     const int i = start[key[u]]++;
-    slot_of_[u] = i;
+    slot_of[u] = i;
     const Point3& p = g.node(u).p;
-    place_[i] = {p.x, p.y, p.z, u};
+    place[i] = {p.x, p.y, p.z, u};
   }
 
   // Arcs, laid out in slot order: count each slot's arcs in one pass over the edges, then
   // fill the ranges walking the graph's nodes in their own order. Each node keeps the graph's
   // order of its edges.
-  first_arc_.assign(static_cast<std::size_t>(m) + 1, 0);
+  first_arc.assign(static_cast<std::size_t>(m) + 1, 0);
   for (const Edge& e : g.edges()) {
     if (!e.alive) continue;
-    const int a = slot_of_[e.a], b = slot_of_[e.b];
+    const int a = slot_of[e.a], b = slot_of[e.b];
     if (a < 0 || b < 0) continue;  // an Invalid end
-    ++first_arc_[a + 1];
-    ++first_arc_[b + 1];
+    ++first_arc[a + 1];
+    ++first_arc[b + 1];
   }
-  for (int i = 0; i < m; ++i) first_arc_[i + 1] += first_arc_[i];
-  arc_to_.resize(static_cast<std::size_t>(first_arc_[m]));
-  arc_data_.resize(static_cast<std::size_t>(first_arc_[m]));
+  for (int i = 0; i < m; ++i) first_arc[i + 1] += first_arc[i];
+  arc_to.resize(static_cast<std::size_t>(first_arc[m]));
+  arc_data.resize(static_cast<std::size_t>(first_arc[m]));
   for (int u = 0; u < n; ++u) {
-    if (slot_of_[u] < 0) continue;
-    int k = first_arc_[slot_of_[u]];
+    if (slot_of[u] < 0) continue;
+    int k = first_arc[slot_of[u]];
     g.for_each_edge(u, [&](int e, int v) {
-      if (slot_of_[v] < 0) return;
-      arc_to_[k] = slot_of_[v];
-      arc_data_[k] = {g.edge(e).d, g.edge(e).w};
+      if (slot_of[v] < 0) return;
+      arc_to[k] = slot_of[v];
+      arc_data[k] = {g.edge(e).d, g.edge(e).w};
       ++k;
     });
   }
-
-  arc_cost_.assign(arc_to_.size(), 0.0);
-  cost_stamp_.assign(static_cast<std::size_t>(m), 0);
-  cost_generation_ = 0;
-  state_.assign(static_cast<std::size_t>(m), State{0.0, 0, -1});
-  heap_pos_.assign(static_cast<std::size_t>(m), 0);
-  // a slot is on the open list at most once; 3 more sentinels let every node have 4 children
-  open_.assign(static_cast<std::size_t>(m) + 4, kSentinel);
-  generation_ = 0;
-  revision_ = g.revision();
 }
 
-PlanResult Planner::plan(Point2 start, Point2 goal) { return plan(start, goal, params_.safety_factor); }
+PlanResult Planner::plan(Point2 start, Point2 goal) const { return plan(start, goal, params_.safety_factor); }
 
-PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) {
+PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const {
   PlanResult res;
   if (!std::isfinite(safety_factor) || safety_factor < 0.0) {
     res.status = PlanStatus::InvalidRequest;
     res.message = "safety factor Gamma must be a finite number >= 0";
     return res;
   }
-  const Attach s = attach(start, true);
+  // this query's own state, back to the pool however the query ends
+  struct Lease {
+    const Planner& planner;
+    std::unique_ptr<Search> q;
+    ~Lease() { planner.give_back(std::move(q)); }
+  } lease{*this, take_search()};
+  Search& q = *lease.q;
+  const Attach s = attach(q, start, true);
   if (s.status != PlanStatus::Found) {
     res.status = s.status;
     res.message = std::string(describe(s.status)) + at(start);
     return res;
   }
-  const Attach t = attach(goal, false);
+  const Attach t = attach(q, goal, false);
   if (t.status != PlanStatus::Found) {
     res.status = t.status;
     res.message = std::string(describe(t.status)) + at(goal);
     return res;
   }
 
-  refresh();
   const Graph& g = *graph_;
-  if (++generation_ >= (1u << 31)) {  // wrapped: forget every old tag
-    for (State& st : state_) st.tag = 0;
-    generation_ = 1;
+  // start and goal at the same place: nothing to travel (not an out-and-back to a node)
+  if (std::hypot(goal.x - start.x, goal.y - start.y) < 1e-9) {
+    const Point3 p = s.p;
+    res.path.points = {p, p};
+    res.path.node_ids = {-1, -1};
+    res.path.segment_w = {0.0};
+    res.metrics = path_metrics(res.path);
+    res.smoothed = {p, p};
+    res.status = PlanStatus::Found;
+    return res;
   }
-  const std::uint32_t open_tag = generation_ << 1, closed_tag = open_tag | 1u;
+
+  const std::shared_ptr<const SearchGraph> sg_owner = search_graph();  // kept while we read it
+  const SearchGraph& sg = *sg_owner;
+  q.fit(sg);
+  if (++q.generation >= (1u << 31)) {  // wrapped: forget every old tag
+    for (Search::State& st : q.state) st.tag = 0;
+    q.generation = 1;
+  }
+  const std::uint32_t open_tag = q.generation << 1, closed_tag = open_tag | 1u;
   const double Gamma = safety_factor;
-  if (cost_generation_ == 0 || Gamma != cost_gamma_) {  // the cached arc costs are stale
-    if (++cost_generation_ == 0) {
-      std::fill(cost_stamp_.begin(), cost_stamp_.end(), 0);
-      cost_generation_ = 1;
+  if (q.cost_generation == 0 || Gamma != q.cost_gamma) {  // the cached arc costs are stale
+    if (++q.cost_generation == 0) {
+      std::fill(q.cost_stamp.begin(), q.cost_stamp.end(), 0);
+      q.cost_generation = 1;
     }
-    cost_gamma_ = Gamma;
+    q.cost_gamma = Gamma;
   }
-  const std::uint32_t cost_generation = cost_generation_;
+  const std::uint32_t cost_generation = q.cost_generation;
 
   // raw views of the buffers for the inner loop
-  State* const state = state_.data();
-  const Place* const place = place_.data();
-  const int* const first_arc = first_arc_.data();
-  const int* const arc_to = arc_to_.data();
-  const ArcData* const arc_data = arc_data_.data();
-  double* const arc_cost = arc_cost_.data();
-  std::uint32_t* const cost_stamp = cost_stamp_.data();
-  int* const pos = heap_pos_.data();
-  OpenEntry* const heap = open_.data();
+  Search::State* const state = q.state.data();
+  const SearchGraph::Place* const place = sg.place.data();
+  const int* const first_arc = sg.first_arc.data();
+  const int* const arc_to = sg.arc_to.data();
+  const SearchGraph::ArcData* const arc_data = sg.arc_data.data();
+  double* const arc_cost = q.arc_cost.data();
+  std::uint32_t* const cost_stamp = q.cost_stamp.data();
+  int* const pos = q.heap_pos.data();
+  OpenEntry* const heap = q.open.data();
   std::size_t size = 0;  // heap[size..] are sentinels
 
   // open list entry of slot v reached with cost gv: f = gv + h, h the Euclidean distance to the
   // goal (eq. 7)
   const double gx = t.p.x, gy = t.p.y, gz = t.p.z;
   const auto entry = [&](int v, double gv) {
-    const Place& pv = place[v];
+    const SearchGraph::Place& pv = place[v];
     const double dx = pv.x - gx, dy = pv.y - gy, dz = pv.z - gz;
     return OpenEntry{order_bits(gv + std::sqrt(dx * dx + dy * dy + dz * dz)),
                      static_cast<std::uint32_t>(pv.node), static_cast<std::uint32_t>(v)};
@@ -318,7 +437,7 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) {
   // A* (eq. 7). A closed slot gets g = -inf, so that no arc improves it and one test on g
   // covers both closed and open slots.
   constexpr double inf = std::numeric_limits<double>::infinity();
-  const int s_slot = slot_of_[s.node], t_slot = slot_of_[t.node];
+  const int s_slot = sg.slot_of[s.node], t_slot = sg.slot_of[t.node];
   state[s_slot] = {s.d * (Gamma * s.w + 1.0), open_tag, -1};
   sift_up(size++, entry(s_slot, state[s_slot].g));
   double goal_g = 0;
@@ -332,7 +451,7 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) {
       __builtin_prefetch(arc_cost + first_arc[heap[0].slot]);
     }
 #endif
-    State& su = state[u];
+    Search::State& su = state[u];
     const double gu = su.g;
     su.g = -inf;
     su.tag = closed_tag;
@@ -350,7 +469,7 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) {
     }
     for (int k = k0; k < k1; ++k) {
       const int v = arc_to[k];
-      State& sv = state[v];
+      Search::State& sv = state[v];
       const double gv = gu + arc_cost[k];
       const bool seen = (sv.tag | 1u) == closed_tag;  // open or closed in this search
       if (!seen | (gv < sv.g)) {  // v is new, or open and reached more cheaply
@@ -370,12 +489,12 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) {
 
   // walk back from the goal slot, arc by arc; the tail of arc k is the slot whose arc range
   // holds k
-  std::vector<int>& chain = chain_;  // arcs, goal end first
+  std::vector<int>& chain = q.chain;  // arcs, goal end first
   chain.clear();
   for (int v = t_slot; state[v].parent_arc >= 0;) {
     const int k = state[v].parent_arc;
     chain.push_back(k);
-    v = static_cast<int>(std::upper_bound(first_arc_.begin(), first_arc_.end(), k) - first_arc_.begin()) - 1;
+    v = static_cast<int>(std::upper_bound(sg.first_arc.begin(), sg.first_arc.end(), k) - sg.first_arc.begin()) - 1;
   }
   Path& path = res.path;
   const std::size_t waypoints = chain.size() + 3;

@@ -3,7 +3,10 @@
 namespace trg::service {
 
 PlanningService::PlanningService(ElevationMap known, const Params& params)
-    : params_(params), manager_(std::move(known), params), navigator_(manager_, params) {}
+    : params_(params),
+      manager_(std::move(known), params),
+      navigator_(manager_, params),
+      planner_(manager_.graph(), manager_.map(), params) {}
 
 BuildStatus PlanningService::build_from(Point2 start) {
   WriteLock lock(*this);
@@ -20,18 +23,9 @@ UpdateStats PlanningService::update(const ElevationMap& local, Point2 robot) {
   return manager_.update(local, robot);
 }
 
-Planner& PlanningService::planner_for_this_thread() {
-  const std::thread::id me = std::this_thread::get_id();
-  std::lock_guard lock(planners_mutex_);
-  for (auto& [id, planner] : planners_)
-    if (id == me) return *planner;
-  planners_.emplace_back(me, std::make_unique<Planner>(manager_.graph(), manager_.map(), params_));
-  return *planners_.back().second;
-}
-
 PlanResult PlanningService::plan(Point2 start, Point2 goal, double safety_factor) {
   const auto lock = read_lock();  // the graph does not change while we read it
-  return planner_for_this_thread().plan(start, goal, safety_factor);
+  return planner_.plan(start, goal, safety_factor);
 }
 
 void PlanningService::set_goal(Point2 goal) {

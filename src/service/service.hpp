@@ -44,7 +44,7 @@ class PlanningService {
   /// Integrates a local measurement and runs one management step; exclusive.
   UpdateStats update(const ElevationMap& local, Point2 robot);
   /// Plans start -> goal with safety factor Gamma on the current graph; shared, so several
-  /// threads may plan at once (each gets its own planner).
+  /// threads may plan at once (on one planner: each query has its own search state).
   PlanResult plan(Point2 start, Point2 goal, double safety_factor);
   /// Sets the navigation goal; exclusive.
   void set_goal(Point2 goal);
@@ -55,7 +55,6 @@ class PlanningService {
   GraphInfo info() const;
 
  private:
-  Planner& planner_for_this_thread();
   /// Exclusive access that new readers cannot starve: a writer takes the gate first, so
   /// readers arriving after it wait until it is done (glibc's shared_mutex prefers readers).
   struct WriteLock {
@@ -73,8 +72,7 @@ class PlanningService {
   mutable std::shared_mutex graph_mutex_;  // guards manager_ and navigator_
   GraphManager manager_;
   Navigator navigator_;
-  std::mutex planners_mutex_;  // guards planners_ (the list, not the planners)
-  std::vector<std::pair<std::thread::id, std::unique_ptr<Planner>>> planners_;
+  Planner planner_;  // on manager_'s graph; thread-safe, follows the graph's revision
 };
 
 }  // namespace trg::service
