@@ -5,8 +5,11 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstring>
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <type_traits>
@@ -90,7 +93,55 @@ py::dict update_dict(const UpdateStats& s) {
   return d;
 }
 
-/// A planner that keeps its graph and map alive (the C++ planner only refers to them).
+/// Thrown inside a long C++ call (GIL released) when Python's signal handlers raised, for
+/// example KeyboardInterrupt on Ctrl-C; the Python error is set.
+struct Interrupted {};
+
+/// A build progress callback that runs Python's signal handlers every 50 ms or so, so that
+/// Ctrl-C stops a long build within a fraction of a second instead of after it. Python runs
+/// handlers in the main thread only; elsewhere the check costs a GIL round trip per 50 ms.
+BuildProgress signal_check() {
+  using Clock = std::chrono::steady_clock;
+  auto next = std::make_shared<Clock::time_point>(Clock::now() + std::chrono::milliseconds(50));
+  return [next](int, int) {
+    const Clock::time_point now = Clock::now();
+    if (now < *next) return;
+    *next = now + std::chrono::milliseconds(50);
+    py::gil_scoped_acquire gil;
+    if (PyErr_CheckSignals() != 0) throw Interrupted{};
+  };
+}
+
+/// Runs f(progress) with the GIL released; a signal handler's exception (KeyboardInterrupt)
+/// during it is raised in Python.
+template <class F>
+auto interruptible(F&& f) {
+  try {
+    py::gil_scoped_release nogil;
+    return f(signal_check());
+  } catch (const Interrupted&) {
+    throw py::error_already_set();
+  }
+}
+
+/// A GraphManager for Python: every call holds its lock, taken with the GIL released (a build
+/// under the lock may take the GIL to check for signals, so nobody waits for the lock holding
+/// the GIL). Its graph and map are handed out as copies, which no later update can change.
+struct PyManager {
+  GraphManager manager;
+  std::mutex mutex;
+  PyManager(ElevationMap known, const Params& params) : manager(std::move(known), params) {}
+  /// Runs f(manager) under the lock with the GIL released.
+  template <class F>
+  auto locked(F&& f) {
+    py::gil_scoped_release nogil;
+    std::lock_guard lock(mutex);
+    return f(manager);
+  }
+};
+
+/// A planner that keeps its graph and map alive (the C++ planner only refers to them). The C++
+/// planner is thread-safe, so one PyPlanner serves any number of Python threads at once.
 struct PyPlanner {
   py::object graph_owner, map_owner;
   Planner planner;
@@ -103,7 +154,13 @@ struct PyPlanner {
 PYBIND11_MODULE(trg, m) {
   m.doc() = "trg: safe paths for ground robots on rough terrain (TRG-planner, RA-L 2025).\n\n"
             "Maps (ElevationMap, load_map, map_from_points), parameters (Params), graph building (build), graph files\n"
-            "(Graph.save, load_graph), planning (Planner, plan) and graph management (GraphManager).";
+            "(Graph.save, load_graph), planning (Planner, plan) and graph management (GraphManager).\n\n"
+            "Threads: every object may be shared by several Python threads. Long calls (build, plan, update, loading)\n"
+            "release the GIL and run in parallel; one Planner serves concurrent plan() calls (each has its own search\n"
+            "state); a GraphManager serialises its calls and hands out copies of its graph and map. Graph, PlanResult\n"
+            "and Params values are not changed by the module once made. The one exception is ElevationMap.heights, a\n"
+            "writable numpy view: like any numpy array, do not write it while another thread uses the map.\n"
+            "Ctrl-C stops a long build within a fraction of a second (KeyboardInterrupt).";
   py::register_exception<io::IoError>(m, "IoError", PyExc_OSError);
   py::register_exception<ParamError>(m, "ParamError", PyExc_ValueError);
 
@@ -132,7 +189,8 @@ PYBIND11_MODULE(trg, m) {
             return py::array_t<float>({e.rows(), e.cols()}, {static_cast<py::ssize_t>(e.cols() * sizeof(float)), static_cast<py::ssize_t>(sizeof(float))},
                                       e.heights().data(), self);
           },
-          "The heights as a (rows, cols) float32 array: a writable view into the map, not a copy.")
+          "The heights as a (rows, cols) float32 array: a writable view into the map, not a copy (do not write it\n"
+          "while another thread plans or builds on this map).")
       .def("height_at", [](const ElevationMap& e, double x, double y) { return e.height_at({x, y}); }, py::arg("x"), py::arg("y"),
            "Height of the cell holding (x, y); NaN when unknown or off the map.")
       .def("__repr__", [](const ElevationMap& e) {
@@ -298,18 +356,15 @@ PYBIND11_MODULE(trg, m) {
       [](const ElevationMap& map, const py::sequence& start, std::optional<Params> params) {
         const Params p = params ? *params : Params{};
         const Point2 s = to_point(start, "start");
-        BuildResult r;
-        {
-          py::gil_scoped_release nogil;
-          r = GraphBuilder(map, p).build(s);
-        }
+        BuildResult r = interruptible([&](const BuildProgress& progress) { return GraphBuilder(map, p).build(s, progress); });
         if (r.status != BuildStatus::Ok)
           throw py::value_error("cannot build the graph from (" + std::to_string(s.x) + ", " + std::to_string(s.y) +
                                 "): " + to_string(r.status));
         return std::move(r.graph);
       },
       py::arg("map"), py::arg("start"), py::arg("params") = py::none(),
-      "Builds the graph by wavefront sampling from start (Sec. III-B). Raises ValueError when it cannot start there.");
+      "Builds the graph by wavefront sampling from start (Sec. III-B). Raises ValueError when it cannot start there;\n"
+      "Ctrl-C raises KeyboardInterrupt within a fraction of a second.");
 
   m.def(
       "load_graph",
@@ -370,42 +425,58 @@ PYBIND11_MODULE(trg, m) {
          std::optional<double> safety) {
         const Params p = params ? *params : Params{};
         const Point2 s = to_point(start, "start"), g = to_point(goal, "goal");
-        py::gil_scoped_release nogil;
-        const BuildResult b = GraphBuilder(map, p).build(s);
-        if (b.status != BuildStatus::Ok) {
-          PlanResult r;
-          r.status = PlanStatus::StartNotStandable;
-          r.message = std::string("cannot build the graph from the start: ") + to_string(b.status);
-          return r;
-        }
-        Planner planner(b.graph, map, p);
-        return safety ? planner.plan(s, g, *safety) : planner.plan(s, g);
+        return interruptible([&](const BuildProgress& progress) {
+          const BuildResult b = GraphBuilder(map, p).build(s, progress);
+          if (b.status != BuildStatus::Ok) {
+            PlanResult r;
+            r.status = PlanStatus::StartNotStandable;
+            r.message = std::string("cannot build the graph from the start: ") + to_string(b.status);
+            return r;
+          }
+          const Planner planner(b.graph, map, p);
+          return safety ? planner.plan(s, g, *safety) : planner.plan(s, g);
+        });
       },
       py::arg("map"), py::arg("start"), py::arg("goal"), py::arg("params") = py::none(), py::arg("safety") = py::none(),
       "Builds the graph from start and plans to goal in one call.");
 
   // ---- graph management -----------------------------------------------------------------------
-  py::class_<GraphManager>(m, "GraphManager",
-                           "Keeps the graph of a robot that sees its terrain through a moving local window (Sec. III-C).")
-      .def(py::init<ElevationMap, const Params&>(), py::arg("known"), py::arg("params"),
+  py::class_<PyManager>(m, "GraphManager",
+                        "Keeps the graph of a robot that sees its terrain through a moving local window (Sec. III-C).\n"
+                        "Safe to share between threads: its calls take turns.")
+      .def(py::init([](ElevationMap known, const Params& params) { return std::make_unique<PyManager>(std::move(known), params); }),
+           py::arg("known"), py::arg("params"),
            "known: the terrain known at the start (all NaN for none, the full map for a prebuilt one); copied.")
-      .def("build_from", [](GraphManager& g, const py::sequence& start) { return std::string(to_string(g.build_from(to_point(start, "start")))); },
-           py::arg("start"), "Builds the global graph on the known terrain from start; returns the build status ('ok', ...).")
-      .def("adopt", [](GraphManager& g, const Graph& graph) { g.adopt(graph); }, py::arg("graph"),
+      .def(
+          "build_from",
+          [](PyManager& g, const py::sequence& start) {
+            const Point2 s = to_point(start, "start");
+            try {
+              return std::string(to_string(g.locked([&](GraphManager& m) { return m.build_from(s, signal_check()); })));
+            } catch (const Interrupted&) {
+              throw py::error_already_set();
+            }
+          },
+          py::arg("start"),
+          "Builds the global graph on the known terrain from start; returns the build status ('ok', ...). Ctrl-C raises\n"
+          "KeyboardInterrupt and leaves the graph as it was.")
+      .def("adopt", [](PyManager& g, const Graph& graph) { g.locked([&](GraphManager& m) { m.adopt(graph); }); }, py::arg("graph"),
            "Starts from a prebuilt graph (copied), e.g. from load_graph.")
       .def(
           "update",
-          [](GraphManager& g, const ElevationMap& local, const py::sequence& robot) {
+          [](PyManager& g, const ElevationMap& local, const py::sequence& robot) {
             const Point2 r = to_point(robot, "robot");
-            py::gil_scoped_release nogil;
-            return g.update(local, r);
+            return g.locked([&](GraphManager& m) { return m.update(local, r); });
           },
           py::arg("local"), py::arg("robot"),
           "Integrates a local measurement (a map on the same grid) and runs one management step around the robot;\n"
           "returns the UpdateStats (invalidated, edges_removed, nodes_added, frontier, ...; .to_dict()).")
-      .def_property_readonly("graph", &GraphManager::graph, py::return_value_policy::reference_internal)
-      .def_property_readonly("map", &GraphManager::map, py::return_value_policy::reference_internal, "The known terrain.")
-      .def("frontier_nodes", &GraphManager::frontier_nodes, "Indices of frontier nodes (eq. 5).");
+      .def_property_readonly("graph", [](PyManager& g) { return g.locked([](GraphManager& m) { return Graph(m.graph()); }); },
+                             "A copy of the graph as it is now (later updates do not change it).")
+      .def_property_readonly("map", [](PyManager& g) { return g.locked([](GraphManager& m) { return ElevationMap(m.map()); }); },
+                             "A copy of the known terrain as it is now.")
+      .def("frontier_nodes", [](PyManager& g) { return g.locked([](GraphManager& m) { return m.frontier_nodes(); }); },
+           "Indices of frontier nodes (eq. 5).");
 
   py::class_<UpdateStats>(m, "UpdateStats", "Counts of one management step.")
       .def_readonly("local_nodes", &UpdateStats::local_nodes)

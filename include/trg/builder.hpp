@@ -46,7 +46,8 @@ struct BuildResult {
   BuildStats stats;
 };
 
-/// Called now and then during a build with the number of nodes so far and the queue length.
+/// Called now and then during a build (every 1024 expansions) with the number of nodes so far
+/// and the queue length. It may throw to abandon the build; the exception leaves build().
 using BuildProgress = std::function<void(int nodes, int queued)>;
 
 /// Builds a TRG by wavefront sampling from a start position.
