@@ -343,3 +343,39 @@ TEST(BadInput, MapWithHugeStorageBlocks) {
   GDALClose(ds);
   EXPECT_HAS(raster_error(tmp("bands.tif")), "storage blocks need");
 }
+
+TEST(BadInput, PointCloudHeaderClaimsMorePointsThanTheFileHolds) {
+  // a 240 KB file whose header claims 1e8 points: PCL's readHeader zero-filled 1.2 GB (30 s)
+  // before the claim was refused; now the claim is checked against the file size first
+  io::PointCloudOptions o;
+  o.resolution = 0.1;
+  o.min_points = 1;
+  const std::string pcd_head = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 100000000\nHEIGHT 1\nPOINTS 100000000\n";
+  const auto error_of = [&](const std::string& file) {
+    try {
+      io::load_point_cloud(file, o);
+    } catch (const io::IoError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  spit(tmp("claim_bin.pcd"), pcd_head + "DATA binary\n" + std::string(240000, '\0'));
+  EXPECT_HAS(error_of(tmp("claim_bin.pcd")), "announces 100000000 points, which need at least 1200000000 bytes");
+  std::string ascii;
+  for (int k = 0; k < 40000; ++k) ascii += "1 2 3\n";
+  spit(tmp("claim_ascii.pcd"), pcd_head + "DATA ascii\n" + ascii);
+  EXPECT_HAS(error_of(tmp("claim_ascii.pcd")), "announces 100000000 points");
+  spit(tmp("claim_lzf.pcd"), pcd_head + "DATA binary_compressed\n" + std::string(1000, '\0'));
+  EXPECT_HAS(error_of(tmp("claim_lzf.pcd")), "announces 100000000 points");
+  const std::string ply_head = "ply\nformat binary_little_endian 1.0\nelement vertex 100000000\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  spit(tmp("claim.ply"), ply_head + std::string(240000, '\0'));
+  EXPECT_HAS(error_of(tmp("claim.ply")), "announces 100000000 element records, which need at least 1200000000 bytes");
+  // the same headers with the data they announce still load
+  const std::string small_head = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\nPOINTS 3\n";
+  const float xyz[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  spit(tmp("ok_bin.pcd"), small_head + "DATA binary\n" + std::string(reinterpret_cast<const char*>(xyz), sizeof xyz));
+  EXPECT_EQ(io::load_point_cloud(tmp("ok_bin.pcd"), o).known_count(), 3u);
+  spit(tmp("ok.ply"), "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n" +
+                          std::string(reinterpret_cast<const char*>(xyz), sizeof xyz));
+  EXPECT_EQ(io::load_point_cloud(tmp("ok.ply"), o).known_count(), 3u);
+}

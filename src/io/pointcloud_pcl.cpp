@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -71,8 +72,24 @@ std::size_t type_size(std::uint8_t type) {
   }
 }
 
-// True when the file starts with a PCD header: lines of keywords and comments that end with a
-// DATA line (within the first 64 KiB).
+/// Bytes of the file after its first `header_bytes`; 0 when the size cannot be read.
+std::uintmax_t body_bytes(const std::string& path, std::uintmax_t header_bytes) {
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  return ec || size < header_bytes ? 0 : size - header_bytes;
+}
+
+/// Empty when `count` records of at least `record_bytes` each fit in `body` bytes, else the
+/// complaint. PCL sizes (and zero-fills) its buffer from the header's count before it reads a
+/// byte of the body, so a 240 KB file claiming 1e8 points cost 1.2 GB and half a minute.
+std::string claim_problem(const char* what, long double count, long double record_bytes, std::uintmax_t body) {
+  if (count * record_bytes <= static_cast<long double>(body)) return "";
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "the header announces %.0Lf %s, which need at least %.0Lf bytes; the file holds %ju after its header: truncated or corrupt",
+                count, what, count * record_bytes, body);
+  return buf;
+}
+
 /// Empty when the PLY header follows the grammar PCL handles (ply, format, then comment /
 /// obj_info / element NAME COUNT / property TYPE NAME / property list T T NAME lines, then
 /// end_header), with no list property in the vertex element; else what is wrong.
@@ -81,7 +98,22 @@ std::string ply_header_problem(const std::string& path) {
   std::string line;
   int n = 0;
   std::string element;
-  bool format = false;
+  bool format = false, ascii = false;
+  std::uintmax_t header_bytes = 0;
+  long double need = 0;           // the least number of body bytes the elements take
+  long double element_count = 0;  // of the current element
+  long double record = 0;         // least bytes per record of the current element
+  long double records = 0;         // of all elements
+  const auto close_element = [&] {
+    need += element_count * record;
+    records += element_count;
+  };
+  const auto type_bytes = [](const std::string& t) -> int {
+    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+    if (t == "double" || t == "float64") return 8;
+    return 4;
+  };
   static const char* const kTypes[] = {"char", "uchar", "short", "ushort", "int", "uint", "float", "double",
                                        "int8", "uint8", "int16", "uint16", "int32", "uint32", "float32", "float64"};
   const auto is_type = [](const std::string& t) {
@@ -91,6 +123,7 @@ std::string ply_header_problem(const std::string& path) {
   };
   while (n < 10000 && std::getline(in, line)) {
     ++n;
+    header_bytes += line.size() + 1;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     std::istringstream ss(line);
     std::string word;
@@ -100,16 +133,25 @@ std::string ply_header_problem(const std::string& path) {
       if (word != "ply" || ss >> word) return "it does not start with 'ply'";
       continue;
     }
-    if (word == "end_header") return format ? "" : "no format line";
+    if (word == "end_header") {
+      if (!format) return "no format line";
+      close_element();
+      return claim_problem("element records", records, records > 0 ? need / records : 0, body_bytes(path, header_bytes));
+    }
     if (word == "comment" || word == "obj_info") continue;
     if (word == "format") {
       std::string kind, version;
       if (!(ss >> kind >> version) || (kind != "ascii" && kind != "binary_little_endian" && kind != "binary_big_endian"))
         return at + ": bad format line";
       format = true;
+      ascii = kind == "ascii";
     } else if (word == "element") {
       std::string count;
-      if (!(ss >> element >> count) || count.find_first_not_of("0123456789") != std::string::npos) return at + ": bad element line";
+      if (!(ss >> element >> count) || count.empty() || count.size() > 19 || count.find_first_not_of("0123456789") != std::string::npos)
+        return at + ": bad element line";
+      close_element();
+      element_count = std::stold(count);
+      record = 0;
     } else if (word == "property") {
       std::string type, t2, t3, name;
       if (element.empty()) return at + ": a property before any element";
@@ -117,8 +159,11 @@ std::string ply_header_problem(const std::string& path) {
       if (type == "list") {
         if (!(ss >> t2 >> t3 >> name) || !is_type(t2) || !is_type(t3)) return at + ": bad list property";
         if (element == "vertex") return at + ": list properties in the vertex element are not supported";
+        record += ascii ? 2 : type_bytes(t2);  // at least the list's length
       } else if (!is_type(type) || !(ss >> name)) {
         return at + ": bad property line";
+      } else {
+        record += ascii ? 2 : type_bytes(type);  // ascii: a digit and a separator at least
       }
     } else {
       return at + ": unknown keyword '" + word.substr(0, 32) + "'";
@@ -175,7 +220,19 @@ std::string pcd_header_problem(const std::string& path) {
         if (keys[k].size() != 1 || !is_count(keys[k][0], 4000000000ull)) return std::string(k) + " must be one count";
       if (std::stoull(keys["WIDTH"][0]) * std::stoull(keys["HEIGHT"][0]) != std::stoull(keys["POINTS"][0]))
         return "POINTS is not WIDTH x HEIGHT";
-      return "";
+      // the body must be able to hold what the header announces (PCL allocates it first)
+      long double point_bytes = 0, values = 0;
+      for (std::size_t i = 0; i < fields; ++i) {
+        const long double count = keys.count("COUNT") ? std::stold(keys["COUNT"][i]) : 1.0L;
+        point_bytes += count * std::stold(keys["SIZE"][i]);
+        values += count;
+      }
+      const long double points = std::stold(keys["POINTS"][0]);
+      const std::uintmax_t body = body_bytes(path, read);
+      if (kind == "binary") return claim_problem("points", points, point_bytes, body);
+      if (kind == "ascii") return claim_problem("points", points, 2 * values, body);  // a digit and a separator per value
+      // binary_compressed: LZF turns at most 3 bytes into 264, so the body bounds the data
+      return claim_problem("points", points, point_bytes / 88.0L, body);
     }
     bool known = false;
     for (const char* k : kKnown) known |= key == k;
