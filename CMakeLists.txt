@@ -119,6 +119,18 @@ if(TRG_BUILD_APPS)
   endif()
   # --- end OMPL ---
 
+  # --- physics traversal (MuJoCo, Debian's libmujoco-dev): terrain as a height field, robots
+  # from data/robots, controllers, the evaluator; shares nothing with the planners ----------
+  find_package(mujoco REQUIRED)
+  add_library(trg_physics src/physics/robot.cpp src/physics/world.cpp src/physics/traverse.cpp src/physics/validate.cpp
+                          src/physics/rover.cpp src/physics/quadruped.cpp)
+  add_library(trg::physics ALIAS trg_physics)
+  target_include_directories(trg_physics PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
+  target_link_libraries(trg_physics PUBLIC trg mujoco::mujoco Threads::Threads PRIVATE Eigen3::Eigen)
+  target_compile_definitions(trg_physics PRIVATE TRG_ROBOTS_DIR="${PROJECT_SOURCE_DIR}/data/robots"
+                                                 TRG_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+  target_compile_options(trg_physics PRIVATE -Wall -Wextra)
+
   # --- trg serve: HTTP API and the viewer page (cpp-httplib from Debian) -----------------
   pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
   add_library(trg_serve src/serve/server.cpp)

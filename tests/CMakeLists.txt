@@ -32,6 +32,11 @@ if(TRG_BUILD_APPS)
   target_link_libraries(trg_eval_tests PRIVATE trg trg_eval GTest::gtest GTest::gtest_main)
   gtest_discover_tests(trg_eval_tests DISCOVERY_TIMEOUT 60)
 
+  # physics traversal (MuJoCo): terrain, robots, evaluator, the rover's validation (bounded)
+  add_executable(trg_physics_tests test_physics.cpp)
+  target_link_libraries(trg_physics_tests PRIVATE trg trg_physics GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(trg_physics_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
   # the matplotlib figures of `trg bench paper` (Fig. 8), end to end on a few scenarios
   add_test(NAME PlotBench.Fig8AndFig9FromARealRun
            COMMAND sh -c "rm -rf plot_bench && $<TARGET_FILE:trg_cli> bench paper --map ${PROJECT_SOURCE_DIR}/data/olinda_50m.tif --scenarios 2 --out plot_bench >/dev/null && /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/plot_bench.py plot_bench && test -s plot_bench/fig8_success.png && test -s plot_bench/fig9_paths.png")
