@@ -58,7 +58,8 @@ if(TRG_BUILD_APPS)
 
   # --- I/O layer: rasters (GDAL), YAML params, path and graph exports -------------------
   find_package(ZLIB REQUIRED)
-  add_library(trg_io SHARED src/io/raster.cpp src/io/params_yaml.cpp src/io/export.cpp src/io/graph_file.cpp src/io/georef.cpp)
+  add_library(trg_io SHARED src/io/raster.cpp src/io/params_yaml.cpp src/io/export.cpp src/io/graph_file.cpp src/io/georef.cpp
+                     src/io/atomic_file.cpp)
   add_library(trg::io ALIAS trg_io)
   target_link_libraries(trg_io PUBLIC trg PRIVATE GDAL::GDAL yaml-cpp nlohmann_json::nlohmann_json ZLIB::ZLIB)
   target_compile_definitions(trg_io PRIVATE TRG_VERSION="${PROJECT_VERSION}")
@@ -80,7 +81,7 @@ if(TRG_BUILD_APPS)
   # --- pictures (cairo) ----------------------------------------------------------------
   add_library(trg_render SHARED src/render/render.cpp)
   add_library(trg::render ALIAS trg_render)
-  target_link_libraries(trg_render PUBLIC trg PRIVATE PkgConfig::CAIRO)
+  target_link_libraries(trg_render PUBLIC trg PRIVATE trg_io PkgConfig::CAIRO)  # trg_io: atomic PNG writes
   target_compile_options(trg_render PRIVATE -Wall -Wextra)
 
   # --- closed-loop simulation: sensor window, pure pursuit, run records ----------------

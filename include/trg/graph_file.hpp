@@ -8,6 +8,7 @@
 
 #include "trg/graph.hpp"
 #include "trg/io.hpp"
+#include "trg/manager.hpp"
 #include "trg/params.hpp"
 #include "trg/terrain.hpp"
 
@@ -52,8 +53,34 @@ GraphFile load_graph(const std::string& path);
 /// The same from the file's bytes (`source` names it in messages); for tests and fuzzing.
 GraphFile parse_graph(const std::string& bytes, const std::string& source = "graph");
 
-/// Empty when `map` is the map the graph was built on, else a sentence saying what differs
-/// (for a warning: a graph on a different map is allowed, but its nodes may not fit it).
+/// Empty when `map` is the map the graph was built on, else a sentence saying what differs.
 std::string map_mismatch(const MapSignature& saved, const ElevationMap& map);
+
+/// A signature in brief: "200 x 200 cells at 0.2 m from (0, 40), 40000 known, heights CRC-32 1a2b3c4d".
+std::string describe(const MapSignature& signature);
+
+/// A graph file met a map other than the one it was built on (fit_graph_to_map).
+class MapMismatchError : public IoError {
+ public:
+  using IoError::IoError;
+};
+
+/// What fit_graph_to_map did.
+struct MapFit {
+  bool same_map = true;  ///< the signatures match: nothing was checked or changed
+  std::string mismatch;  ///< what differs (map_mismatch); empty when same_map
+  RecheckStats recheck;  ///< what the re-check against the map dropped (only when !same_map)
+};
+
+/// The one rule for a graph file that meets a map (trg plan --graph, trg serve --graph, the
+/// Python module's load_graph(map=...)). When `map` has the signature recorded in the file,
+/// nothing changes. Otherwise the graph is refused with a MapMismatchError whose message names
+/// the file, both signatures (describe) and what differs, unless `allow_mismatch`: then every
+/// node and edge is re-checked against `map` with the file's parameters (recheck_graph: eq. 1
+/// stability, the edge conditions and risk) and what fails there is dropped, so that no plan
+/// crosses what this map has (a wall the other map lacked). `source` names the file. Throws
+/// ParamError when the file's r_robot is below this map's resolution.
+MapFit fit_graph_to_map(GraphFile& file, const ElevationMap& map, bool allow_mismatch,
+                        const std::string& source = "graph");
 
 }  // namespace trg::io

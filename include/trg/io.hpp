@@ -101,7 +101,11 @@ void write_plan_json(const std::string& file, const PlanResult& plan, double saf
 /// when the map has no CRS.
 void write_plan_geojson(const std::string& file, const PlanResult& plan, double safety_factor,
                         const OutputFrame& frame = {});
-/// Writes the plan in the format chosen by the file's extension (.csv, .json, .geojson).
+/// Writes the plan in the format chosen by the file's extension (.csv, .json, .geojson). A plan
+/// that found no path is written too, so that no earlier "found" file is left under the name:
+/// JSON with the status, the message and empty path arrays; GeoJSON with no features and the
+/// status and message in a top-level "properties" member; CSV with the header only.
+/// Every writer here writes through AtomicFile (trg/atomic_file.hpp): the old file stays on error.
 void write_plan(const std::string& file, const PlanResult& plan, double safety_factor, const OutputFrame& frame = {});
 
 /// Writes the graph as JSON: nodes [x, y, z, state] and edges [i, j, d, w].

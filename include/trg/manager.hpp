@@ -28,6 +28,25 @@ struct UpdateStats {
   bool rooted = false;       ///< the graph was empty and got its first node at the robot
 };
 
+/// What recheck_graph changed.
+struct RecheckStats {
+  int nodes_checked = 0;     ///< nodes that were not Invalid before
+  int nodes_dropped = 0;     ///< of them, those that turned Invalid (not stable there, or left without an edge)
+  int edges_checked = 0;     ///< live edges between nodes that stayed, re-evaluated
+  int edges_dropped = 0;     ///< edges removed: infeasible there, or at a dropped node
+  int edges_reweighted = 0;  ///< feasible edges whose d or w changed
+};
+
+/// Re-checks a whole graph against `map`, for a graph built on another map (a graph file whose
+/// map signature differs from the map it is used on): every node that is not Invalid is
+/// re-evaluated (eq. 1) and turns Invalid, losing its edges, when it is not stable there; the
+/// others take the median height there; every live edge between them is re-evaluated
+/// (conditions i-iii, eq. 3) and removed when infeasible, else given the new d and w (eq. 4);
+/// nodes left without an edge turn Invalid (eq. 2). Frontier nodes stay Frontier when they pass.
+/// The same checks GraphManager::update makes in its window, over the whole map. Throws
+/// ParamError when the parameters do not fit the map (r_robot below its resolution).
+RecheckStats recheck_graph(Graph& graph, const ElevationMap& map, const Params& params);
+
 /// Keeps the TRG of a robot that sees its terrain through a moving local window.
 class GraphManager {
  public:

@@ -37,7 +37,9 @@ struct RenderOptions {
 
 /// Draws a hillshade of the map (unknown cells hatched grey), the graph's edges coloured
 /// white-to-red by w, the paths, start and goal, a scale bar and a colour legend, and writes a
-/// PNG. `graph` may be null. Throws std::runtime_error naming the file if it cannot be written.
+/// PNG. `graph` may be null. Throws std::runtime_error (trg::io::IoError) naming the file if it
+/// cannot be written. Pictures are written atomically (trg/atomic_file.hpp): on any error a good
+/// earlier file under the name stays as it was.
 void render_png(const std::string& file, const ElevationMap& map, const Graph* graph,
                 const std::vector<PathLayer>& paths, const RenderOptions& options = {});
 

@@ -65,6 +65,49 @@ bool GraphManager::outward_uncovered(int i, Point2 robot, Point2* outward) const
   return !covered(u, i);
 }
 
+RecheckStats recheck_graph(Graph& graph, const ElevationMap& map, const Params& params) {
+  RecheckStats st;
+  const RiskModel risk(map, params);
+  std::vector<char> was_valid(graph.node_count(), 0);
+  // nodes (eq. 1): an unstable node loses its edges
+  for (int i = 0; i < graph.node_count(); ++i) {
+    const Node& n = graph.node(i);
+    if (n.state == NodeState::Invalid) continue;
+    was_valid[i] = 1;
+    ++st.nodes_checked;
+    const NodeEval ne = risk.evaluate_node({n.p.x, n.p.y});
+    if (!ne.stable) {
+      graph.set_state(i, NodeState::Invalid);
+      while (graph.node(i).first_half >= 0) {
+        graph.remove_edge(graph.node(i).first_half >> 1);
+        ++st.edges_dropped;
+      }
+    } else if (ne.z != n.p.z) {
+      graph.set_height(i, ne.z);
+    }
+  }
+  // edges between the nodes that stayed (eq. 3-4), with their new heights
+  for (int e = 0; e < graph.edge_count(); ++e) {
+    const Edge ed = graph.edge(e);
+    if (!ed.alive) continue;
+    ++st.edges_checked;
+    const EdgeEval ev = risk.evaluate_edge(graph.node(ed.a).p, graph.node(ed.b).p);
+    if (!ev.feasible()) {
+      graph.remove_edge(e);
+      ++st.edges_dropped;
+    } else if (ev.d != ed.d || ev.w != ed.w) {
+      graph.set_edge(e, ev.d, ev.w);
+      ++st.edges_reweighted;
+    }
+  }
+  // reachability (eq. 2)
+  for (int i = 0; i < graph.node_count(); ++i) {
+    if (graph.node(i).state != NodeState::Invalid && graph.node(i).degree == 0) graph.set_state(i, NodeState::Invalid);
+    if (was_valid[i] && graph.node(i).state == NodeState::Invalid) ++st.nodes_dropped;
+  }
+  return st;
+}
+
 UpdateStats GraphManager::update(const ElevationMap& local, Point2 robot) {
   const Box b = integrate(local);
   return update(robot, b);

@@ -1,10 +1,10 @@
 // Path and graph exports (CSV, JSON, GeoJSON).
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <optional>
 #include <nlohmann/json.hpp>
 
+#include "trg/atomic_file.hpp"
 #include "trg/io.hpp"
 
 namespace trg::io {
@@ -12,18 +12,9 @@ namespace trg::io {
 using nlohmann::json;
 
 namespace {
-std::ofstream open_out(const std::string& file) {
-  std::ofstream out(file, std::ios::binary);
-  if (!out) throw IoError("cannot write '" + file + "'");
-  return out;
-}
-
-void close_out(std::ofstream& out, const std::string& file) {
-  out.flush();
-  if (!out) throw IoError("writing '" + file + "' failed");
-}
-
 json metrics_json(const PlanResult& plan, double safety_factor) {
+  if (!plan.found())  // no path: the status and why, no metrics of a path that is not there
+    return {{"status", to_string(plan.status)}, {"message", plan.message}, {"safety_factor", safety_factor}};
   return {{"status", to_string(plan.status)},
           {"safety_factor", safety_factor},
           {"length_m", plan.metrics.length},
@@ -81,7 +72,8 @@ void add_geojson_crs(json& fc, const OutputFrame& frame, const FrameMapper& mapp
 
 void write_path_csv(const std::string& file, const Path& path, const OutputFrame& frame) {
   const FrameMapper to_frame(frame);
-  std::ofstream out = open_out(file);
+  AtomicFile f(file);
+  std::ostream& out = f.stream();
   out << (to_frame.lonlat() ? "lon,lat,z,s,w\n" : "x,y,z,s,w\n");
   char line[160];
   double s = 0.0;
@@ -101,7 +93,7 @@ void write_path_csv(const std::string& file, const Path& path, const OutputFrame
     }
     out << line;
   }
-  close_out(out, file);
+  f.commit();
 }
 
 void write_plan_json(const std::string& file, const PlanResult& plan, double safety_factor, const OutputFrame& frame) {
@@ -109,13 +101,13 @@ void write_plan_json(const std::string& file, const PlanResult& plan, double saf
   json j = metrics_json(plan, safety_factor);
   j["message"] = plan.message;
   j["crs"] = frame_json(frame, to_frame);
-  j["path"] = points_json(plan.path.points, to_frame);
-  j["segment_w"] = plan.path.segment_w;
-  j["node_ids"] = plan.path.node_ids;
-  j["smoothed"] = points_json(plan.smoothed, to_frame);
-  std::ofstream out = open_out(file);
-  out << j.dump(1) << '\n';
-  close_out(out, file);
+  // no path: the same keys, empty (whatever a failed plan carries is not a path)
+  const bool found = plan.found();
+  j["path"] = found ? points_json(plan.path.points, to_frame) : json::array();
+  j["segment_w"] = found ? json(plan.path.segment_w) : json::array();
+  j["node_ids"] = found ? json(plan.path.node_ids) : json::array();
+  j["smoothed"] = found ? points_json(plan.smoothed, to_frame) : json::array();
+  write_file_atomically(file, [&](std::ostream& out) { out << j.dump(1) << '\n'; });
 }
 
 void write_plan_geojson(const std::string& file, const PlanResult& plan, double safety_factor, const OutputFrame& frame) {
@@ -124,24 +116,25 @@ void write_plan_geojson(const std::string& file, const PlanResult& plan, double 
     return json{{"type", "LineString"}, {"coordinates", points_json(pts, to_frame)}};
   };
   json props = metrics_json(plan, safety_factor);
-  json raw_props = props, smooth_props = props;
-  raw_props["kind"] = "raw";
-  smooth_props["kind"] = "smoothed";
-  json fc = {{"type", "FeatureCollection"},
-             {"features",
-              {{{"type", "Feature"}, {"properties", raw_props}, {"geometry", line(plan.path.points)}},
-               {{"type", "Feature"}, {"properties", smooth_props}, {"geometry", line(plan.smoothed)}}}}};
+  json fc = {{"type", "FeatureCollection"}, {"features", json::array()}};
+  if (plan.found()) {
+    json raw_props = props, smooth_props = props;
+    raw_props["kind"] = "raw";
+    smooth_props["kind"] = "smoothed";
+    fc["features"] = {{{"type", "Feature"}, {"properties", raw_props}, {"geometry", line(plan.path.points)}},
+                      {{"type", "Feature"}, {"properties", smooth_props}, {"geometry", line(plan.smoothed)}}};
+  } else {
+    fc["properties"] = props;  // no features; the status and reason as a foreign member (RFC 7946, 6.1)
+  }
   add_geojson_crs(fc, frame, to_frame);
-  std::ofstream out = open_out(file);
-  out << fc.dump(1) << '\n';
-  close_out(out, file);
+  write_file_atomically(file, [&](std::ostream& out) { out << fc.dump(1) << '\n'; });
 }
 
 void write_plan(const std::string& file, const PlanResult& plan, double safety_factor, const OutputFrame& frame) {
   const auto ends_with = [&](const std::string& suffix) {
     return file.size() >= suffix.size() && file.compare(file.size() - suffix.size(), suffix.size(), suffix) == 0;
   };
-  if (ends_with(".csv")) write_path_csv(file, plan.path, frame);
+  if (ends_with(".csv")) write_path_csv(file, plan.found() ? plan.path : Path{}, frame);  // no path: the header only
   else if (ends_with(".geojson")) write_plan_geojson(file, plan, safety_factor, frame);
   else if (ends_with(".json")) write_plan_json(file, plan, safety_factor, frame);
   else throw IoError("'" + file + "': unknown output format (use .csv, .json or .geojson)");
@@ -154,9 +147,7 @@ void write_graph_json(const std::string& file, const Graph& graph) {
     if (e.alive) edges.push_back({e.a, e.b, e.d, e.w});
   json j = {{"nodes", nodes}, {"edges", edges},
             {"node_fields", {"x", "y", "z", "state"}}, {"edge_fields", {"i", "j", "d", "w"}}};
-  std::ofstream out = open_out(file);
-  out << j.dump() << '\n';
-  close_out(out, file);
+  write_file_atomically(file, [&](std::ostream& out) { out << j.dump() << '\n'; });
 }
 
 void write_graph_geojson(const std::string& file, const Graph& graph, double safety_factor, const OutputFrame& frame,
@@ -165,7 +156,8 @@ void write_graph_geojson(const std::string& file, const Graph& graph, double saf
   // in metres or 1e-9 degrees in lon/lat.
   const FrameMapper to_frame = geojson_mapper(frame);
   const char* xy_fmt = to_frame.lonlat() ? "%.9f,%.9f" : "%.4f,%.4f";
-  std::ofstream out = open_out(file);
+  AtomicFile f(file);
+  std::ostream& out = f.stream();
   json head = {{"type", "FeatureCollection"}, {"name", "trg_graph"}};
   add_geojson_crs(head, frame, to_frame);
   std::string h = head.dump();
@@ -211,7 +203,7 @@ void write_graph_geojson(const std::string& file, const Graph& graph, double saf
     }
   }
   out << "\n]}\n";
-  close_out(out, file);
+  f.commit();
 }
 
 }  // namespace trg::io

@@ -3,10 +3,13 @@
 // dumps, so padding and compiler layout never reach the file). CRC-32 from zlib.
 #include "trg/graph_file.hpp"
 
+#include "trg/atomic_file.hpp"
+
 #include <zlib.h>
 
 #include <bit>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -198,6 +201,25 @@ std::string map_mismatch(const MapSignature& saved, const ElevationMap& map) {
   return "the graph was built on a map with the same grid but different heights (checksum differs)";
 }
 
+std::string describe(const MapSignature& s) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%d x %d cells at %g m from (%g, %g), %lld known, heights CRC-32 %08x", s.cols, s.rows,
+                s.resolution, s.x_min, s.y_max, static_cast<long long>(s.known_cells), s.heights_crc32);
+  return buf;
+}
+
+MapFit fit_graph_to_map(GraphFile& file, const ElevationMap& map, bool allow_mismatch, const std::string& source) {
+  MapFit fit;
+  fit.mismatch = map_mismatch(file.map, map);
+  if (fit.mismatch.empty()) return fit;
+  fit.same_map = false;
+  if (!allow_mismatch)
+    throw MapMismatchError("graph file '" + source + "' was built on another map (" + describe(file.map) +
+                           "), not on this one (" + describe(MapSignature::of(map)) + "): " + fit.mismatch);
+  fit.recheck = recheck_graph(file.graph, map, file.params);
+  return fit;
+}
+
 void save_graph(const std::string& path, const Graph& graph, const Params& params, const ElevationMap& map) {
   Writer w;
   w.put_string(std::string("trg ") + TRG_VERSION);
@@ -248,27 +270,11 @@ void save_graph(const std::string& path, const Graph& graph, const Params& param
   head.put<std::uint32_t>(crc32_of(payload.data(), payload.size()));
   head.put<std::uint32_t>(crc32_of(head.bytes().data(), head.bytes().size()));
 
-  // Write to a temporary name and rename, so that a crash never leaves a half-written file
-  // under the real name.
-  const std::string tmp = path + ".part";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw IoError("graph file '" + path + "': cannot write (is the directory there and writable?)");
-    out.write(head.bytes().data(), static_cast<std::streamsize>(head.bytes().size()));
-    out.write(payload.data(), static_cast<std::streamsize>(payload.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      std::filesystem::remove(tmp);
-      throw IoError("graph file '" + path + "': writing failed (disk full?)");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp);
-    throw IoError("graph file '" + path + "': cannot move the written file into place: " + ec.message());
-  }
+  // through AtomicFile: a new temporary (O_EXCL) next to the target, fsynced, renamed over it
+  AtomicFile out(path);
+  out.write(head.bytes());
+  out.write(payload);
+  out.commit();
 }
 
 GraphFile parse_graph(const std::string& bytes, const std::string& source) {

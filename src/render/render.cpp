@@ -15,6 +15,8 @@
 
 #include <cairo.h>
 
+#include "trg/atomic_file.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -419,15 +421,47 @@ SurfacePtr make_surface(int w, int h, const char* who) {
   return surface;
 }
 
-/// Checks that drawing succeeded and writes the surface as a PNG; throws std::runtime_error
-/// naming the file when it cannot be written.
+/// Writes the surface as a PNG through an AtomicFile: a good earlier file survives any failure.
+void write_png_file(cairo_surface_t* surface, const std::string& file) {
+  io::AtomicFile out(file);
+  struct Sink {
+    io::AtomicFile* out;
+    std::string error;  // the writer's IoError, kept until cairo returns (no exception crosses C)
+  } sink{&out, {}};
+  const cairo_status_t status = cairo_surface_write_to_png_stream(
+      surface,
+      [](void* closure, const unsigned char* data, unsigned int length) -> cairo_status_t {
+        auto* s = static_cast<Sink*>(closure);
+        try {
+          s->out->write(data, length);
+          return CAIRO_STATUS_SUCCESS;
+        } catch (const std::exception& e) {
+          s->error = e.what();
+          return CAIRO_STATUS_WRITE_ERROR;
+        }
+      },
+      &sink);
+  if (!sink.error.empty()) throw io::IoError(sink.error);
+  if (status != CAIRO_STATUS_SUCCESS)
+    throw io::IoError("cannot write PNG '" + file + "': " + cairo_status_to_string(status));
+  out.commit();
+}
+
+/// Checks that drawing succeeded and writes the surface as a PNG through an AtomicFile (a good
+/// earlier file survives any failure); throws trg::io::IoError (a std::runtime_error) naming the
+/// file and the reason when it cannot be written.
 void write_png(cairo_surface_t* surface, cairo_t* cr, const std::string& file, const char* who) {
   if (cairo_status(cr) != CAIRO_STATUS_SUCCESS)
     throw std::runtime_error(std::string(who) + ": drawing failed: " + cairo_status_to_string(cairo_status(cr)));
   cairo_surface_flush(surface);
-  const cairo_status_t status = cairo_surface_write_to_png(surface, file.c_str());
-  if (status != CAIRO_STATUS_SUCCESS)
-    throw std::runtime_error("cannot write PNG '" + file + "': " + cairo_status_to_string(status));
+  try {
+    write_png_file(surface, file);
+  } catch (const io::IoError& e) {
+    // the writer's "cannot write 'FILE': reason" as "cannot write PNG 'FILE': reason"
+    const std::string prefix = "cannot write '" + file + "'", what = e.what();
+    if (what.rfind(prefix, 0) == 0) throw io::IoError("cannot write PNG '" + file + "'" + what.substr(prefix.size()));
+    throw;
+  }
 }
 
 // ---- charts ----------------------------------------------------------------------------------
