@@ -116,6 +116,21 @@ TEST(SensorWindow, CircularMasksTheCorners) {
   expect_window(truth, w3, [&](Point2 p) { return std::hypot(p.x - 9.5, p.y - 0.5) <= radius; });
 }
 
+TEST(SensorWindow, AHugeRadiusSeesTheWholeMap) {
+  // issue 12: --sensor-radius 1.08e8 saw nothing (the window's cell indices overflowed int)
+  const ElevationMap truth = numbered(10.0, 8.0, 0.05);
+  for (const double radius : {20.0, 1.08e8, 1e300}) {
+    for (const bool circular : {false, true}) {
+      const ElevationMap w = trg::sim::sensor_window(truth, {5.0, 4.0}, radius, circular);
+      ASSERT_EQ(w.rows(), truth.rows()) << radius;
+      ASSERT_EQ(w.cols(), truth.cols()) << radius;
+      EXPECT_EQ(w.x_min(), truth.x_min());
+      EXPECT_EQ(w.y_max(), truth.y_max());
+      EXPECT_EQ(w.heights(), truth.heights()) << radius << (circular ? " disc" : " square");
+    }
+  }
+}
+
 TEST(SensorWindow, RejectsABadRadius) {
   const ElevationMap truth = numbered(4.0, 4.0, 0.1);
   EXPECT_THROW(trg::sim::sensor_window(truth, {1, 1}, 0.0, false), std::invalid_argument);
@@ -226,6 +241,12 @@ TEST(SimOptions, BadValuesThrowNamingTheField) {
   o = {};
   o.time_limit = 0;
   EXPECT_NE(invalid_message(o).find("time_limit"), std::string::npos) << invalid_message(o);
+  // issue 12: --speed 1e9 "drove 4.5e10 m"; one step may not carry the robot past the lookahead
+  o = {};
+  o.speed = 1e9;
+  EXPECT_NE(invalid_message(o).find("speed * dt <= lookahead"), std::string::npos) << invalid_message(o);
+  o.speed = o.lookahead / o.dt;
+  EXPECT_NO_THROW(o.validate());
 
   // the simulator checks them too, and the prior's geometry and the start and goal
   const ElevationMap truth = trg::test::flat(6.0, 0.05);

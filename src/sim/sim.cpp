@@ -96,6 +96,8 @@ void SimOptions::validate() const {
   require(std::isfinite(max_turn_rate) && max_turn_rate > 0.0, "max_turn_rate", "must be positive (rad/s)",
           max_turn_rate);
   require(std::isfinite(dt) && dt > 0.0, "dt", "must be a positive time in seconds", dt);
+  require(!(speed * dt > lookahead), "speed",
+          "must not carry the robot past the pursuit lookahead in one step (speed * dt <= lookahead)", speed);
   require(std::isfinite(update_period) && update_period > 0.0, "update_period", "must be a positive time in seconds",
           update_period);
   require(std::isfinite(plan_period) && plan_period > 0.0, "plan_period", "must be a positive time in seconds",
@@ -115,8 +117,12 @@ ElevationMap sensor_window(const ElevationMap& truth, Point2 robot, double radiu
   if (!(std::isfinite(radius) && radius > 0.0))
     throw std::invalid_argument("sensor_window: radius must be a positive length in metres, got " + num(radius));
   if (truth.empty() || !finite(robot)) return {};
-  const Box box = Box::around(robot, radius);
+  Box box = Box::around(robot, radius);
   if (box.x1 < truth.x_min() || box.x0 > truth.x_max() || box.y1 < truth.y_min() || box.y0 > truth.y_max()) return {};
+  // clipped to the map first, so that a huge radius cannot overflow the cell indices of crop
+  // (a radius of 1.08e8 m at 0.05 m saw nothing at all)
+  box = {std::max(box.x0, truth.x_min()), std::max(box.y0, truth.y_min()), std::min(box.x1, truth.x_max()),
+         std::min(box.y1, truth.y_max())};
   ElevationMap w;
   try {
     w = truth.crop(box);  // the cells whose centres lie in the square, on truth's grid

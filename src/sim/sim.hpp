@@ -29,7 +29,7 @@ struct SimOptions {
   /// circular_sensor).
   double sensor_radius = 5.0;
   bool circular_sensor = false;
-  /// Forward speed [m/s].
+  /// Forward speed [m/s]; one step (speed * dt) must stay within the lookahead.
   double speed = 0.5;
   /// Pure-pursuit lookahead along the path [m].
   double lookahead = 1.0;
@@ -62,7 +62,8 @@ struct SimOptions {
 /// The cells of `truth` whose centres lie within the square of half-width `radius` around
 /// `robot` (within the disc of that radius when `circular`; the other cells of its bounding box
 /// are NaN), as a map on truth's grid: same resolution, origin on truth's cell boundaries.
-/// Clipped to the map; an empty map when nothing of it is in range. Throws
+/// Clipped to the map (any finite radius: one beyond the map sees all of it); an empty map when
+/// nothing of it is in range. Throws
 /// std::invalid_argument on a radius that is not positive and finite.
 ElevationMap sensor_window(const ElevationMap& truth, Point2 robot, double radius, bool circular = false);
 
