@@ -19,6 +19,7 @@
 
 #include "bench_paper.hpp"
 #include "bench_scale.hpp"
+#include "traverse.hpp"
 #include "serve/server.hpp"
 #include "sim/sim.hpp"
 #include "trg/graph_file.hpp"
@@ -738,6 +739,11 @@ int main(int argc, char** argv) {
   servec->add_option("--web", serve_opts.web, "directory of the built viewer page (default: the source tree's web/dist)");
   servec->add_option("--sim", serve_opts.sim, "a trg sim --out directory to replay in the viewer")->check(CLI::ExistingDirectory);
 
+  MapOptions trav_map;
+  trg::cli::TraverseCliOptions trav_opts;
+  CLI::App* travc = trg::cli::add_traverse_command(app, trav_opts);
+  add_map_options(travc, trav_map);
+
   MapOptions bench_map;
   trg::cli::BenchPaperOptions bench_opts;
   CLI::App* benchc = app.add_subcommand("bench", "benchmarks");
@@ -750,6 +756,8 @@ int main(int argc, char** argv) {
   add_map_options(paper, bench_map);
   paper->add_option("--scenarios", bench_opts.scenarios, "scenarios per sequence (default 100)")->check(CLI::Range(1, 100000));
   paper->add_option("--out", bench_opts.out, "output directory (default out/bench)");
+  trg::cli::EnvelopeCliOptions envelope_opts;
+  CLI::App* envelopec = trg::cli::add_envelope_command(*benchc, envelope_opts);
   trg::cli::BenchScaleOptions scale_opts;
   std::string scale_config;
   CLI::App* scale = benchc->add_subcommand(
@@ -779,6 +787,8 @@ int main(int argc, char** argv) {
     if (*simc) return run_sim(sim_map, sim_opts);
     if (*servec) return run_serve(serve_map, serve_opts);
     if (*paper) return trg::cli::run_bench_paper(load_map(bench_map), bench_map.map, load_params(bench_map), bench_opts);
+    if (*travc) return trg::cli::run_traverse(load_map(trav_map), trav_map.map, trav_map.config, trav_map.seed, trav_opts);
+    if (*envelopec) return trg::cli::run_envelope(envelope_opts);
     if (*scale) {
       MapOptions so;
       so.config = scale_config;
