@@ -132,11 +132,13 @@ if(TRG_BUILD_APPS)
                                                  TRG_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
   target_compile_options(trg_physics PRIVATE -Wall -Wextra)
 
-  # --- trg serve: HTTP API and the viewer page (cpp-httplib from Debian) -----------------
-  pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-  add_library(trg_serve src/serve/server.cpp)
+  # --- trg serve: HTTP API and the viewer page (Boost.Beast + Boost.Asio from Debian, header-only)
+  find_package(Boost 1.74 REQUIRED)
+  add_library(trg_serve src/serve/server.cpp src/serve/http_rules.cpp)
   target_include_directories(trg_serve PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
-  target_link_libraries(trg_serve PUBLIC trg_service PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+  target_link_libraries(trg_serve PUBLIC trg_service nlohmann_json::nlohmann_json PRIVATE Boost::headers Threads::Threads)
+  # Beast's string_view is std::string_view (every file that includes Beast must agree)
+  target_compile_definitions(trg_serve PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW)
   target_compile_options(trg_serve PRIVATE -Wall -Wextra)
 
   # --- the trg command -----------------------------------------------------------------

@@ -59,7 +59,7 @@ if(TRG_BUILD_APPS)
   endif()
 
   add_executable(trg_serve_tests test_serve.cpp)
-  target_link_libraries(trg_serve_tests PRIVATE trg trg_io trg_serve PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
+  target_link_libraries(trg_serve_tests PRIVATE trg trg_io trg_serve Boost::headers nlohmann_json::nlohmann_json
                                                  GTest::gtest GTest::gtest_main)
   target_compile_definitions(trg_serve_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   gtest_discover_tests(trg_serve_tests DISCOVERY_TIMEOUT 60)

@@ -1,13 +1,29 @@
-// trg serve's HTTP API against a real server on 127.0.0.1 (an ephemeral port).
+// trg serve's HTTP API against a real server on 127.0.0.1 (an ephemeral port), through raw
+// sockets (so that tests can send what no well-behaved client would), answers parsed by Beast.
+#include <arpa/inet.h>
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
 #include <unistd.h>
-#include <httplib.h>
 
+#include <atomic>
+#include <boost/beast/core/flat_buffer.hpp>
+#include <boost/beast/http.hpp>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <thread>
 
+#include "serve/http_rules.hpp"
 #include "serve/server.hpp"
 #include "terrains.hpp"
 #include "trg/io.hpp"
@@ -16,6 +32,9 @@
 using namespace trg;
 using nlohmann::json;
 namespace fs = std::filesystem;
+namespace http = boost::beast::http;
+namespace rules = trg::serve::rules;
+using Clock = std::chrono::steady_clock;
 
 namespace {
 const ElevationMap& olinda() {
@@ -23,25 +42,33 @@ const ElevationMap& olinda() {
   return m;
 }
 
-/// A server on its own thread for the lifetime of the object.
+/// A server on its own thread for the lifetime of the object; its access log lines collected.
 struct Running {
   std::unique_ptr<serve::Server> server;
   std::thread thread;
   int port = 0;
+  std::mutex log_mutex;
+  std::vector<std::string> log;
   Running(std::shared_ptr<service::PlanningService> s, const Params& p, serve::ServerOptions o = {}) {
     o.port = 0;
+    if (!o.log)
+      o.log = [this](const std::string& line) {
+        std::lock_guard lock(log_mutex);
+        log.push_back(line);
+      };
     server = std::make_unique<serve::Server>(std::move(s), p, std::move(o));
     port = server->bind();
     thread = std::thread([this] { server->listen(); });
   }
-  ~Running() {
+  ~Running() { stop(); }
+  void stop() {
+    if (!thread.joinable()) return;
     server->stop();
     thread.join();
   }
-  httplib::Client client() const {
-    httplib::Client c("127.0.0.1", port);
-    c.set_read_timeout(30, 0);
-    return c;
+  std::vector<std::string> log_lines() {
+    std::lock_guard lock(log_mutex);
+    return log;
   }
 };
 
@@ -51,58 +78,215 @@ std::shared_ptr<service::PlanningService> olinda_service(const Params& p = {}) {
   return s;
 }
 
-json post_plan(httplib::Client& c, const json& body, int expect_status = 200) {
-  const auto r = c.Post("/api/plan", body.dump(), "application/json");
-  EXPECT_TRUE(r) << "no answer";
-  if (!r) return {};
-  EXPECT_EQ(r->status, expect_status) << r->body;
-  return json::parse(r->body);
+/// A 10 m x 10 m flat map with its graph: quick to build, for the tests of the HTTP layer.
+std::shared_ptr<service::PlanningService> small_service() {
+  auto s = std::make_shared<service::PlanningService>(test::flat(10.0, 0.05), Params{});
+  EXPECT_EQ(s->build_from({5, 5}), BuildStatus::Ok);
+  return s;
+}
+
+/// A TCP connection to 127.0.0.1:port with poll-bounded reads.
+struct Conn {
+  int fd = -1;
+  std::string pending;  // bytes received past the last answer
+  explicit Conn(int port) {
+    fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+      ::close(fd);
+      fd = -1;
+    }
+  }
+  ~Conn() {
+    if (fd >= 0) ::close(fd);
+  }
+  Conn(const Conn&) = delete;
+  bool ok() const { return fd >= 0; }
+  bool send_all(std::string_view s) {
+    while (!s.empty()) {
+      const ssize_t n = ::send(fd, s.data(), s.size(), MSG_NOSIGNAL);
+      if (n <= 0) return false;
+      s.remove_prefix(static_cast<std::size_t>(n));
+    }
+    return true;
+  }
+  /// Bytes within timeout_ms; "" on timeout or close (closed() tells which).
+  std::string recv_some(int timeout_ms, bool* closed = nullptr) {
+    pollfd p{fd, POLLIN, 0};
+    if (closed) *closed = false;
+    if (::poll(&p, 1, timeout_ms) <= 0) return {};
+    char buf[65536];
+    const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+    if (n <= 0) {
+      if (closed) *closed = true;
+      return {};
+    }
+    return std::string(buf, static_cast<std::size_t>(n));
+  }
+  /// True when the server closes the connection within timeout_ms (data before that is dropped).
+  bool closed_within(int timeout_ms) {
+    const auto end = Clock::now() + std::chrono::milliseconds(timeout_ms);
+    while (Clock::now() < end) {
+      bool closed = false;
+      const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now()).count());
+      recv_some(std::max(1, left), &closed);
+      if (closed) return true;
+    }
+    return false;
+  }
+};
+
+struct Answer {
+  bool ok = false;  ///< a complete answer arrived
+  int status = 0;
+  std::map<std::string, std::string> fields;  ///< lower-case names
+  std::string body;
+  json j() const { return json::parse(body); }
+  std::string field(const std::string& name) const {
+    const auto it = fields.find(name);
+    return it == fields.end() ? std::string() : it->second;
+  }
+};
+
+/// Reads one answer from c (within timeout_ms in all).
+Answer read_answer(Conn& c, int timeout_ms = 30000, bool head_request = false) {
+  Answer a;
+  http::response_parser<http::string_body> p;
+  p.body_limit(boost::none);
+  p.eager(true);
+  if (head_request) p.skip(true);
+  const auto end = Clock::now() + std::chrono::milliseconds(timeout_ms);
+  boost::beast::error_code ec;
+  for (;;) {
+    if (!c.pending.empty()) {
+      const std::size_t used = p.put(boost::asio::buffer(c.pending), ec);
+      if (ec == http::error::need_more) ec = {};
+      if (ec) return a;
+      c.pending.erase(0, used);
+      if (p.is_done()) break;
+      if (used > 0) continue;
+    }
+    const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now()).count());
+    if (left <= 0) return a;
+    bool closed = false;
+    const std::string more = c.recv_some(left, &closed);
+    if (closed) {
+      p.put_eof(ec);
+      if (ec || !p.is_done()) return a;
+      break;
+    }
+    c.pending += more;
+  }
+  const auto& m = p.get();
+  a.ok = true;
+  a.status = static_cast<int>(m.result_int());
+  for (const auto& f : m) {
+    std::string n(f.name_string());
+    std::transform(n.begin(), n.end(), n.begin(), ::tolower);
+    a.fields[n] = std::string(f.value());
+  }
+  a.body = m.body();
+  return a;
+}
+
+/// A request's text: Host 127.0.0.1 and a JSON body type unless `extra` says otherwise.
+std::string request_text(const std::string& method, const std::string& target, const std::string& body = "",
+                         const std::string& extra = "", bool with_host = true) {
+  std::string r = method + " " + target + " HTTP/1.1\r\n";
+  if (with_host && extra.find("Host:") == std::string::npos) r += "Host: 127.0.0.1\r\n";
+  r += extra;
+  if (!body.empty() || method == "POST") {
+    if (extra.find("Content-Type") == std::string::npos) r += "Content-Type: application/json\r\n";
+    r += "Content-Length: " + std::to_string(body.size()) + "\r\n";
+  }
+  return r + "\r\n" + body;
+}
+
+Answer call(int port, const std::string& method, const std::string& target, const std::string& body = "",
+            const std::string& extra = "") {
+  Conn c(port);
+  EXPECT_TRUE(c.ok());
+  if (!c.ok() || !c.send_all(request_text(method, target, body, extra))) return {};
+  return read_answer(c, 60000, method == "HEAD");
+}
+Answer get(int port, const std::string& target, const std::string& extra = "") { return call(port, "GET", target, "", extra); }
+
+json post_plan(int port, const json& body, int expect_status = 200) {
+  const Answer a = call(port, "POST", "/api/plan", body.dump());
+  EXPECT_TRUE(a.ok) << "no answer";
+  if (!a.ok) return {};
+  EXPECT_EQ(a.status, expect_status) << a.body;
+  return json::parse(a.body);
+}
+
+/// This process's resident memory [bytes].
+std::size_t resident_bytes() {
+  std::ifstream f("/proc/self/statm");
+  std::size_t pages = 0, resident = 0;
+  f >> pages >> resident;
+  return resident * static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
+}
+
+fs::path scratch_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("trg_serve_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
 }
 }  // namespace
 
+// ---- the API --------------------------------------------------------------------------------
+
 TEST(Serve, InfoTerrainAndGraphDescribeTheMap) {
   Running srv(olinda_service(), Params{});
-  auto c = srv.client();
-  auto r = c.Get("/api/info");
-  ASSERT_TRUE(r);
-  ASSERT_EQ(r->status, 200);
-  const json info = json::parse(r->body);
+  Answer r = get(srv.port, "/api/info");
+  ASSERT_TRUE(r.ok);
+  ASSERT_EQ(r.status, 200);
+  EXPECT_EQ(r.field("content-type"), "application/json; charset=utf-8");
+  EXPECT_EQ(r.field("access-control-allow-origin"), "");  // no CORS
+  const json info = r.j();
   EXPECT_EQ(info["map"]["rows"], 1000);
   EXPECT_DOUBLE_EQ(info["map"]["resolution"].get<double>(), 0.05);
   EXPECT_GT(info["graph"]["nodes"].get<int>(), 10000);
   EXPECT_EQ(info["params"]["safety_factor"], 3.0);
   EXPECT_EQ(info["sim"], false);
 
-  r = c.Get("/api/terrain?max_side=100");
-  ASSERT_EQ(r->status, 200);
-  const json t = json::parse(r->body);
+  r = get(srv.port, "/api/terrain?max_side=100");
+  ASSERT_EQ(r.status, 200);
+  const json t = r.j();
   EXPECT_EQ(t["stride"], 10);
   EXPECT_EQ(t["rows"], 100);
   EXPECT_EQ(t["cols"], 100);
   ASSERT_EQ(t["heights"].size(), 100u * 100u);
   EXPECT_NEAR(t["heights"][5 * 100 + 7].get<double>(), olinda().at(50, 70), 1e-3);  // row 0 = north
 
-  r = c.Get("/api/graph");
-  ASSERT_EQ(r->status, 200);
-  const json g = json::parse(r->body);
+  r = get(srv.port, "/api/graph");
+  ASSERT_EQ(r.status, 200);
+  const json g = r.j();
   EXPECT_EQ(g["nodes"].size(), static_cast<std::size_t>(info["graph"]["nodes"].get<int>()));
   EXPECT_EQ(g["edges"].size(), static_cast<std::size_t>(info["graph"]["edges"].get<int>()));
   EXPECT_EQ(g["truncated"], false);
+  EXPECT_EQ(g["edges_total"], info["graph"]["edges"]);
+  EXPECT_EQ(g["nodes_total"], info["graph"]["nodes"]);
+  EXPECT_TRUE(g["next_offset"].is_null());
+  EXPECT_TRUE(g["next_node_offset"].is_null());
   for (const auto& e : g["edges"]) {
     ASSERT_LT(e[0].get<int>(), static_cast<int>(g["nodes"].size()));
     ASSERT_GE(e[2].get<double>(), 0.0);
     ASSERT_LE(e[2].get<double>(), 1.0);
   }
-  r = c.Get("/api/graph?max_edges=1000");
-  const json gt = json::parse(r->body);
+  r = get(srv.port, "/api/graph?max_edges=1000");
+  const json gt = r.j();
   EXPECT_EQ(gt["truncated"], true);
   EXPECT_LE(gt["edges"].size(), 1000u);
 }
 
 TEST(Serve, PlanFindsThePathTheLibraryFindsAndSafetyTradesLengthForRisk) {
   Running srv(olinda_service(), Params{});
-  auto c = srv.client();
-  const json a = post_plan(c, {{"start", {5, 25}}, {"goal", {45, 5}}});
+  const json a = post_plan(srv.port, {{"start", {5, 25}}, {"goal", {45, 5}}});
   ASSERT_EQ(a["status"], "found") << a.dump();
   const auto& path = a["path"];
   ASSERT_GE(path.size(), 10u);
@@ -117,8 +301,8 @@ TEST(Serve, PlanFindsThePathTheLibraryFindsAndSafetyTradesLengthForRisk) {
   EXPECT_NEAR(a["metrics"]["length_m"].get<double>(), lib.metrics.length, 1e-9);
   EXPECT_EQ(path.size(), lib.path.points.size());
 
-  const json g1 = post_plan(c, {{"start", {5, 25}}, {"goal", {45, 5}}, {"safety", 1}});
-  const json g10 = post_plan(c, {{"start", {5, 25}}, {"goal", {45, 5}}, {"safety", 10}});
+  const json g1 = post_plan(srv.port, {{"start", {5, 25}}, {"goal", {45, 5}}, {"safety", 1}});
+  const json g10 = post_plan(srv.port, {{"start", {5, 25}}, {"goal", {45, 5}}, {"safety", 10}});
   ASSERT_EQ(g1["status"], "found");
   ASSERT_EQ(g10["status"], "found");
   EXPECT_LT(g1["metrics"]["length_m"].get<double>(), g10["metrics"]["length_m"].get<double>());
@@ -127,18 +311,32 @@ TEST(Serve, PlanFindsThePathTheLibraryFindsAndSafetyTradesLengthForRisk) {
 
 TEST(Serve, PlanningOutcomesAreStatusesNotErrors) {
   Running srv(olinda_service(), Params{});
-  auto c = srv.client();
-  EXPECT_EQ(post_plan(c, {{"start", {100, 5}}, {"goal", {45, 5}}})["status"], "start_off_map");
-  EXPECT_EQ(post_plan(c, {{"start", {5, 25}}, {"goal", {45, -5}}})["status"], "goal_off_map");
-  const json same = post_plan(c, {{"start", {5, 25}}, {"goal", {5, 25}}});
-  EXPECT_TRUE(same["status"].is_string()) << same.dump();
+  EXPECT_EQ(post_plan(srv.port, {{"start", {100, 5}}, {"goal", {45, 5}}})["status"], "start_off_map");
+  EXPECT_EQ(post_plan(srv.port, {{"start", {5, 25}}, {"goal", {45, -5}}})["status"], "goal_off_map");
+}
+
+TEST(Serve, StartEqualsGoalIsAZeroMetrePathAsInTheCli) {
+  // The CLI builds its graph from the start, so start == goal sits on a node there: 0 m. The
+  // server's graph was built elsewhere: a point between nodes once gave an out-and-back path to
+  // the nearest node (0.27 m, W = 1.63 on olinda).
+  Running srv(olinda_service(), Params{});
+  for (const json& p : {json{5, 25}, json{20.013, 30.027}, json{44.021, 5.017}}) {
+    const json a = post_plan(srv.port, {{"start", p}, {"goal", p}});
+    ASSERT_EQ(a["status"], "found") << p << " " << a.dump();
+    EXPECT_EQ(a["metrics"]["length_m"].get<double>(), 0.0) << p;
+    EXPECT_EQ(a["metrics"]["normalised_risk"].get<double>(), 0.0) << p;
+    ASSERT_GE(a["path"].size(), 1u);
+    for (const auto& q : a["path"]) {
+      EXPECT_NEAR(q[0].get<double>(), p[0].get<double>(), 1e-4) << p;
+      EXPECT_NEAR(q[1].get<double>(), p[1].get<double>(), 1e-4) << p;
+    }
+  }
 }
 
 TEST(Serve, BadRequestsGet4xxWithAJsonErrorAndTheServerLivesOn) {
   serve::ServerOptions o;
   o.max_body_bytes = 4096;
   Running srv(olinda_service(), Params{}, o);
-  auto c = srv.client();
   struct Case {
     std::string body;
     int status;
@@ -156,28 +354,32 @@ TEST(Serve, BadRequestsGet4xxWithAJsonErrorAndTheServerLivesOn) {
       {"{\"start\": [5, 25], \"goal\": [45, 5]}" + std::string(8000, ' '), 413, "too large"},
   };
   for (const Case& k : cases) {
-    const auto r = c.Post("/api/plan", k.body, "application/json");
-    ASSERT_TRUE(r) << k.body.substr(0, 60);
-    EXPECT_EQ(r->status, k.status) << k.body.substr(0, 60) << " -> " << r->body;
+    const Answer r = call(srv.port, "POST", "/api/plan", k.body);
+    ASSERT_TRUE(r.ok) << k.body.substr(0, 60);
+    EXPECT_EQ(r.status, k.status) << k.body.substr(0, 60) << " -> " << r.body;
     json j;
-    ASSERT_NO_THROW(j = json::parse(r->body)) << r->body;
+    ASSERT_NO_THROW(j = r.j()) << r.body;
     EXPECT_NE(j["error"].get<std::string>().find(k.expect), std::string::npos) << j.dump();
   }
   for (const auto& [path, status] : std::vector<std::pair<std::string, int>>{{"/api/terrain?max_side=0", 400},
                                                                              {"/api/terrain?max_side=abc", 400},
+                                                                             {"/api/terrain?max_side=4096", 400},
                                                                              {"/api/graph?max_edges=-3", 400},
                                                                              {"/api/nothing", 404},
                                                                              {"/api/plan", 405},
                                                                              {"/api/sim", 404}}) {
-    const auto r = c.Get(path);
-    ASSERT_TRUE(r) << path;
-    EXPECT_EQ(r->status, status) << path << " -> " << r->body;
-    EXPECT_TRUE(json::parse(r->body).contains("error")) << path;
+    const Answer r = get(srv.port, path);
+    ASSERT_TRUE(r.ok) << path;
+    EXPECT_EQ(r.status, status) << path << " -> " << r.body;
+    EXPECT_TRUE(r.j().contains("error")) << path;
   }
+  EXPECT_EQ(get(srv.port, "/api/plan").field("allow"), "POST");
+  EXPECT_EQ(call(srv.port, "POST", "/api/info", "{}").status, 405);
+  EXPECT_EQ(call(srv.port, "DELETE", "/index.html").status, 405);
   // still serving
-  const auto r = c.Get("/api/info");
-  ASSERT_TRUE(r);
-  EXPECT_EQ(r->status, 200);
+  const Answer r = get(srv.port, "/api/info");
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.status, 200);
 }
 
 TEST(Serve, ALargeMapIsDownsampledAndALargeGraphCapped) {
@@ -189,25 +391,74 @@ TEST(Serve, ALargeMapIsDownsampledAndALargeGraphCapped) {
   const ElevationMap corner = big.crop({0, 190, 10, 200});
   s->adopt(GraphBuilder(corner, Params{}).build({5, 195}).graph);
   Running srv(s, Params{});
-  auto c = srv.client();
-  auto r = c.Get("/api/terrain");  // default max_side 512
-  ASSERT_EQ(r->status, 200);
-  json t = json::parse(r->body);
+  Answer r = get(srv.port, "/api/terrain");  // default max_side 512
+  ASSERT_EQ(r.status, 200);
+  json t = r.j();
   EXPECT_LE(t["rows"].get<int>(), 512);
   EXPECT_LE(t["cols"].get<int>(), 512);
   EXPECT_EQ(t["stride"], 8);
   EXPECT_EQ(t["heights"].size(), static_cast<std::size_t>(t["rows"].get<int>() * t["cols"].get<int>()));
   EXPECT_NEAR(t["cell"].get<double>(), 0.4, 1e-9);
-  EXPECT_LT(r->body.size(), 4u << 20);  // a few MB, not the 16 M cells
-  r = c.Get("/api/graph?max_edges=500");
-  t = json::parse(r->body);
+  EXPECT_LT(r.body.size(), 4u << 20);  // a few MB, not the 16 M cells
+  r = get(srv.port, "/api/terrain?max_side=2048");  // the largest answer allowed: 2000 x 2000
+  ASSERT_EQ(r.status, 200);
+  EXPECT_EQ(r.j()["stride"], 2);
+  r = get(srv.port, "/api/graph?max_edges=500");
+  t = r.j();
   EXPECT_LE(t["edges"].size(), 500u);
   EXPECT_EQ(t["truncated"], true);
 }
 
+TEST(Serve, GraphAnswersAreCappedAndPaged) {
+  Running srv(olinda_service(), Params{});
+  // one answer holds at most 1,000,000 edges (the issue's 50,000,000 took 1.7 GB for four)
+  Answer r = get(srv.port, "/api/graph?max_edges=50000000");
+  EXPECT_EQ(r.status, 400);
+  EXPECT_NE(r.j()["error"].get<std::string>().find("[1, 1000000]"), std::string::npos) << r.body;
+  EXPECT_EQ(get(srv.port, "/api/graph?limit=1000001").status, 400);
+  EXPECT_EQ(get(srv.port, "/api/graph?max_edges=10&offset=5").status, 400);  // a subsample or a page, not both
+
+  const json full = get(srv.port, "/api/graph").j();
+  const int total = full["edges_total"].get<int>();
+  ASSERT_GT(total, 50000);
+  // pages of 20,000 edges, nodes only with the first: together, the whole edge list in order
+  json edges = json::array();
+  long long offset = 0;
+  int pages = 0;
+  for (;;) {
+    const std::string q = "/api/graph?limit=20000&offset=" + std::to_string(offset) + (pages ? "&node_limit=0" : "");
+    r = get(srv.port, q);
+    ASSERT_EQ(r.status, 200) << r.body.substr(0, 200);
+    const json page = r.j();
+    ++pages;
+    EXPECT_EQ(page["edges_total"], total);
+    EXPECT_EQ(page["offset"], offset);
+    EXPECT_EQ(page["edge_stride"], 1);
+    EXPECT_EQ(page["nodes"].size(), pages == 1 ? full["nodes"].size() : 0u);
+    for (const auto& e : page["edges"]) edges.push_back(e);
+    if (page["next_offset"].is_null()) {
+      EXPECT_EQ(page["truncated"], true);  // the last page, but not the whole list
+      break;
+    }
+    EXPECT_EQ(page["edges"].size(), 20000u);
+    offset = page["next_offset"].get<long long>();
+    ASSERT_LT(pages, 100);
+  }
+  EXPECT_EQ(pages, (total + 19999) / 20000);
+  EXPECT_EQ(edges, full["edges"]);
+  // past the end: an empty page
+  r = get(srv.port, "/api/graph?offset=" + std::to_string(total + 5) + "&limit=10");
+  EXPECT_EQ(r.j()["edges"].size(), 0u);
+  EXPECT_TRUE(r.j()["next_offset"].is_null());
+  // nodes paged too
+  const json np = get(srv.port, "/api/graph?node_offset=100&node_limit=50&max_edges=1").j();
+  ASSERT_EQ(np["nodes"].size(), 50u);
+  EXPECT_EQ(np["nodes"][0], full["nodes"][100]);
+  EXPECT_EQ(np["next_node_offset"], 150);
+}
+
 TEST(Serve, ASimRunIsServedForReplayAndABrokenOneIsRefusedAtStart) {
-  const fs::path dir = fs::temp_directory_path() / ("trg_serve_sim_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const fs::path dir = scratch_dir("sim");
   std::ofstream(dir / "run.json") << R"({"reached": true, "events": [{"t": 1.0, "kind": "replan", "reason": "new goal"}]})";
   std::ofstream(dir / "trajectory.csv") << "t,x,y,z,heading,nodes,edges,frontier,update_ms,plan_ms\n"
                                            "0.00,5.0,25.0,0.3,0.0,10,20,3,1.0,0.5\n"
@@ -215,24 +466,24 @@ TEST(Serve, ASimRunIsServedForReplayAndABrokenOneIsRefusedAtStart) {
   serve::ServerOptions o;
   o.sim_dir = dir.string();
   {
-    Running srv(olinda_service(), Params{}, o);
-    auto c = srv.client();
-    const auto r = c.Get("/api/sim");
-    ASSERT_EQ(r->status, 200);
-    const json j = json::parse(r->body);
+    Running srv(small_service(), Params{}, o);
+    const Answer r = get(srv.port, "/api/sim");
+    ASSERT_EQ(r.status, 200);
+    const json j = r.j();
     EXPECT_EQ(j["run"]["reached"], true);
     ASSERT_EQ(j["trajectory"].size(), 2u);
     EXPECT_DOUBLE_EQ(j["trajectory"][1]["x"].get<double>(), 5.1);
     EXPECT_EQ(j["trajectory"][1]["nodes"], 12.0);
-    EXPECT_EQ(json::parse(c.Get("/api/info")->body)["sim"], true);
+    EXPECT_EQ(get(srv.port, "/api/info").j()["sim"], true);
   }
   std::ofstream(dir / "trajectory.csv") << "t,x,y\n0.0,5.0\n";
   try {
-    serve::Server s(olinda_service(), Params{}, o);
+    serve::Server s(small_service(), Params{}, o);
     ADD_FAILURE() << "a broken trajectory was accepted";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("line 2"), std::string::npos) << e.what();
   }
+  fs::remove_all(dir);
 }
 
 TEST(Serve, ConcurrentPlanRequestsAllSucceed) {
@@ -241,10 +492,9 @@ TEST(Serve, ConcurrentPlanRequestsAllSucceed) {
   std::atomic<int> found{0};
   for (int k = 0; k < 6; ++k)
     threads.emplace_back([&, k] {
-      auto c = srv.client();
       for (int i = 0; i < 5; ++i) {
-        const auto r = c.Post("/api/plan", json{{"start", {5, 25}}, {"goal", {45.0 - k, 5.0 + i}}}.dump(), "application/json");
-        if (r && r->status == 200 && json::parse(r->body)["status"] == "found") ++found;
+        const Answer r = call(srv.port, "POST", "/api/plan", json{{"start", {5, 25}}, {"goal", {45.0 - k, 5.0 + i}}}.dump());
+        if (r.ok && r.status == 200 && r.j()["status"] == "found") ++found;
       }
     });
   for (auto& t : threads) t.join();
@@ -252,14 +502,640 @@ TEST(Serve, ConcurrentPlanRequestsAllSucceed) {
 }
 
 TEST(Serve, ThePortInUseIsAClearError) {
-  Running first(olinda_service(), Params{});
+  Running first(small_service(), Params{});
   serve::ServerOptions o;
   o.port = first.port;
-  serve::Server second(olinda_service(), Params{}, o);
+  serve::Server second(small_service(), Params{}, o);
   try {
     second.bind();
     ADD_FAILURE() << "bound a port in use";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find(std::to_string(first.port)), std::string::npos) << e.what();
   }
+}
+
+TEST(Serve, KeepAliveAndPipelinedRequestsAreAnsweredInOrder) {
+  Running srv(small_service(), Params{});
+  Conn c(srv.port);
+  ASSERT_TRUE(c.send_all(request_text("GET", "/api/info") + request_text("GET", "/api/nothing") +
+                         request_text("POST", "/api/plan", R"({"start": [5, 5], "goal": [8, 8]})")));
+  const Answer a = read_answer(c), b = read_answer(c), p = read_answer(c);
+  EXPECT_EQ(a.status, 200);
+  EXPECT_EQ(b.status, 404);
+  EXPECT_EQ(p.status, 200);
+  EXPECT_EQ(p.j()["status"], "found");
+  // a client that waits for 100 Continue gets it, then the answer
+  ASSERT_TRUE(c.send_all("POST /api/plan HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\n"
+                         "Expect: 100-continue\r\nContent-Length: 33\r\n\r\n"));
+  const Answer cont = read_answer(c);
+  EXPECT_EQ(cont.status, 100);
+  ASSERT_TRUE(c.send_all(R"({"start": [5, 5], "goal": [8, 8]})"));
+  const Answer final_answer = read_answer(c, 10000);
+  ASSERT_TRUE(final_answer.ok);
+  EXPECT_EQ(final_answer.status, 200);
+  EXPECT_EQ(final_answer.j()["status"], "found");
+}
+
+// ---- issue 12: what a hostile or careless client may send -----------------------------------
+
+TEST(Serve, DeeplyNestedJsonIsRefusedAndTheServerLivesOn) {
+  // 100,000 nested arrays as 'start' (200 KB) once ended the server: the error message dumped
+  // the value, and the serializer recursed past the stack
+  Running srv(small_service(), Params{});
+  const int deep = 100000;
+  const std::string nested = std::string(deep, '[') + std::string(deep, ']');
+  Answer r = call(srv.port, "POST", "/api/plan", "{\"start\": " + nested + ", \"goal\": [8, 8]}");
+  ASSERT_TRUE(r.ok) << "the server did not answer";
+  EXPECT_EQ(r.status, 400);
+  EXPECT_NE(r.j()["error"].get<std::string>().find("deeper than 64"), std::string::npos) << r.body.substr(0, 300);
+  EXPECT_LT(r.body.size(), 400u);
+  // the cap holds for any field, known or not: 63 levels inside the top-level object pass
+  const auto with_extra = [](int levels) {
+    return "{\"start\": [5, 5], \"goal\": [8, 8], \"extra\": " + std::string(levels, '[') + std::string(levels, ']') + "}";
+  };
+  EXPECT_EQ(call(srv.port, "POST", "/api/plan", with_extra(63)).status, 200);
+  EXPECT_EQ(call(srv.port, "POST", "/api/plan", with_extra(64)).status, 400);
+  EXPECT_EQ(call(srv.port, "POST", "/api/plan", "{\"start\": [5, 5], \"goal\": [8, 8], \"x\": " + nested + "}").status, 400);
+  // a long or wide value is quoted by a short prefix only, never whole
+  r = call(srv.port, "POST", "/api/plan", "{\"start\": \"" + std::string(100000, 'A') + "\", \"goal\": [8, 8]}");
+  EXPECT_EQ(r.status, 400);
+  EXPECT_LT(r.body.size(), 300u) << r.body.substr(0, 300);
+  std::string wide = "[";
+  for (int k = 0; k < 20000; ++k) wide += (k ? ",[" : "[") + std::to_string(k) + "]";
+  wide += "]";
+  r = call(srv.port, "POST", "/api/plan", "{\"start\": [5, 5], \"goal\": " + wide + "}");
+  EXPECT_EQ(r.status, 400);
+  EXPECT_LT(r.body.size(), 300u);
+  // multi-byte characters are not cut in two: the quote stays valid UTF-8
+  std::string utf8;
+  for (int k = 0; k < 30; ++k) utf8 += "\xc3\xa9";  // é
+  r = call(srv.port, "POST", "/api/plan", "{\"start\": [5, 5], \"goal\": \"" + utf8 + "\"}");
+  EXPECT_EQ(r.status, 400);
+  EXPECT_EQ(r.body.find("\xef\xbf\xbd"), std::string::npos) << r.body;  // no U+FFFD from a cut character
+  EXPECT_EQ(get(srv.port, "/api/info").status, 200);
+}
+
+TEST(Serve, ChunkedBodyOverTheLimitIs413AtOnceWithoutBufferingIt) {
+  // 200 MB in 64 KB chunks: the old server read it whole (four at once: 2 GB resident)
+  Running srv(small_service(), Params{});
+  Conn c(srv.port);
+  ASSERT_TRUE(c.ok());
+  const std::size_t before = resident_bytes();
+  ASSERT_TRUE(c.send_all("POST /api/plan HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                         "Transfer-Encoding: chunked\r\n\r\n"));
+  ::fcntl(c.fd, F_SETFL, ::fcntl(c.fd, F_GETFL) | O_NONBLOCK);
+  const std::string chunk = "10000\r\n" + std::string(65536, ' ') + "\r\n";
+  const std::size_t total = 200u << 20;
+  std::size_t sent = 0, pos = 0;
+  bool answered = false, reset = false;
+  while (sent < total) {
+    pollfd p{c.fd, POLLIN | POLLOUT, 0};
+    if (::poll(&p, 1, 10000) <= 0) break;
+    if (p.revents & POLLIN) {
+      answered = true;
+      break;
+    }
+    if (p.revents & (POLLERR | POLLHUP)) {
+      reset = true;
+      break;
+    }
+    const ssize_t n = ::send(c.fd, chunk.data() + pos, chunk.size() - pos, MSG_NOSIGNAL);
+    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) continue;
+    if (n <= 0) {
+      reset = true;
+      break;
+    }
+    sent += static_cast<std::size_t>(n);
+    pos = (pos + static_cast<std::size_t>(n)) % chunk.size();
+  }
+  const std::size_t after = resident_bytes();
+  std::printf("chunked 200 MB body: server answered after %.1f MB sent (limit 1 MB; the rest is socket buffers), "
+              "resident memory %+.1f MB\n",
+              sent / 1048576.0, (static_cast<double>(after) - static_cast<double>(before)) / 1048576.0);
+  EXPECT_TRUE(answered || reset);
+  EXPECT_LT(sent, 32u << 20) << "the server kept reading past the 1 MB limit";
+  EXPECT_LT(after, before + (64u << 20)) << "the body was buffered";
+  ::fcntl(c.fd, F_SETFL, ::fcntl(c.fd, F_GETFL) & ~O_NONBLOCK);
+  const Answer a = read_answer(c, 10000);
+  ASSERT_TRUE(a.ok) << "no 413 before the close";
+  EXPECT_EQ(a.status, 413);
+  EXPECT_NE(a.body.find("at most 1048576 bytes"), std::string::npos) << a.body;
+  EXPECT_EQ(a.field("connection"), "close");
+  EXPECT_TRUE(c.closed_within(5000));
+  // a declared length over the limit is refused from the head alone
+  Conn d(srv.port);
+  ASSERT_TRUE(d.send_all("POST /api/plan HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                         "Content-Length: 209715200\r\n\r\n{"));
+  EXPECT_EQ(read_answer(d, 10000).status, 413);
+  EXPECT_EQ(get(srv.port, "/api/info").status, 200);
+}
+
+TEST(Serve, SlowAndIdleClientsDoNotHoldUpOthers) {
+  // 32 slow-loris clients (a byte of the head now and then) and 32 idle keep-alive connections:
+  // the old server's thread pool was held by 8 of them, and a fresh client timed out
+  serve::ServerOptions o;
+  o.idle_timeout = std::chrono::seconds(60);
+  o.header_timeout = std::chrono::seconds(60);
+  Running srv(small_service(), Params{}, o);
+  std::vector<std::unique_ptr<Conn>> slow, idle;
+  for (int k = 0; k < 32; ++k) {
+    slow.push_back(std::make_unique<Conn>(srv.port));
+    ASSERT_TRUE(slow.back()->send_all("GET /api/info HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: "));
+    idle.push_back(std::make_unique<Conn>(srv.port));
+    ASSERT_TRUE(idle.back()->send_all(request_text("GET", "/api/info")));
+    ASSERT_EQ(read_answer(*idle.back()).status, 200);
+  }
+  std::atomic<bool> done{false};
+  std::thread trickle([&] {
+    while (!done) {
+      for (auto& c : slow) c->send_all("a");
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  double worst = 0;
+  for (int k = 0; k < 5; ++k) {
+    const auto t0 = Clock::now();
+    Conn c(srv.port);
+    ASSERT_TRUE(c.send_all(request_text("GET", "/api/info")));
+    const Answer a = read_answer(c, 5000);  // a generous bound: the old server never answered
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    worst = std::max(worst, ms);
+    ASSERT_TRUE(a.ok) << "no answer within 5 s with 64 slow and idle connections open";
+    EXPECT_EQ(a.status, 200);
+  }
+  done = true;
+  trickle.join();
+  std::printf("GET /api/info with 32 slow-loris and 32 idle keep-alive connections open: slowest of 5 %.1f ms\n", worst);
+  // the slow and idle ones are still open and served
+  ASSERT_TRUE(slow[0]->send_all("\r\n\r\n"));
+  EXPECT_EQ(read_answer(*slow[0]).status, 200);
+  ASSERT_TRUE(idle[0]->send_all(request_text("GET", "/api/info")));
+  EXPECT_EQ(read_answer(*idle[0]).status, 200);
+}
+
+TEST(Serve, DeadlinesCloseIdleAndSlowConnections) {
+  serve::ServerOptions o;
+  o.idle_timeout = std::chrono::milliseconds(300);
+  o.header_timeout = std::chrono::milliseconds(600);
+  o.body_timeout = std::chrono::milliseconds(600);
+  Running srv(small_service(), Params{}, o);
+  Conn silent(srv.port), kept(srv.port), loris(srv.port), body(srv.port);
+  ASSERT_TRUE(kept.send_all(request_text("GET", "/api/info")));
+  EXPECT_EQ(read_answer(kept).status, 200);
+  ASSERT_TRUE(loris.send_all("GET /api/info HTTP/1.1\r\nHost: 127.0.0.1\r\n"));
+  ASSERT_TRUE(body.send_all("POST /api/plan HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: 50\r\n\r\n{"));
+  std::thread trickle([&] {  // a byte of the head every 100 ms: past the 600 ms head deadline
+    for (int k = 0; k < 20; ++k) {
+      if (!loris.send_all("X")) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  });
+  EXPECT_TRUE(silent.closed_within(10000)) << "a connection that never sends was kept";
+  EXPECT_TRUE(kept.closed_within(10000)) << "an idle keep-alive connection was kept";
+  EXPECT_TRUE(loris.closed_within(10000)) << "a head that never ends was waited for";
+  EXPECT_TRUE(body.closed_within(10000)) << "a body that never ends was waited for";
+  trickle.join();
+  EXPECT_EQ(get(srv.port, "/api/info").status, 200);
+}
+
+TEST(Serve, ConnectionsOverTheCapCloseTheLongestIdleOrAreTurnedAway) {
+  serve::ServerOptions o;
+  o.max_connections = 4;
+  o.idle_timeout = std::chrono::seconds(60);
+  o.header_timeout = std::chrono::seconds(60);
+  Running srv(small_service(), Params{}, o);
+  std::vector<std::unique_ptr<Conn>> idle;
+  for (int k = 0; k < 4; ++k) {
+    idle.push_back(std::make_unique<Conn>(srv.port));
+    ASSERT_TRUE(idle.back()->send_all(request_text("GET", "/api/info")));
+    ASSERT_EQ(read_answer(*idle.back()).status, 200);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // idle since different times
+  }
+  // a fifth: the connection idle the longest makes room
+  EXPECT_EQ(get(srv.port, "/api/info").status, 200);
+  EXPECT_TRUE(idle[0]->closed_within(5000));
+  ASSERT_TRUE(idle[3]->send_all(request_text("GET", "/api/info")));
+  EXPECT_EQ(read_answer(*idle[3]).status, 200);
+  // four connections in the middle of a request (none idle): the next one is turned away
+  std::vector<std::unique_ptr<Conn>> busy;
+  idle.clear();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the server sees them close
+  for (int k = 0; k < 4; ++k) {
+    busy.push_back(std::make_unique<Conn>(srv.port));
+    ASSERT_TRUE(busy.back()->send_all("GET /api/info HTTP/1.1\r\nHost: 127.0.0.1\r\n"));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const Answer a = get(srv.port, "/api/info");
+  ASSERT_TRUE(a.ok);
+  EXPECT_EQ(a.status, 503);
+  EXPECT_EQ(a.field("retry-after"), "1");
+  ASSERT_TRUE(busy[0]->send_all("\r\n"));
+  EXPECT_EQ(read_answer(*busy[0]).status, 200);
+}
+
+TEST(Serve, HostMustNameThisServer) {
+  // DNS rebinding: a page at rebind.attacker.example whose name now resolves to 127.0.0.1
+  serve::ServerOptions o;
+  o.allow_hosts = {"robot.local"};
+  Running srv(small_service(), Params{}, o);
+  const std::string port = std::to_string(srv.port);
+  for (const std::string& host : std::vector<std::string>{"rebind.attacker.example", "rebind.attacker.example:" + port, "10.1.2.3", "127.0.0.1.nip.io"}) {
+    const Answer a = get(srv.port, "/api/info", "Host: " + host + "\r\n");
+    EXPECT_EQ(a.status, 421) << host;
+    EXPECT_TRUE(a.j().contains("error")) << host;
+  }
+  // the static page too: a rebinding page could read it and learn nothing, but it is refused alike
+  {
+    Conn c(srv.port);
+    ASSERT_TRUE(c.send_all("GET / HTTP/1.1\r\nHost: rebind.attacker.example\r\n\r\n"));
+    EXPECT_EQ(read_answer(c).status, 421);
+  }
+  for (const std::string& host : std::vector<std::string>{"127.0.0.1", "127.0.0.1:" + port, "localhost", "LocalHost:" + port, "localhost.", "[::1]:" + port,
+                                 "robot.local", "ROBOT.local:" + port})
+    EXPECT_EQ(get(srv.port, "/api/info", "Host: " + host + "\r\n").status, 200) << host;
+  for (const std::string host : {"", "a b", "127.0.0.1:80:80", "[::1", "host:port"}) {
+    Conn c(srv.port);
+    ASSERT_TRUE(c.send_all("GET /api/info HTTP/1.1\r\nHost: " + host + "\r\n\r\n"));
+    EXPECT_EQ(read_answer(c).status, 400) << "'" << host << "'";
+  }
+  Conn no_host(srv.port);
+  ASSERT_TRUE(no_host.send_all("GET /api/info HTTP/1.1\r\n\r\n"));
+  EXPECT_EQ(read_answer(no_host).status, 400);
+  Conn http10(srv.port);  // HTTP/1.0 has no Host
+  ASSERT_TRUE(http10.send_all("GET /api/info HTTP/1.0\r\n\r\n"));
+  EXPECT_EQ(read_answer(http10).status, 200);
+}
+
+TEST(Serve, CrossOriginRequestsAreRefused) {
+  Running srv(small_service(), Params{});
+  const std::string plan = R"({"start": [5, 5], "goal": [8, 8]})";
+  // a form or fetch from another site with a "simple" type (no preflight) is not a plan request
+  for (const std::string type : {"text/plain", "application/x-www-form-urlencoded", "multipart/form-data; boundary=x"}) {
+    const Answer a = call(srv.port, "POST", "/api/plan", plan, "Content-Type: " + type + "\r\n");
+    EXPECT_EQ(a.status, 415) << type;
+    EXPECT_EQ(a.field("access-control-allow-origin"), "");
+  }
+  const Answer no_type = call(srv.port, "POST", "/api/plan", plan, "Content-Type: \r\n");
+  EXPECT_EQ(no_type.status, 415);
+  // another origin is refused whatever the type and method, and gets no CORS headers
+  for (const std::string origin : {"http://evil.example", "https://evil.example:8080", "null", "http://127.0.0.1.evil.example"}) {
+    Answer a = call(srv.port, "POST", "/api/plan", plan, "Origin: " + origin + "\r\n");
+    EXPECT_EQ(a.status, 403) << origin;
+    EXPECT_EQ(a.field("access-control-allow-origin"), "");
+    a = get(srv.port, "/api/graph", "Origin: " + origin + "\r\n");
+    EXPECT_EQ(a.status, 403) << origin;
+  }
+  const Answer preflight = call(srv.port, "OPTIONS", "/api/plan", "",
+                                "Origin: http://evil.example\r\nAccess-Control-Request-Method: POST\r\n");
+  EXPECT_EQ(preflight.status, 403);
+  EXPECT_EQ(preflight.field("access-control-allow-origin"), "");
+  // the page's own origin is fine
+  const Answer own = call(srv.port, "POST", "/api/plan", plan, "Origin: http://127.0.0.1:" + std::to_string(srv.port) + "\r\n");
+  EXPECT_EQ(own.status, 200);
+  EXPECT_EQ(call(srv.port, "POST", "/api/plan", plan, "Content-Type: Application/JSON; charset=utf-8\r\n").status, 200);
+}
+
+TEST(Serve, ATokenIsRequiredOnEveryApiRequestWhenGiven) {
+  serve::ServerOptions o;
+  o.token = "s3cret-token-0123456789";
+  o.web_dir = scratch_dir("token_web").string();
+  std::ofstream(fs::path(o.web_dir) / "index.html") << "<!doctype html><p>viewer</p>";
+  Running srv(small_service(), Params{}, o);
+  EXPECT_EQ(srv.server->token(), o.token);
+  EXPECT_TRUE(srv.server->loopback());
+  for (const std::string path : {"/api/info", "/api/graph", "/api/terrain", "/api/sim", "/api/nothing"}) {
+    const Answer a = get(srv.port, path);
+    EXPECT_EQ(a.status, 401) << path;
+    EXPECT_EQ(a.field("www-authenticate"), "Bearer realm=\"trg\"") << path;
+  }
+  EXPECT_EQ(call(srv.port, "POST", "/api/plan", R"({"start": [5, 5], "goal": [8, 8]})").status, 401);
+  EXPECT_EQ(get(srv.port, "/api/info", "Authorization: Bearer s3cret-token-0123456788\r\n").status, 401);
+  EXPECT_EQ(get(srv.port, "/api/info", "Authorization: Bearer s3cret-token-012345678\r\n").status, 401);
+  EXPECT_EQ(get(srv.port, "/api/info", "Authorization: Basic s3cret-token-0123456789\r\n").status, 401);
+  EXPECT_EQ(get(srv.port, "/api/info?token=wrong").status, 401);
+  EXPECT_EQ(get(srv.port, "/api/info", "Authorization: Bearer s3cret-token-0123456789\r\n").status, 200);
+  EXPECT_EQ(get(srv.port, "/api/info?token=s3cret-token-0123456789").status, 200);
+  EXPECT_EQ(get(srv.port, "/api/graph?max_edges=10&token=s3cret-token-0123456789").status, 200);
+  EXPECT_EQ(call(srv.port, "POST", "/api/plan", R"({"start": [5, 5], "goal": [8, 8]})",
+                 "Authorization: bearer s3cret-token-0123456789\r\n")
+                .status,
+            200);
+  // the page itself needs none (it carries no data; it reads the token from its own URL)
+  EXPECT_EQ(get(srv.port, "/").status, 200);
+  // and the access log never shows it
+  for (const std::string& line : srv.log_lines()) EXPECT_EQ(line.find("s3cret"), std::string::npos) << line;
+  fs::remove_all(o.web_dir);
+}
+
+TEST(Serve, OffLoopbackATokenIsGeneratedAndLoopbackIsAllOf127Slash8) {
+  EXPECT_TRUE(rules::is_loopback_address("127.0.0.1"));
+  EXPECT_TRUE(rules::is_loopback_address("127.3.2.1"));
+  EXPECT_TRUE(rules::is_loopback_address("::1"));
+  EXPECT_TRUE(rules::is_loopback_address("[::1]"));
+  EXPECT_TRUE(rules::is_loopback_address("::ffff:127.0.0.1"));
+  for (const char* ip : {"0.0.0.0", "::", "10.0.0.1", "192.168.1.10", "128.0.0.1", "::2", "::ffff:10.0.0.1", "localhost", "", "127.0.0",
+                         "127.0.0.1.example"})
+    EXPECT_FALSE(rules::is_loopback_address(ip)) << ip;
+  // a server bound beyond loopback (all addresses; bound, never listening) makes a token
+  serve::ServerOptions o;
+  o.host = "0.0.0.0";
+  o.port = 0;
+  serve::Server wide(small_service(), Params{}, o);
+  wide.bind();
+  EXPECT_FALSE(wide.loopback());
+  EXPECT_TRUE(std::regex_match(wide.token(), std::regex("[0-9a-f]{32}"))) << wide.token();
+  serve::Server wide2(small_service(), Params{}, o);
+  wide2.bind();
+  EXPECT_NE(wide.token(), wide2.token());
+  // another loopback address needs none
+  o.host = "127.0.0.2";
+  serve::Server lo(small_service(), Params{}, o);
+  lo.bind();
+  EXPECT_TRUE(lo.loopback());
+  EXPECT_EQ(lo.token(), "");
+  // a weak or unusable token is refused before the server starts
+  for (const char* bad : {"short", "has space in it 0123", "quote\"0123456789abcdef"}) {
+    o.token = bad;
+    EXPECT_THROW(serve::Server(small_service(), Params{}, o), std::invalid_argument) << bad;
+  }
+}
+
+TEST(Serve, HeavyRequestsOverTheCapGet503WithRetryAfter) {
+  // one worker, two heavy requests at most; the worker waits in before_heavy until released
+  std::mutex m;
+  std::condition_variable cv;
+  bool release = false;
+  int entered = 0;
+  serve::ServerOptions o;
+  o.workers = 1;
+  o.max_heavy_requests = 2;
+  o.before_heavy = [&] {
+    std::unique_lock lock(m);
+    ++entered;
+    cv.notify_all();
+    cv.wait(lock, [&] { return release; });
+  };
+  Running srv(small_service(), Params{}, o);
+  const std::string plan = R"({"start": [5, 5], "goal": [8, 8]})";
+  Conn a(srv.port), b(srv.port);
+  ASSERT_TRUE(a.send_all(request_text("POST", "/api/plan", plan)));
+  {
+    std::unique_lock lock(m);
+    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(30), [&] { return entered == 1; }));
+  }
+  ASSERT_TRUE(b.send_all(request_text("GET", "/api/graph?max_edges=10")));  // queued behind a
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));             // (admitted by the I/O thread)
+  const Answer busy = call(srv.port, "POST", "/api/plan", plan);
+  EXPECT_EQ(busy.status, 503);
+  EXPECT_EQ(busy.field("retry-after"), "1");
+  EXPECT_NE(busy.j()["error"].get<std::string>().find("busy"), std::string::npos);
+  EXPECT_EQ(get(srv.port, "/api/terrain").status, 503);
+  // light answers do not wait for the workers
+  EXPECT_EQ(get(srv.port, "/api/info").status, 200);
+  {
+    std::lock_guard lock(m);
+    release = true;
+  }
+  cv.notify_all();
+  EXPECT_EQ(read_answer(a).status, 200);
+  EXPECT_EQ(read_answer(b).status, 200);
+  EXPECT_EQ(call(srv.port, "POST", "/api/plan", plan).status, 200);  // the slots are free again
+}
+
+TEST(Serve, StaticFilesStayInsideTheWebFolder) {
+  const fs::path base = scratch_dir("static"), web = base / "web", outside = base / "outside";
+  fs::create_directories(web / "assets");
+  fs::create_directories(web / "sub");
+  fs::create_directories(outside);
+  std::ofstream(web / "index.html") << "<!doctype html><title>viewer</title>";
+  std::ofstream(web / "app.js") << "console.log(1);";
+  std::ofstream(web / "assets" / "index-abc123.js") << "export {};";
+  std::ofstream(web / "sub" / "index.html") << "<p>sub</p>";
+  std::ofstream(web / "data.bin") << "xyz";
+  std::ofstream(web / ".env") << "SECRET=1";
+  std::ofstream(outside / "shadow") << "root:secret";
+  fs::create_directory_symlink(outside, web / "etcdir");      // a folder that leads out
+  fs::create_symlink(outside / "shadow", web / "leak.txt");   // a file that leads out
+  fs::create_symlink(web / "app.js", web / "alias.js");       // one that stays inside is fine
+  ASSERT_EQ(::mkfifo((web / "pipe.js").c_str(), 0600), 0);    // not a regular file
+  serve::ServerOptions o;
+  o.web_dir = web.string();
+  Running srv(small_service(), Params{}, o);
+
+  Answer a = get(srv.port, "/");
+  EXPECT_EQ(a.status, 200);
+  EXPECT_EQ(a.field("content-type"), "text/html; charset=utf-8");
+  EXPECT_EQ(a.field("cache-control"), "no-cache");
+  EXPECT_EQ(a.field("x-content-type-options"), "nosniff");
+  EXPECT_EQ(a.field("x-frame-options"), "DENY");
+  EXPECT_NE(a.body.find("viewer"), std::string::npos);
+  a = get(srv.port, "/app.js");
+  EXPECT_EQ(a.status, 200);
+  EXPECT_EQ(a.field("content-type"), "text/javascript; charset=utf-8");
+  EXPECT_EQ(a.body, "console.log(1);");
+  a = get(srv.port, "/assets/index-abc123.js");
+  EXPECT_EQ(a.status, 200);
+  EXPECT_EQ(a.field("cache-control"), "public, max-age=31536000, immutable");
+  EXPECT_EQ(get(srv.port, "/sub/").body, "<p>sub</p>");
+  EXPECT_EQ(get(srv.port, "/data.bin").field("content-type"), "application/octet-stream");
+  EXPECT_EQ(get(srv.port, "/alias.js").status, 200);
+  // HEAD: the head with the length, no body
+  {
+    Conn c(srv.port);
+    ASSERT_TRUE(c.send_all(request_text("HEAD", "/app.js")));
+    const Answer h = read_answer(c, 10000, true);
+    EXPECT_EQ(h.status, 200);
+    EXPECT_EQ(h.field("content-length"), "15");
+    EXPECT_EQ(h.body, "");
+  }
+  // a NUL (or any control byte) once served index.html as JavaScript
+  for (const char* p : {"/index.html%00.js", "/index.html%0a", "/app.js%7f", "/%2e%2e/outside/shadow", "/sub/%2E%2E/%2E%2E/outside/shadow",
+                        "/assets\\..\\..\\outside", "/assets%5c..%5cindex.html", "/.env", "/sub/./index.html", "/%zz"}) {
+    a = get(srv.port, p);
+    EXPECT_EQ(a.status, 400) << p << " -> " << a.body;
+    EXPECT_EQ(a.body.find("root:secret"), std::string::npos) << p;
+  }
+  // symlinks that lead out of the folder, and what is not a regular file: not found
+  for (const char* p : {"/etcdir/shadow", "/leak.txt", "/pipe.js", "/missing.js", "/assets/"}) {
+    a = get(srv.port, p);
+    EXPECT_EQ(a.status, 404) << p << " -> " << a.body;
+    EXPECT_EQ(a.body.find("root:secret"), std::string::npos) << p;
+  }
+  // a raw "../" (no client sends it unescaped, but a hostile one may)
+  {
+    Conn c(srv.port);
+    ASSERT_TRUE(c.send_all("GET /../outside/shadow HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"));
+    const Answer r = read_answer(c);
+    EXPECT_EQ(r.status, 400);
+    EXPECT_EQ(r.body.find("root:secret"), std::string::npos);
+  }
+  EXPECT_EQ(get(srv.port, "/api/info").status, 200);
+  fs::remove_all(base);
+}
+
+TEST(Serve, WithoutAPageTheRootSaysSo) {
+  serve::ServerOptions o;
+  o.web_dir = (fs::temp_directory_path() / "trg_serve_no_such_dir_x").string();
+  Running srv(small_service(), Params{}, o);
+  const Answer a = get(srv.port, "/");
+  EXPECT_EQ(a.status, 200);
+  EXPECT_NE(a.body.find("make web"), std::string::npos);
+  EXPECT_EQ(get(srv.port, "/app.js").status, 404);
+}
+
+TEST(Serve, AccessLogHasOneLinePerRequestAndAStopLine) {
+  serve::ServerOptions o;
+  o.token = "log-token-0123456789abcdef";
+  Running srv(small_service(), Params{}, o);
+  get(srv.port, "/api/info?token=log-token-0123456789abcdef");
+  get(srv.port, "/api/graph?max_edges=5&token=log-token-0123456789abcdef");
+  call(srv.port, "POST", "/api/plan", "{}", "Authorization: Bearer log-token-0123456789abcdef\r\n");
+  get(srv.port, "/api/info");  // 401
+  {
+    Conn c(srv.port);  // a request line with bytes that must not reach a terminal raw
+    c.send_all("GET /x%1b[2J HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+    read_answer(c);
+  }
+  srv.stop();
+  const std::vector<std::string> lines = srv.log_lines();
+  ASSERT_EQ(lines.size(), 6u);
+  const std::regex line(R"(127\.0\.0\.1:\d+ (GET|POST) \S+ \d{3} \d+\.\d ms \d+ B)");
+  for (std::size_t k = 0; k < 5; ++k) EXPECT_TRUE(std::regex_match(lines[k], line)) << lines[k];
+  EXPECT_NE(lines[0].find(" GET /api/info?token=*** 200 "), std::string::npos) << lines[0];
+  EXPECT_NE(lines[1].find(" GET /api/graph?max_edges=5&token=*** 200 "), std::string::npos) << lines[1];
+  EXPECT_NE(lines[2].find(" POST /api/plan 400 "), std::string::npos) << lines[2];
+  EXPECT_NE(lines[3].find(" GET /api/info 401 "), std::string::npos) << lines[3];
+  EXPECT_EQ(lines[4].find('\x1b'), std::string::npos) << lines[4];
+  // the byte count is the body's
+  const std::regex bytes(R"(.* (\d+) B)");
+  std::smatch mt;
+  ASSERT_TRUE(std::regex_match(lines[3], mt, bytes));
+  EXPECT_GT(std::stoi(mt[1]), 50);
+  EXPECT_EQ(lines[5], "stopped after 5 requests");
+  EXPECT_EQ(srv.server->requests(), 5u);
+}
+
+TEST(Serve, BrokenRequestHeadsGetAnAnswerAndAClose) {
+  serve::ServerOptions o;
+  o.max_header_bytes = 2048;
+  Running srv(small_service(), Params{}, o);
+  const auto send_raw = [&](const std::string& raw) {
+    Conn c(srv.port);
+    c.send_all(raw);
+    const Answer a = read_answer(c, 10000);
+    EXPECT_TRUE(c.closed_within(5000)) << raw.substr(0, 60);
+    return a;
+  };
+  EXPECT_EQ(send_raw("GET /api/info HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Big: " + std::string(4000, 'a') + "\r\n\r\n").status, 431);
+  EXPECT_EQ(send_raw("GET /" + std::string(4000, 'a') + " HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").status, 431);
+  EXPECT_EQ(send_raw("GARBAGE\r\n\r\n").status, 400);
+  const Answer v2 = send_raw("GET /api/info HTTP/2.0\r\nHost: 127.0.0.1\r\n\r\n");
+  EXPECT_EQ(v2.status, 400);
+  EXPECT_NE(v2.body.find("version"), std::string::npos) << v2.body;
+  EXPECT_EQ(send_raw("POST /api/plan HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: 5\r\n"
+                     "Transfer-Encoding: chunked\r\n\r\n")
+                .status,
+            400);  // both framings: a smuggling attempt
+  EXPECT_EQ(send_raw("GET http://evil.example/api/info HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").status, 400);
+  EXPECT_EQ(send_raw("POST /api/plan HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nExpect: magic\r\n"
+                     "Content-Length: 2\r\n\r\n")
+                .status,
+            417);
+  EXPECT_EQ(get(srv.port, "/api/info").status, 200);
+}
+
+// ---- the rules on their own -----------------------------------------------------------------
+
+TEST(ServeRules, HostHeadersAndOrigins) {
+  EXPECT_EQ(rules::host_of("LOCALHOST:8080"), "localhost");
+  EXPECT_EQ(rules::host_of("localhost."), "localhost");
+  EXPECT_EQ(rules::host_of("[::1]:80"), "[::1]");
+  EXPECT_EQ(rules::host_of("[0:0::1]"), "[::1]");
+  EXPECT_EQ(rules::host_of("127.0.0.1:"), "127.0.0.1");
+  EXPECT_EQ(rules::host_of("robot_1.lan"), "robot_1.lan");
+  for (const char* bad : {"", ":80", "a:b", "a:1:2", "[::1", "[::1]x", "a b", "a/b", "a@b", "[zz::1]", "a:1234567"})
+    EXPECT_FALSE(rules::host_of(bad)) << bad;
+  const rules::HostPolicy p("0.0.0.0", {"Robot.Local"});
+  EXPECT_TRUE(p.allows("localhost", ""));
+  EXPECT_TRUE(p.allows("127.0.0.1", ""));
+  EXPECT_TRUE(p.allows("[::1]", ""));
+  EXPECT_TRUE(p.allows("robot.local", ""));
+  EXPECT_FALSE(p.allows("0.0.0.0", ""));  // a wildcard names no host
+  EXPECT_FALSE(p.allows("evil.example", "192.168.1.5"));
+  EXPECT_TRUE(p.allows("192.168.1.5", "192.168.1.5"));         // the address the connection came to
+  EXPECT_TRUE(p.allows("192.168.1.5", "::ffff:192.168.1.5"));  // on a dual-stack socket
+  EXPECT_FALSE(p.allows("192.168.1.6", "192.168.1.5"));
+  const rules::HostPolicy v6("::1", {});
+  EXPECT_TRUE(v6.allows("[::1]", ""));
+  const rules::HostPolicy named("my-robot", {});
+  EXPECT_TRUE(named.allows("my-robot", ""));
+  EXPECT_EQ(rules::origin_host("http://localhost:5173"), "localhost");
+  EXPECT_EQ(rules::origin_host("https://Robot.Local"), "robot.local");
+  for (const char* bad : {"null", "file://", "ftp://a", "http://a/b", "http://u@a", "http://"}) EXPECT_FALSE(rules::origin_host(bad)) << bad;
+}
+
+TEST(ServeRules, TokensAndQueries) {
+  EXPECT_TRUE(rules::tokens_equal("abcdef", "abcdef"));
+  EXPECT_FALSE(rules::tokens_equal("abcdef", "abcdeg"));
+  EXPECT_FALSE(rules::tokens_equal("abcde", "abcdef"));
+  EXPECT_FALSE(rules::tokens_equal("abcdefg", "abcdef"));
+  EXPECT_FALSE(rules::tokens_equal("", "abcdef"));
+  EXPECT_EQ(rules::token_problem("0123456789abcdef"), "");
+  EXPECT_NE(rules::token_problem("0123456789abcde"), "");
+  EXPECT_NE(rules::token_problem(std::string("0123456789abcdef\0", 17)), "");
+  EXPECT_NE(rules::token_problem("0123456789abcdef&x"), "");
+  EXPECT_EQ(rules::query_param("a=1&token=x%2By&b", "token"), "x+y");
+  EXPECT_EQ(rules::query_param("a=1&b", "b"), "");
+  EXPECT_EQ(rules::query_param("a=1", "token"), std::nullopt);
+  EXPECT_EQ(rules::query_param("tokenx=1", "token"), std::nullopt);
+  EXPECT_EQ(rules::log_target("/api/info?token=abc&x=1"), "/api/info?token=***&x=1");
+  EXPECT_EQ(rules::log_target("/a\x1b[0m\"b"), "/a\\x1b[0m\\x22b");
+  EXPECT_EQ(rules::log_target(std::string(300, 'a')).size(), 203u);
+}
+
+TEST(ServeRules, StaticPathsAndTypes) {
+  std::string why;
+  EXPECT_EQ(rules::static_relative_path("/", &why), "");
+  EXPECT_EQ(rules::static_relative_path("/assets/index-1.js", &why), "assets/index-1.js");
+  EXPECT_EQ(rules::static_relative_path("/a//b%20c.js", &why), "a/b c.js");
+  for (const char* bad : {"", "x", "/a/../b", "/..", "/%2e%2E", "/a%00b", "/a%01", "/a\\b", "/a%5Cb", "/.git/config", "/a/%", "/a%g0"})
+    EXPECT_FALSE(rules::static_relative_path(bad, &why)) << bad;
+  EXPECT_FALSE(rules::static_relative_path("/" + std::string(2000, 'a'), &why));
+  EXPECT_STREQ(rules::mime_type("index.HTML"), "text/html; charset=utf-8");
+  EXPECT_STREQ(rules::mime_type("a.js"), "text/javascript; charset=utf-8");
+  EXPECT_STREQ(rules::mime_type("a.css"), "text/css; charset=utf-8");
+  EXPECT_STREQ(rules::mime_type("a.png"), "image/png");
+  EXPECT_STREQ(rules::mime_type("a.wasm"), "application/wasm");
+  EXPECT_STREQ(rules::mime_type("index.html.exe"), "application/octet-stream");
+  EXPECT_STREQ(rules::mime_type("Makefile"), "application/octet-stream");
+}
+
+TEST(ServeRules, JsonDepthAndExcerpts) {
+  EXPECT_NO_THROW(rules::parse_json(std::string(64, '[') + std::string(64, ']')));
+  EXPECT_THROW(rules::parse_json(std::string(65, '[') + std::string(65, ']')), rules::JsonError);
+  EXPECT_THROW(rules::parse_json("{\"a\": " + std::string(64, '{') + std::string(64, '}') + "}"), rules::JsonError);
+  EXPECT_NO_THROW(rules::parse_json(std::string(3, '[') + std::string(3, ']'), 3));
+  EXPECT_THROW(rules::parse_json(std::string(4, '[') + std::string(4, ']'), 3), rules::JsonError);
+  try {
+    rules::parse_json("[\"" + std::string(100000, 'x') + "\" x]");
+    ADD_FAILURE() << "not JSON accepted";
+  } catch (const rules::JsonError& e) {
+    EXPECT_LT(std::string(e.what()).size(), 200u) << "the parser's message quoted the whole token";
+  }
+  EXPECT_EQ(rules::excerpt("short"), "short");
+  EXPECT_EQ(rules::excerpt(std::string(50, 'a'), 40), std::string(40, 'a') + "...");
+  std::string e;
+  for (int k = 0; k < 30; ++k) e += "\xc3\xa9";
+  const std::string cut = rules::excerpt(e, 41);  // byte 41 is inside a character
+  EXPECT_EQ(cut, e.substr(0, 40) + "...");
+  EXPECT_EQ(rules::excerpt_json(json::parse(R"({"a": [1, 2, 3]})")), R"({"a":[1,2,3]})");
+  const std::string bad_utf8 = rules::dump(json("\xff"));
+  EXPECT_EQ(bad_utf8, "\"\xef\xbf\xbd\"");
+}
+
+TEST(ServeRules, RandomTokensAreFreshHex) {
+  const std::string a = rules::random_token(), b = rules::random_token();
+  EXPECT_TRUE(std::regex_match(a, std::regex("[0-9a-f]{32}")));
+  EXPECT_NE(a, b);
 }

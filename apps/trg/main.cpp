@@ -596,7 +596,8 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
 // ---- trg serve: the browser viewer's HTTP API (issue 6) ------------------------------------------
 
 struct ServeOptions {
-  std::string graph, start, host = "127.0.0.1", web = TRG_WEB_DIR, sim;
+  std::string graph, start, host = "127.0.0.1", web = TRG_WEB_DIR, sim, token;
+  std::vector<std::string> allow_hosts;
   int port = 8080;
 };
 
@@ -610,6 +611,8 @@ int run_serve(const MapOptions& mo, const ServeOptions& so) {
   opt.port = so.port;
   opt.web_dir = so.web;
   opt.sim_dir = so.sim;
+  opt.token = so.token;
+  opt.allow_hosts = so.allow_hosts;
   opt.map_name = std::filesystem::path(mo.map).filename().string();
   if (!so.graph.empty()) {
     trg::io::GraphFile g = load_graph_file(so.graph, map);
@@ -651,7 +654,16 @@ int run_serve(const MapOptions& mo, const ServeOptions& so) {
     sigwait(&stop_signals, &sig);
     server.stop();
   });
-  fmt::print("listening on http://{}:{}\n", so.host, port);
+  const std::string host = so.host.find(':') != std::string::npos ? "[" + so.host + "]" : so.host;  // IPv6 literal
+  if (!server.loopback())
+    fmt::print(stderr, "warning: listening on {}, which is not a loopback address: other machines can reach this server\n", so.host);
+  if (!server.token().empty()) {
+    fmt::print(stderr, "access token required on every /api request ({}): open http://{}:{}/?token={} or send 'Authorization: Bearer {}'\n",
+               so.token.empty() ? "generated for this run, since the address is not loopback" : "given with --token", host, port,
+               server.token(), server.token());
+  }
+  std::fflush(stderr);
+  fmt::print("listening on http://{}:{}\n", host, port);
   std::fflush(stdout);
   server.listen();
   pthread_kill(waiter.native_handle(), SIGTERM);  // wakes the waiter if the server stopped on its own
@@ -728,8 +740,11 @@ int main(int argc, char** argv) {
   ServeOptions serve_opts;
   CLI::App* servec = app.add_subcommand("serve", "HTTP API and browser viewer: terrain, graph, planning, sim replay");
   servec->footer("Prints 'listening on http://HOST:PORT' when ready; SIGINT/SIGTERM stop it. The page is web/dist "
-                 "(make web). API: GET /api/info, /api/terrain?max_side=N, /api/graph?max_edges=N, /api/sim; "
-                 "POST /api/plan {\"start\": [x, y], \"goal\": [x, y], \"safety\": Gamma} (docs/viewer.md).");
+                 "(make web). API: GET /api/info, /api/terrain?max_side=N, /api/graph?max_edges=N (or offset/limit pages), "
+                 "/api/sim; POST /api/plan {\"start\": [x, y], \"goal\": [x, y], \"safety\": Gamma} with Content-Type "
+                 "application/json (docs/viewer.md). Requests must name this server in Host (see --allow-host); off "
+                 "loopback every /api request needs the access token printed at start. One access log line per request "
+                 "on stderr.");
   add_map_options(servec, serve_map);
   servec->add_option("--graph", serve_opts.graph, "serve this prebuilt graph (trg build --save) instead of building one")
       ->check(CLI::ExistingFile);
@@ -738,6 +753,15 @@ int main(int argc, char** argv) {
   servec->add_option("--port", serve_opts.port, "port (default 8080; 0 = any free port)")->check(CLI::Range(0, 65535));
   servec->add_option("--web", serve_opts.web, "directory of the built viewer page (default: the source tree's web/dist)");
   servec->add_option("--sim", serve_opts.sim, "a trg sim --out directory to replay in the viewer")->check(CLI::ExistingDirectory);
+  servec->add_option("--allow-host", serve_opts.allow_hosts,
+                     "also accept requests whose Host header names NAME (repeatable; localhost, 127.0.0.1, [::1] and --host "
+                     "always are): for a name this machine is reached by, or a reverse proxy")
+      ->type_name("NAME")
+      ->allow_extra_args(false);
+  servec->add_option("--token", serve_opts.token,
+                     "access token every /api request must carry (Authorization: Bearer T, or ?token=T in the page URL); "
+                     "default: none on a loopback --host, a random one printed at start otherwise")
+      ->type_name("T");
 
   MapOptions trav_map;
   trg::cli::TraverseCliOptions trav_opts;

@@ -1,69 +1,117 @@
-// The HTTP layer of `trg serve` (cpp-httplib from Debian). Endpoints in docs/viewer.md.
+// The HTTP layer of `trg serve` (Boost.Beast + Boost.Asio from Debian). Endpoints in
+// docs/viewer.md, the rules for what clients send in http_rules.hpp.
+//
+// Each connection is a Session on its own strand: wait for the first byte (idle deadline), read
+// the head (head deadline, size cap), check Host/Origin/token/method/type before reading any
+// body, read the body (deadline, size cap for every transfer coding), answer. Light answers
+// (info, sim, static files, errors) are made on the I/O thread; plan, graph and terrain on the
+// worker pool, admitted up to max_heavy_requests at a time (503 beyond), and the slot is held
+// until the answer is sent, which bounds the memory answers in flight take.
 #include "serve/server.hpp"
 
-#include <httplib.h>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
 #include <cerrno>
-#include <chrono>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <list>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
+#include <variant>
+
+#include "serve/http_rules.hpp"
 
 namespace trg::serve {
 
 using nlohmann::json;
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+using tcp = asio::ip::tcp;
+using Clock = std::chrono::steady_clock;
+using rules::dump;
+using rules::excerpt;
 
 namespace {
 
 /// A request we refuse: the message goes to the client with the status.
 struct HttpError : std::runtime_error {
-  int status;
-  HttpError(int s, const std::string& m) : std::runtime_error(m), status(s) {}
+  http::status status;
+  HttpError(http::status s, const std::string& m) : std::runtime_error(m), status(s) {}
 };
 
-/// JSON text; bytes that are not UTF-8 (from a request path or body) become U+FFFD instead of
-/// throwing, because this runs where an exception would end the server.
-std::string dump(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); }
-
-// "; charset=utf-8" also keeps cpp-httplib from compressing the answer: Debian's build picks
-// brotli at its slowest setting, which takes seconds on a graph that goes over loopback in 70 ms
 constexpr const char* kJson = "application/json; charset=utf-8";
+constexpr int kMaxEdgesPerAnswer = 1000000;
+constexpr int kMaxNodesPerAnswer = 1000000;
+constexpr int kMaxTerrainSide = 2048;
+constexpr int kJsonDepth = 64;
 
-void send_json(httplib::Response& res, const std::string& body, int status = 200) {
-  res.status = status;
-  res.set_content(body, kJson);
+/// What a handler answers: status, body, type and any extra header fields.
+struct Reply {
+  http::status status = http::status::ok;
+  std::string body;
+  std::string type = kJson;
+  std::vector<std::pair<http::field, std::string>> fields;
+  bool close = false;  ///< close the connection after this answer
+};
+
+Reply json_reply(std::string body) {
+  Reply r;
+  r.body = std::move(body);
+  return r;
 }
 
-void send_error(httplib::Response& res, int status, const std::string& message) {
-  send_json(res, dump(json{{"error", message}}), status);
+Reply error_reply(http::status s, const std::string& message) {
+  Reply r;
+  r.status = s;
+  r.body = dump(json{{"error", message}});
+  return r;
+}
+
+/// The query part of a target ("" when none) and the path before it.
+std::pair<std::string_view, std::string_view> split_target(std::string_view target) {
+  const std::size_t q = target.find('?');
+  if (q == std::string_view::npos) return {target, {}};
+  return {target.substr(0, q), target.substr(q + 1)};
 }
 
 /// Integer query parameter in [lo, hi], `def` when absent; HttpError 400 otherwise.
-int int_param(const httplib::Request& req, const char* name, int def, int lo, int hi) {
-  if (!req.has_param(name)) return def;
-  const std::string v = req.get_param_value(name);
+long long int_param(std::string_view query, const char* name, long long def, long long lo, long long hi, bool* given = nullptr) {
+  const std::optional<std::string> v = rules::query_param(query, name);
+  if (given) *given = v.has_value();
+  if (!v) return def;
   char* end = nullptr;
   errno = 0;
-  const long x = std::strtol(v.c_str(), &end, 10);
-  if (v.empty() || *end != '\0' || errno == ERANGE || x < lo || x > hi)
-    throw HttpError(400, std::string("query parameter ") + name + " must be an integer in [" + std::to_string(lo) + ", " +
-                             std::to_string(hi) + "], got '" + v + "'");
-  return static_cast<int>(x);
+  const long long x = std::strtoll(v->c_str(), &end, 10);
+  if (v->empty() || *end != '\0' || errno == ERANGE || x < lo || x > hi)
+    throw HttpError(http::status::bad_request, std::string("query parameter ") + name + " must be an integer in [" + std::to_string(lo) +
+                                                   ", " + std::to_string(hi) + "], got '" + excerpt(*v) + "'");
+  return x;
 }
 
 /// [x, y] from a JSON field; HttpError 400 naming the field otherwise.
 Point2 xy_field(const json& body, const char* name) {
-  if (!body.contains(name)) throw HttpError(400, std::string("missing field '") + name + "': expected [x, y] in metres");
+  if (!body.contains(name)) throw HttpError(http::status::bad_request, std::string("missing field '") + name + "': expected [x, y] in metres");
   const json& v = body[name];
   if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number())
-    throw HttpError(400, std::string("field '") + name + "' must be [x, y] (two numbers), got " + dump(v));
+    throw HttpError(http::status::bad_request, std::string("field '") + name + "' must be [x, y] (two numbers), got " + rules::excerpt_json(v));
   const Point2 p{v[0].get<double>(), v[1].get<double>()};
-  if (!std::isfinite(p.x) || !std::isfinite(p.y)) throw HttpError(400, std::string("field '") + name + "' is not finite");
+  if (!std::isfinite(p.x) || !std::isfinite(p.y))
+    throw HttpError(http::status::bad_request, std::string("field '") + name + "' is not finite");
   return p;
 }
 
@@ -93,8 +141,9 @@ std::string load_sim(const std::string& dir) {
   if (!rin) throw std::runtime_error("sim run '" + dir + "': cannot read " + run.string() + " (is it a trg sim --out directory?)");
   json doc;
   try {
-    doc["run"] = json::parse(rin);
-  } catch (const json::exception& e) {
+    const std::string text((std::istreambuf_iterator<char>(rin)), std::istreambuf_iterator<char>());
+    doc["run"] = rules::parse_json(text, kJsonDepth);
+  } catch (const rules::JsonError& e) {
     throw std::runtime_error("sim run '" + run.string() + "': not valid JSON: " + e.what());
   }
   std::ifstream tin(traj);
@@ -125,38 +174,86 @@ std::string load_sim(const std::string& dir) {
   return dump(doc);
 }
 
+/// "application/json" with any parameters, case-insensitively.
+bool is_json_type(std::string_view ct) {
+  const std::size_t semi = ct.find(';');
+  std::string_view t = ct.substr(0, semi);
+  while (!t.empty() && (t.back() == ' ' || t.back() == '\t')) t.remove_suffix(1);
+  while (!t.empty() && (t.front() == ' ' || t.front() == '\t')) t.remove_prefix(1);
+  return beast::iequals(t, "application/json");
+}
+
+enum class Route { Info, Terrain, Graph, Plan, Sim, Static, NotFound };
+
 }  // namespace
 
 struct Server::Impl {
+  struct Session;  // one connection (below)
   std::shared_ptr<service::PlanningService> service;
   Params params;
   ServerOptions opt;
   std::string sim_json;  // empty: no sim
-  httplib::Server http;
+  std::string web_root;  // canonical web directory; empty: none
+  std::string no_page_why;
+  rules::HostPolicy hosts{"127.0.0.1", {}};
+  std::string token;
+  bool is_loopback = true;
 
-  std::string info() const {
-    return service->with_manager([&](const GraphManager& m) {
+  asio::io_context ioc;
+  tcp::acceptor acceptor{ioc};
+  asio::steady_timer accept_retry{ioc};
+  std::optional<asio::thread_pool> pool;  // after ioc: destroyed (joined) first
+
+  std::mutex sessions_mutex;
+  std::list<std::weak_ptr<Session>> sessions;
+  std::atomic<int> connections{0};
+  std::atomic<int> rejecting{0};  // connections turned away, being answered 503
+  std::atomic<int> heavy{0};
+  std::atomic<std::uint64_t> requests{0};
+  std::atomic<bool> stopping{false};
+  std::atomic<bool> listened{false};
+
+  std::mutex info_mutex;
+  std::uint64_t info_revision = ~std::uint64_t{0};
+  std::string info_json;
+
+  void log(const std::string& line) {
+    if (opt.log) {
+      opt.log(line);
+    } else {
+      const std::string l = line + "\n";
+      std::fwrite(l.data(), 1, l.size(), stderr);  // one call: lines from several threads do not mix
+    }
+  }
+
+  std::string info() {
+    const std::uint64_t rev = service->with_manager([](const GraphManager& m) { return m.graph().revision(); });
+    std::lock_guard lock(info_mutex);
+    if (rev == info_revision) return info_json;
+    info_json = service->with_manager([&](const GraphManager& m) {
       const ElevationMap& map = m.map();
       const auto [lo, hi] = map.height_range();
       json p = json::object();
       for_each_param(params, [&](const char* name, const auto& v) { p[name] = v; });
       const double cells = static_cast<double>(map.rows()) * map.cols();
       return dump(json{{"map",
-                   {{"file", opt.map_name},
-                    {"rows", map.rows()},
-                    {"cols", map.cols()},
-                    {"resolution", map.resolution()},
-                    {"x_min", map.x_min()},
-                    {"x_max", map.x_max()},
-                    {"y_min", map.y_min()},
-                    {"y_max", map.y_max()},
-                    {"z_min", std::isfinite(lo) ? json(lo) : json(nullptr)},
-                    {"z_max", std::isfinite(hi) ? json(hi) : json(nullptr)},
-                    {"known_fraction", cells > 0 ? map.known_count() / cells : 0.0}}},
-                  {"graph", {{"nodes", m.graph().node_count()}, {"edges", m.graph().live_edge_count()}, {"source", opt.graph_source}}},
-                  {"params", p},
-                  {"sim", !sim_json.empty()}});
+                        {{"file", opt.map_name},
+                         {"rows", map.rows()},
+                         {"cols", map.cols()},
+                         {"resolution", map.resolution()},
+                         {"x_min", map.x_min()},
+                         {"x_max", map.x_max()},
+                         {"y_min", map.y_min()},
+                         {"y_max", map.y_max()},
+                         {"z_min", std::isfinite(lo) ? json(lo) : json(nullptr)},
+                         {"z_max", std::isfinite(hi) ? json(hi) : json(nullptr)},
+                         {"known_fraction", cells > 0 ? map.known_count() / cells : 0.0}}},
+                       {"graph", {{"nodes", m.graph().node_count()}, {"edges", m.graph().live_edge_count()}, {"source", opt.graph_source}}},
+                       {"params", p},
+                       {"sim", !sim_json.empty()}});
     });
+    info_revision = rev;
+    return info_json;
   }
 
   std::string terrain(int max_side) const {
@@ -186,31 +283,68 @@ struct Server::Impl {
     });
   }
 
-  std::string graph(int max_edges) const {
+  struct GraphQuery {
+    bool paged = false;     // offset/limit given: a page of the live edges, not a subsample
+    long long max_edges = 300000, offset = 0, limit = kMaxEdgesPerAnswer;
+    long long node_offset = 0, node_limit = kMaxNodesPerAnswer;
+  };
+
+  static GraphQuery graph_query(std::string_view q) {
+    GraphQuery g;
+    bool has_max = false, has_offset = false, has_limit = false;
+    g.max_edges = int_param(q, "max_edges", 300000, 1, kMaxEdgesPerAnswer, &has_max);
+    g.offset = int_param(q, "offset", 0, 0, INT_MAX, &has_offset);
+    g.limit = int_param(q, "limit", kMaxEdgesPerAnswer, 1, kMaxEdgesPerAnswer, &has_limit);
+    g.node_offset = int_param(q, "node_offset", 0, 0, INT_MAX);
+    g.node_limit = int_param(q, "node_limit", kMaxNodesPerAnswer, 0, kMaxNodesPerAnswer);
+    g.paged = has_offset || has_limit;
+    if (g.paged && has_max)
+      throw HttpError(http::status::bad_request, "give either max_edges (a subsample) or offset/limit (a page of the edges), not both");
+    return g;
+  }
+
+  std::string graph(const GraphQuery& q) const {
     return service->with_manager([&](const GraphManager& m) {
       const Graph& g = m.graph();
-      const int live = g.live_edge_count();
-      const int step = live > max_edges ? (live + max_edges - 1) / max_edges : 1;
+      const long long live = g.live_edge_count(), nodes = g.node_count();
+      long long step = 1, first = 0, count = live;  // live edges first, first + step, ... (count of them)
+      if (q.paged) {
+        first = std::min(q.offset, live);
+        count = std::min(q.limit, live - first);
+      } else if (live > q.max_edges) {
+        step = (live + q.max_edges - 1) / q.max_edges;
+        count = (live + step - 1) / step;
+      }
+      const long long n0 = std::min(q.node_offset, nodes), n1 = std::min(nodes, n0 + q.node_limit);
       std::string out;
-      out.reserve(static_cast<std::size_t>(g.node_count()) * 40 + static_cast<std::size_t>(live / step) * 24 + 64);
-      char buf[128];
+      out.reserve(static_cast<std::size_t>(n1 - n0) * 40 + static_cast<std::size_t>(count) * 24 + 256);
+      char buf[160];
       out += "{\"nodes\":[";
-      for (int i = 0; i < g.node_count(); ++i) {
-        const Node& n = g.node(i);
-        std::snprintf(buf, sizeof buf, "%s[%.3f,%.3f,%.3f,%d]", i ? "," : "", n.p.x, n.p.y, n.p.z, static_cast<int>(n.state));
+      for (long long i = n0; i < n1; ++i) {
+        const Node& n = g.node(static_cast<int>(i));
+        std::snprintf(buf, sizeof buf, "%s[%.3f,%.3f,%.3f,%d]", i > n0 ? "," : "", n.p.x, n.p.y, n.p.z, static_cast<int>(n.state));
         out += buf;
       }
       out += "],\"edges\":[";
-      int k = 0, written = 0;
-      for (int e = 0; e < g.edge_count(); ++e) {
+      long long k = 0, written = 0;
+      for (int e = 0; e < g.edge_count() && written < count; ++e) {
         const Edge& ed = g.edge(e);
         if (!ed.alive) continue;
-        if (k++ % step) continue;
+        const long long idx = k++;
+        if (idx < first || (idx - first) % step) continue;
         std::snprintf(buf, sizeof buf, "%s[%d,%d,%.4f]", written ? "," : "", ed.a, ed.b, ed.w);
         out += buf;
         ++written;
       }
-      std::snprintf(buf, sizeof buf, "],\"truncated\":%s,\"edge_stride\":%d}", step > 1 ? "true" : "false", step);
+      const long long next_edge = first + written * step;
+      const bool more_edges = q.paged && next_edge < live;
+      const bool more_nodes = n1 < nodes;
+      const std::string next_offset = more_edges ? std::to_string(next_edge) : "null";
+      const std::string next_node = more_nodes ? std::to_string(n1) : "null";
+      std::snprintf(buf, sizeof buf, "],\"truncated\":%s,\"edge_stride\":%lld,\"edges_total\":%lld,\"offset\":%lld,\"next_offset\":%s,",
+                    (step > 1 || more_edges || first > 0) ? "true" : "false", step, live, first, next_offset.c_str());
+      out += buf;
+      std::snprintf(buf, sizeof buf, "\"nodes_total\":%lld,\"node_offset\":%lld,\"next_node_offset\":%s}", nodes, n0, next_node.c_str());
       out += buf;
       return out;
     });
@@ -219,22 +353,23 @@ struct Server::Impl {
   std::string plan(const std::string& body) const {
     json req;
     try {
-      req = json::parse(body);
-    } catch (const json::exception& e) {
-      throw HttpError(400, std::string("the request body is not JSON: ") + e.what());
+      req = rules::parse_json(body, kJsonDepth);
+    } catch (const rules::JsonError& e) {
+      throw HttpError(http::status::bad_request, std::string("the request body is not JSON: ") + e.what());
     }
-    if (!req.is_object()) throw HttpError(400, "the request body must be a JSON object {\"start\": [x, y], \"goal\": [x, y]}");
+    if (!req.is_object())
+      throw HttpError(http::status::bad_request, "the request body must be a JSON object {\"start\": [x, y], \"goal\": [x, y]}");
     const Point2 start = xy_field(req, "start"), goal = xy_field(req, "goal");
     double safety = params.safety_factor;
     if (req.contains("safety")) {
-      if (!req["safety"].is_number()) throw HttpError(400, "field 'safety' must be a number (Gamma >= 0)");
+      if (!req["safety"].is_number()) throw HttpError(http::status::bad_request, "field 'safety' must be a number (Gamma >= 0), got " + rules::excerpt_json(req["safety"]));
       safety = req["safety"].get<double>();
       if (!std::isfinite(safety) || safety < 0.0 || safety > 1e6)
-        throw HttpError(400, "field 'safety' (Gamma) must be in [0, 1e6], got " + dump(req["safety"]));
+        throw HttpError(http::status::bad_request, "field 'safety' (Gamma) must be in [0, 1e6], got " + rules::excerpt_json(req["safety"]));
     }
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = Clock::now();
     const PlanResult r = service->plan(start, goal, safety);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
     json head = {{"status", to_string(r.status)},
                  {"message", r.message},
                  {"safety", safety},
@@ -256,119 +391,582 @@ struct Server::Impl {
     return out;
   }
 
-  /// Runs a handler and turns every failure into a JSON error response.
-  template <class F>
-  static void guarded(httplib::Response& res, F&& f) {
-    try {
-      f();
-    } catch (const HttpError& e) {
-      send_error(res, e.status, e.what());
-    } catch (const std::exception& e) {
-      send_error(res, 500, std::string("internal error: ") + e.what());
-    }
+  void accept();
+  void on_accept(beast::error_code ec, tcp::socket socket);
+  void close_all();
+};
+
+namespace {
+/// Runs f and turns every failure into a JSON error reply.
+template <class F>
+Reply guarded(F&& f) {
+  try {
+    return f();
+  } catch (const HttpError& e) {
+    return error_reply(e.status, e.what());
+  } catch (const std::bad_alloc&) {
+    return error_reply(http::status::service_unavailable, "out of memory for this answer");
+  } catch (const std::exception& e) {
+    return error_reply(http::status::internal_server_error, std::string("internal error: ") + excerpt(std::string_view(e.what()), 200));
+  }
+}
+}  // namespace
+
+/// One connection, on its own strand.
+struct Server::Impl::Session : std::enable_shared_from_this<Session> {
+  Impl& srv;
+  beast::tcp_stream stream;
+  beast::flat_buffer buffer;
+  std::optional<http::request_parser<http::string_body>> parser;
+  std::string client, local_ip;
+  std::atomic<bool> idle{false};
+  std::atomic<Clock::rep> idle_since{0};  // when the wait for the next request began
+
+  // the request being answered (for the answer and the access log)
+  std::string method = "-", target = "-";
+  unsigned version = 11;
+  bool keep_alive = false;
+  Clock::time_point t0;
+  bool heavy_slot = false;
+  std::variant<std::monostate, http::response<http::string_body>, http::response<http::file_body>> res;
+  std::uint64_t body_bytes = 0;
+  unsigned status = 0;
+
+  bool turned_away;  // only answers 503 (too many connections) and closes
+
+  Session(Impl& s, tcp::socket&& socket, bool reject) : srv(s), stream(std::move(socket)), turned_away(reject) {
+    beast::error_code ec;
+    const tcp::endpoint remote = stream.socket().remote_endpoint(ec);
+    client = ec ? std::string("?") : remote.address().to_string() + ":" + std::to_string(remote.port());
+    const tcp::endpoint local = stream.socket().local_endpoint(ec);
+    if (!ec) local_ip = local.address().to_string();
+  }
+  ~Session() {
+    release_heavy();
+    (turned_away ? srv.rejecting : srv.connections).fetch_sub(1);
   }
 
-  void routes() {
-    // httplib's default also sets SO_REUSEPORT, which would let a second server share the port
-    // silently; keep SO_REUSEADDR only (restart while old connections linger in TIME_WAIT)
-    http.set_socket_options([](socket_t sock) {
-      int yes = 1;
-      setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, reinterpret_cast<const void*>(&yes), sizeof yes);
-    });
-    http.set_payload_max_length(opt.max_body_bytes);
-    // a client that stops sending cannot hold one of the worker threads for long
-    http.set_read_timeout(5, 0);
-    http.set_write_timeout(5, 0);
-    http.set_keep_alive_timeout(2);
-    http.Get("/api/info", [this](const httplib::Request&, httplib::Response& res) { guarded(res, [&] { send_json(res, info()); }); });
-    http.Get("/api/terrain", [this](const httplib::Request& req, httplib::Response& res) {
-      guarded(res, [&] { send_json(res, terrain(int_param(req, "max_side", 512, 16, 4096))); });
-    });
-    http.Get("/api/graph", [this](const httplib::Request& req, httplib::Response& res) {
-      guarded(res, [&] { send_json(res, graph(int_param(req, "max_edges", 300000, 1, 50000000))); });
-    });
-    http.Post("/api/plan", [this](const httplib::Request& req, httplib::Response& res) {
-      guarded(res, [&] { send_json(res, plan(req.body)); });
-    });
-    http.Get("/api/sim", [this](const httplib::Request&, httplib::Response& res) {
-      guarded(res, [&] {
-        if (sim_json.empty()) throw HttpError(404, "no simulation run: start trg serve with --sim DIR (a trg sim --out directory)");
-        send_json(res, sim_json);
-      });
-    });
-    // wrong methods on API paths get a JSON 405 rather than httplib's empty 404
-    for (const char* path : {"/api/info", "/api/terrain", "/api/graph", "/api/sim"})
-      http.Post(path, [](const httplib::Request&, httplib::Response& res) { send_error(res, 405, "use GET"); });
-    http.Get("/api/plan", [](const httplib::Request&, httplib::Response& res) {
-      send_error(res, 405, "use POST with {\"start\": [x, y], \"goal\": [x, y], \"safety\": Gamma}");
-    });
-    // the page's files uncompressed too (the JS bundle is the big one; see kJson)
-    http.set_file_extension_and_mimetype_mapping("js", "application/javascript; charset=utf-8");
-    http.set_file_extension_and_mimetype_mapping("mjs", "application/javascript; charset=utf-8");
-    http.set_file_extension_and_mimetype_mapping("json", kJson);
-    bool have_page = false;
-    if (!opt.web_dir.empty()) have_page = http.set_mount_point("/", opt.web_dir);
-    if (!have_page) {
-      const std::string why = opt.web_dir.empty() ? "no --web directory given" : "'" + opt.web_dir + "' is not a directory";
-      http.Get("/", [why](const httplib::Request&, httplib::Response& res) {
-        res.set_content("<!doctype html><title>trg serve</title><p>trg serve: the viewer page is not built (" + why +
-                            "; run <code>make web</code>). The API is at <code>/api/info</code>.</p>",
-                        "text/html");
-      });
-    }
-    http.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
-      if (!res.body.empty()) return;
-      const std::string what = res.status == 404 ? "no such resource: " + req.path
-                               : res.status == 413 ? "request body too large"
-                                                   : "request failed with HTTP " + std::to_string(res.status);
-      send_error(res, res.status, what);
-    });
-    http.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
-      std::string what = "unknown";
-      try {
-        if (ep) std::rethrow_exception(ep);
-      } catch (const std::exception& e) {
-        what = e.what();
-      } catch (...) {
-      }
-      send_error(res, 500, "internal error: " + what);
+  void release_heavy() {
+    if (heavy_slot) srv.heavy.fetch_sub(1);
+    heavy_slot = false;
+  }
+
+  void start() {
+    asio::dispatch(stream.get_executor(), [self = shared_from_this()] {
+      if (!self->turned_away) return self->wait_request();
+      self->t0 = Clock::now();
+      Reply busy = error_reply(http::status::service_unavailable,
+                               "too many open connections (" + std::to_string(self->srv.opt.max_connections) + "); retry in a second");
+      busy.fields.emplace_back(http::field::retry_after, "1");
+      self->refuse(std::move(busy));
     });
   }
+
+  /// Closes from any thread.
+  void close_async() {
+    asio::post(stream.get_executor(), [self = shared_from_this()] {
+      beast::error_code ec;
+      self->stream.socket().shutdown(tcp::socket::shutdown_both, ec);
+      self->stream.close();
+    });
+  }
+
+  // ---- reading ------------------------------------------------------------------------------
+  void wait_request() {
+    if (srv.stopping) return shut();
+    method = "-", target = "-";
+    if (buffer.size() > 0) return read_head();  // pipelined: the next request is here already
+    idle_since = Clock::now().time_since_epoch().count();
+    idle = true;
+    stream.expires_after(srv.opt.idle_timeout);
+    stream.async_read_some(buffer.prepare(4096), [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+      self->idle = false;
+      if (ec) return self->shut();  // closed, idle too long, or stopped
+      self->buffer.commit(n);
+      self->read_head();
+    });
+  }
+
+  void read_head() {
+    parser.emplace();
+    parser->header_limit(static_cast<std::uint32_t>(std::min<std::size_t>(srv.opt.max_header_bytes, UINT32_MAX)));
+    parser->body_limit(srv.opt.max_body_bytes);
+    t0 = Clock::now();
+    stream.expires_after(srv.opt.header_timeout);
+    http::async_read_header(stream, buffer, *parser, [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_head(ec); });
+  }
+
+  void on_head(beast::error_code ec) {
+    if (ec == http::error::end_of_stream || ec == beast::error::timeout || ec == asio::error::operation_aborted ||
+        ec == asio::error::connection_reset)
+      return shut();
+    if (ec == http::error::header_limit)
+      return refuse(error_reply(http::status::request_header_fields_too_large,
+                                "the request head is larger than " + std::to_string(srv.opt.max_header_bytes) + " bytes"));
+    if (ec == http::error::body_limit) return refuse(too_large());
+    if (ec) return refuse(error_reply(http::status::bad_request, "malformed HTTP request: " + ec.message()));
+    const auto& req = parser->get();
+    method = std::string(req.method_string());
+    target = std::string(req.target());
+    version = req.version();
+    keep_alive = req.keep_alive();
+    if (std::optional<Reply> no = check_head()) return refuse(std::move(*no));
+    // a client waiting for "100 Continue" before it sends the body gets it now that the head is fine
+    const auto expect = req.find(http::field::expect);
+    if (expect != req.end() && !parser->is_done()) {
+      if (!beast::iequals(expect->value(), "100-continue"))
+        return refuse(error_reply(http::status::expectation_failed, "only 'Expect: 100-continue' is understood"));
+      auto cont = std::make_shared<http::response<http::empty_body>>(http::status::continue_, version);
+      stream.expires_after(srv.opt.write_timeout);
+      return http::async_write(stream, *cont, [self = shared_from_this(), cont](beast::error_code ec2, std::size_t) {
+        if (ec2) return self->shut();
+        self->read_body();
+      });
+    }
+    read_body();
+  }
+
+  void read_body() {
+    if (parser->is_done()) return dispatch();
+    stream.expires_after(srv.opt.body_timeout);
+    http::async_read(stream, buffer, *parser, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec == http::error::body_limit) return self->refuse(self->too_large());
+      if (ec == beast::error::timeout || ec == asio::error::operation_aborted || ec == http::error::end_of_stream ||
+          ec == asio::error::connection_reset)
+        return self->shut();
+      if (ec) return self->refuse(error_reply(http::status::bad_request, "malformed HTTP request body: " + ec.message()));
+      self->dispatch();
+    });
+  }
+
+  Reply too_large() const {
+    return error_reply(http::status::payload_too_large,
+                       "request body too large: at most " + std::to_string(srv.opt.max_body_bytes) + " bytes");
+  }
+
+  Route route(std::string_view path) const {
+    if (path == "/api/info") return Route::Info;
+    if (path == "/api/terrain") return Route::Terrain;
+    if (path == "/api/graph") return Route::Graph;
+    if (path == "/api/plan") return Route::Plan;
+    if (path == "/api/sim") return Route::Sim;
+    if (path == "/api" || path.rfind("/api/", 0) == 0) return Route::NotFound;
+    return Route::Static;
+  }
+
+  /// Everything decided by the head alone, before any body byte is read: nullopt when fine.
+  std::optional<Reply> check_head() const {
+    const auto& req = parser->get();
+    if (version != 10 && version != 11)
+      return error_reply(http::status::http_version_not_supported, "only HTTP/1.0 and HTTP/1.1 are spoken here");
+    // Host: this server's names only (a page elsewhere cannot reach us through DNS rebinding)
+    const auto host_field = req.find(http::field::host);
+    if (host_field == req.end()) {
+      if (version == 11) return error_reply(http::status::bad_request, "HTTP/1.1 requests need a Host header");
+    } else {
+      const std::optional<std::string> host = rules::host_of(host_field->value());
+      if (!host) return error_reply(http::status::bad_request, "malformed Host header '" + excerpt(host_field->value()) + "'");
+      if (!srv.hosts.allows(*host, local_ip))
+        return error_reply(http::status::misdirected_request,
+                           "Host '" + excerpt(*host) + "' is not this server's name (start trg serve with --allow-host " +
+                               excerpt(*host) + " if it is)");
+    }
+    // no cross-origin requests: a page from elsewhere gets no CORS headers and is refused here
+    const auto origin = req.find(http::field::origin);
+    if (origin != req.end()) {
+      const std::optional<std::string> oh = rules::origin_host(origin->value());
+      if (!oh || !srv.hosts.allows(*oh, local_ip))
+        return error_reply(http::status::forbidden, "cross-origin request from '" + excerpt(origin->value()) + "' refused");
+    }
+    const auto [path, query] = split_target(target);
+    if (path.empty() || path.front() != '/') return error_reply(http::status::bad_request, "the request target must be a path starting with '/'");
+    const Route r = route(path);
+    if (r != Route::Static) {
+      if (!srv.token.empty()) {
+        bool ok = false;
+        const auto auth = req.find(http::field::authorization);
+        if (auth != req.end()) {
+          const std::string_view a = auth->value();
+          if (a.size() > 7 && beast::iequals(a.substr(0, 7), "Bearer ")) ok = rules::tokens_equal(a.substr(7), srv.token);
+        }
+        if (!ok) {
+          const std::optional<std::string> t = rules::query_param(query, "token");
+          ok = t && rules::tokens_equal(*t, srv.token);
+        }
+        if (!ok) {
+          Reply no = error_reply(http::status::unauthorized,
+                                 "this server needs its access token on /api requests: 'Authorization: Bearer TOKEN' or "
+                                 "?token=TOKEN (trg serve prints it at start)");
+          no.fields.emplace_back(http::field::www_authenticate, "Bearer realm=\"trg\"");
+          return no;
+        }
+      }
+      const http::verb want = r == Route::Plan ? http::verb::post : http::verb::get;
+      if (r != Route::NotFound && req.method() != want) {
+        Reply no = error_reply(http::status::method_not_allowed,
+                               r == Route::Plan ? "use POST with {\"start\": [x, y], \"goal\": [x, y], \"safety\": Gamma}" : "use GET");
+        no.fields.emplace_back(http::field::allow, r == Route::Plan ? "POST" : "GET");
+        return no;
+      }
+      if (r == Route::Plan) {
+        const auto ct = req.find(http::field::content_type);
+        if (ct == req.end() || !is_json_type(ct->value()))
+          return error_reply(http::status::unsupported_media_type,
+                             "POST /api/plan needs 'Content-Type: application/json' (got '" +
+                                 (ct == req.end() ? std::string("none") : excerpt(ct->value())) + "')");
+      }
+    } else if (req.method() != http::verb::get && req.method() != http::verb::head) {
+      Reply no = error_reply(http::status::method_not_allowed, "use GET");
+      no.fields.emplace_back(http::field::allow, "GET, HEAD");
+      return no;
+    }
+    return std::nullopt;
+  }
+
+  // ---- answering ----------------------------------------------------------------------------
+  void dispatch() {
+    const auto [path, query] = split_target(target);
+    const Route r = route(path);
+    switch (r) {
+      case Route::Info:
+        return send(guarded([&] { return json_reply(srv.info()); }));
+      case Route::Sim:
+        if (srv.sim_json.empty())
+          return send(error_reply(http::status::not_found, "no simulation run: start trg serve with --sim DIR (a trg sim --out directory)"));
+        return send(json_reply(srv.sim_json));
+      case Route::NotFound:
+        return send(error_reply(http::status::not_found, "no such resource: " + excerpt(path)));
+      case Route::Static:
+        return send_static(path);
+      case Route::Terrain:
+      case Route::Graph:
+      case Route::Plan:
+        break;
+    }
+    // the heavy ones: parameters checked here, the work on the pool
+    std::function<std::string()> job;
+    try {
+      if (r == Route::Terrain) {
+        const int side = static_cast<int>(int_param(query, "max_side", 512, 16, kMaxTerrainSide));
+        job = [&s = srv, side] { return s.terrain(side); };
+      } else if (r == Route::Graph) {
+        const Impl::GraphQuery q = Impl::graph_query(query);
+        job = [&s = srv, q] { return s.graph(q); };
+      } else {
+        job = [&s = srv, body = std::move(parser->get().body())] { return s.plan(body); };
+      }
+    } catch (const HttpError& e) {
+      return send(error_reply(e.status, e.what()));
+    }
+    if (srv.heavy.fetch_add(1) >= srv.opt.max_heavy_requests) {
+      srv.heavy.fetch_sub(1);
+      Reply busy = error_reply(http::status::service_unavailable,
+                               "the server is busy: " + std::to_string(srv.opt.max_heavy_requests) +
+                                   " plan/graph/terrain requests are in progress; retry in a second");
+      busy.fields.emplace_back(http::field::retry_after, "1");
+      return send(std::move(busy));
+    }
+    heavy_slot = true;
+    asio::post(*srv.pool, [self = shared_from_this(), job = std::move(job), work = asio::make_work_guard(srv.ioc)]() mutable {
+      if (self->srv.opt.before_heavy) self->srv.opt.before_heavy();
+      Reply reply = guarded([&] { return json_reply(job()); });
+      asio::post(self->stream.get_executor(), [self, reply = std::move(reply)]() mutable { self->send(std::move(reply)); });
+    });
+  }
+
+  template <class Body>
+  void common_fields(http::response<Body>& m, const Reply* r) {
+    m.version(version);
+    m.set(http::field::server, "trg");
+    m.set("X-Content-Type-Options", "nosniff");
+    m.set("Referrer-Policy", "no-referrer");
+    if (r) {
+      m.set(http::field::content_type, r->type);
+      m.set(http::field::cache_control, "no-store");
+      for (const auto& [f, v] : r->fields) m.set(f, v);
+    }
+    m.keep_alive(keep_alive);
+  }
+
+  void send(Reply r) {
+    if (r.close) keep_alive = false;
+    http::response<http::string_body> m{r.status, version};
+    common_fields(m, &r);
+    m.body() = std::move(r.body);
+    m.prepare_payload();
+    body_bytes = m.body().size();
+    status = static_cast<unsigned>(r.status);
+    res = std::move(m);
+    write(std::get<http::response<http::string_body>>(res));
+  }
+
+  /// An answer after which the connection closes: the client may still be sending a body we
+  /// will not read.
+  void refuse(Reply r) {
+    keep_alive = false;
+    r.close = true;
+    send(std::move(r));
+  }
+
+  template <class Message>
+  void write(Message& m) {
+    stream.expires_after(srv.opt.write_timeout);
+    http::async_write(stream, m, [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_written(ec); });
+  }
+
+  void on_written(beast::error_code ec) {
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    char tail[96];
+    std::snprintf(tail, sizeof tail, " %u %.1f ms %llu B%s", status, ms, static_cast<unsigned long long>(body_bytes),
+                  ec ? " (not all sent)" : "");
+    srv.requests.fetch_add(1);
+    srv.log(client + " " + rules::log_target(method) + " " + rules::log_target(target) + tail);
+    res = std::monostate{};
+    release_heavy();
+    if (ec) return shut();
+    if (!keep_alive) return linger();
+    wait_request();
+  }
+
+  /// Stops sending, then reads and drops what the client still sends (at most 1 MB, 1 s) so
+  /// that the answer reaches it before the connection closes (closing a socket with unread
+  /// data resets it, and the client may lose the answer).
+  void linger() {
+    beast::error_code ec;
+    stream.socket().shutdown(tcp::socket::shutdown_send, ec);
+    if (ec) return shut();
+    buffer.consume(buffer.size());
+    stream.expires_after(std::chrono::seconds(1));
+    drain(0);
+  }
+
+  void drain(std::size_t dropped) {
+    if (dropped > (1u << 20) || srv.stopping) return shut();
+    stream.async_read_some(buffer.prepare(65536), [self = shared_from_this(), dropped](beast::error_code ec, std::size_t n) {
+      if (ec) return self->shut();
+      self->buffer.consume(self->buffer.size() + n);
+      self->drain(dropped + n);
+    });
+  }
+
+  void shut() {
+    beast::error_code ec;
+    stream.socket().shutdown(tcp::socket::shutdown_both, ec);
+    stream.close();
+  }
+
+  // ---- static files -------------------------------------------------------------------------
+  void send_static(std::string_view path) {
+    namespace fs = std::filesystem;
+    if (srv.web_root.empty()) {
+      if (path == "/" || path == "/index.html") {
+        Reply page;
+        page.type = "text/html; charset=utf-8";
+        page.body = "<!doctype html><title>trg serve</title><p>trg serve: the viewer page is not built (" + srv.no_page_why +
+                    "; run <code>make web</code>). The API is at <code>/api/info</code>.</p>";
+        return send(std::move(page));
+      }
+      return send(error_reply(http::status::not_found, "no such resource: " + excerpt(path)));
+    }
+    std::string why;
+    const std::optional<std::string> rel = rules::static_relative_path(path, &why);
+    if (!rel) return send(error_reply(http::status::bad_request, "refused path '" + excerpt(path) + "': " + why));
+    std::error_code ec;
+    fs::path file = fs::canonical(fs::path(srv.web_root) / *rel, ec);
+    if (!ec && fs::is_directory(file, ec)) file = fs::canonical(file / "index.html", ec);
+    const std::string f = file.string();
+    const bool inside = !ec && f.size() > srv.web_root.size() && f.compare(0, srv.web_root.size(), srv.web_root) == 0 &&
+                        f[srv.web_root.size()] == '/';
+    const int fd = inside ? ::open(f.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC | O_NONBLOCK) : -1;
+    struct stat st {};
+    if (fd < 0 || ::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+      if (fd >= 0) ::close(fd);
+      return send(error_reply(http::status::not_found, "no such resource: " + excerpt(path)));
+    }
+    ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+    beast::file_posix posix;
+    posix.native_handle(fd);  // owns fd from here
+    const char* type = rules::mime_type(f);
+    // vite's bundle files under assets/ carry a content hash in their names: cache them for good
+    const bool hashed = rel->rfind("assets/", 0) == 0;
+    const char* cache = hashed ? "public, max-age=31536000, immutable" : "no-cache";
+    status = 200;
+    if (parser->get().method() == http::verb::head) {
+      http::response<http::string_body> m{http::status::ok, version};
+      common_fields(m, nullptr);
+      m.set(http::field::content_type, type);
+      m.set(http::field::cache_control, cache);
+      m.content_length(static_cast<std::uint64_t>(st.st_size));
+      body_bytes = 0;
+      res = std::move(m);
+      // the head only: a serializer for a string_body would write the (empty) body, which is fine
+      return write(std::get<http::response<http::string_body>>(res));
+    }
+    http::response<http::file_body> m{http::status::ok, version};
+    common_fields(m, nullptr);
+    m.set(http::field::content_type, type);
+    m.set(http::field::cache_control, cache);
+    if (std::string_view(type).rfind("text/html", 0) == 0) {
+      m.set("X-Frame-Options", "DENY");
+      m.set("Content-Security-Policy", "frame-ancestors 'none'");
+    }
+    beast::error_code bec;
+    m.body().reset(std::move(posix), bec);
+    if (bec) return send(error_reply(http::status::internal_server_error, "cannot read '" + excerpt(path) + "': " + bec.message()));
+    m.prepare_payload();
+    body_bytes = m.body().size();
+    res = std::move(m);
+    write(std::get<http::response<http::file_body>>(res));
+  }
 };
+
+void Server::Impl::accept() {
+  acceptor.async_accept(asio::make_strand(ioc), [this](beast::error_code ec, tcp::socket socket) { on_accept(ec, std::move(socket)); });
+}
+
+void Server::Impl::on_accept(beast::error_code ec, tcp::socket socket) {
+  if (stopping || ec == asio::error::operation_aborted) return;
+  if (ec) {  // out of file descriptors and the like: wait a little rather than spin
+    accept_retry.expires_after(std::chrono::milliseconds(100));
+    accept_retry.async_wait([this](beast::error_code e) {
+      if (!e && !stopping) accept();
+    });
+    return;
+  }
+  if (connections.load() >= opt.max_connections) {
+    // full: make room by closing the connection idle the longest, else turn this one away
+    std::shared_ptr<Session> oldest;
+    {
+      std::lock_guard lock(sessions_mutex);
+      for (const auto& w : sessions)
+        if (auto s = w.lock(); s && s->idle && (!oldest || s->idle_since < oldest->idle_since)) oldest = s;
+    }
+    if (oldest) {
+      oldest->idle = false;
+      oldest->close_async();
+    } else {
+      // a 503, then a short linger so that it is read before the close (at most 64 such at once;
+      // beyond, the connection is simply closed)
+      if (rejecting.fetch_add(1) < 64) {
+        auto s = std::make_shared<Session>(*this, std::move(socket), true);
+        s->start();
+      } else {
+        rejecting.fetch_sub(1);
+        beast::error_code ignored;
+        socket.close(ignored);
+      }
+      return accept();
+    }
+  }
+  connections.fetch_add(1);
+  auto s = std::make_shared<Session>(*this, std::move(socket), false);
+  {
+    std::lock_guard lock(sessions_mutex);
+    sessions.remove_if([](const std::weak_ptr<Session>& w) { return w.expired(); });
+    sessions.push_back(s);
+  }
+  s->start();
+  accept();
+}
+
+void Server::Impl::close_all() {
+  beast::error_code ignored;
+  acceptor.close(ignored);
+  accept_retry.cancel();
+  std::lock_guard lock(sessions_mutex);
+  for (const auto& w : sessions)
+    if (auto s = w.lock()) s->close_async();
+}
 
 Server::Server(std::shared_ptr<service::PlanningService> service, const Params& params, ServerOptions options)
     : impl_(std::make_unique<Impl>()) {
   if (!service) throw std::invalid_argument("trg serve: no planning service");
-  impl_->service = std::move(service);
-  impl_->params = params;
-  impl_->opt = std::move(options);
-  if (!impl_->opt.sim_dir.empty()) impl_->sim_json = load_sim(impl_->opt.sim_dir);
-  impl_->routes();
+  Impl& m = *impl_;
+  m.service = std::move(service);
+  m.params = params;
+  m.opt = std::move(options);
+  const ServerOptions& o = m.opt;
+  if (o.max_connections < 1 || o.io_threads < 1 || o.workers < 1 || o.max_heavy_requests < 1)
+    throw std::invalid_argument("trg serve: max_connections, io_threads, workers and max_heavy_requests must be at least 1");
+  if (!o.token.empty()) {
+    if (const std::string why = rules::token_problem(o.token); !why.empty()) throw std::invalid_argument("--token: " + why);
+  }
+  for (const std::string& h : o.allow_hosts)
+    if (!rules::host_of(h)) throw std::invalid_argument("--allow-host '" + excerpt(h) + "' is not a host name");
+  m.hosts = rules::HostPolicy(o.host, o.allow_hosts);
+  if (!o.sim_dir.empty()) m.sim_json = load_sim(o.sim_dir);
+  if (o.web_dir.empty()) {
+    m.no_page_why = "no --web directory given";
+  } else {
+    std::error_code ec;
+    const auto root = std::filesystem::canonical(o.web_dir, ec);
+    if (!ec && std::filesystem::is_directory(root, ec))
+      m.web_root = root.string();
+    else
+      m.no_page_why = "'" + o.web_dir + "' is not a directory";
+    if (m.web_root == "/") m.web_root.clear(), m.no_page_why = "the web directory may not be '/'";
+  }
+  m.info();  // computed once now (a scan of the map), then again only when the graph changes
+  m.pool.emplace(static_cast<std::size_t>(o.workers));
 }
 
-Server::~Server() { stop(); }
+Server::~Server() {
+  stop();
+  if (impl_ && impl_->pool) impl_->pool->join();
+}
 
 int Server::bind() {
-  const ServerOptions& o = impl_->opt;
+  Impl& m = *impl_;
+  const ServerOptions& o = m.opt;
   if (o.port < 0 || o.port > 65535) throw std::runtime_error("port must be in [0, 65535], got " + std::to_string(o.port));
-  if (o.port == 0) {
-    port_ = impl_->http.bind_to_any_port(o.host);
-    if (port_ <= 0) throw std::runtime_error("cannot listen on " + o.host + " (any port)");
-  } else {
-    if (!impl_->http.bind_to_port(o.host, o.port))
-      throw std::runtime_error("cannot listen on " + o.host + ":" + std::to_string(o.port) + " (in use, or not an address of this machine)");
-    port_ = o.port;
+  const std::string where = o.host + ":" + (o.port ? std::to_string(o.port) : std::string("(any port)"));
+  beast::error_code ec;
+  tcp::resolver resolver(m.ioc);
+  const auto found = resolver.resolve(o.host, std::to_string(o.port), tcp::resolver::passive, ec);
+  if (ec || found.empty()) throw std::runtime_error("cannot listen on " + where + ": " + (ec ? ec.message() : "no such address"));
+  const tcp::endpoint ep = *found.begin();
+  m.acceptor.open(ep.protocol(), ec);
+  // SO_REUSEADDR (restart while old connections linger in TIME_WAIT), never SO_REUSEPORT,
+  // which would let a second server share the port silently
+  if (!ec) m.acceptor.set_option(asio::socket_base::reuse_address(true), ec);
+  if (!ec) m.acceptor.bind(ep, ec);
+  if (!ec) m.acceptor.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) {
+    beast::error_code ignored;
+    m.acceptor.close(ignored);
+    throw std::runtime_error("cannot listen on " + where + " (" + ec.message() + ": in use, or not an address of this machine)");
   }
+  const tcp::endpoint bound = m.acceptor.local_endpoint();
+  port_ = bound.port();
+  m.is_loopback = rules::is_loopback_address(bound.address().to_string());
+  m.token = o.token;
+  if (m.token.empty() && !m.is_loopback) m.token = rules::random_token();
   return port_;
 }
 
 void Server::listen() {
+  Impl& m = *impl_;
+  if (m.listened.exchange(true)) throw std::logic_error("trg serve: listen() may be called once");
   if (port_ < 0) bind();
-  impl_->http.listen_after_bind();
+  asio::post(m.ioc, [&m] {
+    if (m.stopping) return m.close_all();
+    m.accept();
+  });
+  std::vector<std::thread> extra;
+  for (int k = 1; k < m.opt.io_threads; ++k) extra.emplace_back([&m] { m.ioc.run(); });
+  m.ioc.run();
+  for (auto& t : extra) t.join();
+  m.log("stopped after " + std::to_string(m.requests.load()) + " requests");
 }
 
 void Server::stop() {
-  if (impl_ && impl_->http.is_running()) impl_->http.stop();
+  if (!impl_ || impl_->stopping.exchange(true)) return;
+  Impl& m = *impl_;
+  asio::post(m.ioc, [&m] { m.close_all(); });
 }
+
+const std::string& Server::token() const { return impl_->token; }
+bool Server::loopback() const { return impl_->is_loopback; }
+std::uint64_t Server::requests() const { return impl_->requests.load(); }
 
 }  // namespace trg::serve

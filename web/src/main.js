@@ -13,6 +13,10 @@ const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
 const MAX_SIDE = Number(params.get('max_side') || 512);
 const MAX_EDGES = Number(params.get('max_edges') || 300000);
+// the access token of a server that needs one (off loopback, or --token): `trg serve` prints the
+// page URL with ?token=...; every API request carries it as a Bearer token
+const TOKEN = params.get('token') || '';
+const authHeaders = () => (TOKEN ? { authorization: `Bearer ${TOKEN}` } : {});
 
 const COLORS = {
   path: 0x22c55e,
@@ -384,7 +388,7 @@ async function requestPlan(gamma) {
   let res, body;
   try {
     res = await fetch('api/plan', {
-      method: 'POST', headers: { 'content-type': 'application/json' },
+      method: 'POST', headers: { 'content-type': 'application/json', ...authHeaders() },
       body: JSON.stringify({ start: S.start, goal: S.goal, safety: gamma }),
     });
     body = await res.json().catch(() => ({}));
@@ -649,7 +653,7 @@ $('sim-play').addEventListener('click', () => simPlay(!sim.playing));
 
 // ---------- loading ----------
 async function getJson(url) {
-  const res = await fetch(url);
+  const res = await fetch(url, { headers: authHeaders() });
   const body = await res.json().catch(() => ({}));
   if (!res.ok) { const e = new Error(body.error || `HTTP ${res.status}`); e.status = res.status; throw e; }
   return body;
