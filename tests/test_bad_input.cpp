@@ -379,3 +379,89 @@ TEST(BadInput, PointCloudHeaderClaimsMorePointsThanTheFileHolds) {
                           std::string(reinterpret_cast<const char*>(xyz), sizeof xyz));
   EXPECT_EQ(io::load_point_cloud(tmp("ok.ply"), o).known_count(), 3u);
 }
+
+TEST(BadInput, ParamsThatSizeTheWorkBeyondReason) {
+  // smoothing_step 1e-6 passed validation and took 40 s and 2.5 GB for one path
+  EXPECT_HAS(param_error([](Params& p) { p.smoothing_step = 1e-6; }), "smoothing_step");
+  EXPECT_HAS(param_error([](Params& p) { p.safety_factor = 1e300; }), "safety_factor");
+  EXPECT_HAS(param_error([](Params& p) { p.max_nodes = 2'000'000'000; }), "max_nodes");
+  EXPECT_HAS(param_error([](Params& p) { p.goal_tolerance = 1e12; }), "goal_tolerance");
+  // against the map: a step under a tenth of a cell, radii far beyond the map or the cell size
+  const ElevationMap m = test::flat(10.0, 0.05);
+  const auto map_error = [&](auto set) {
+    Params p;
+    set(p);
+    try {
+      GraphBuilder(m, p);
+    } catch (const ParamError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_HAS(map_error([](Params& p) { p.smoothing_step = 0.002; }), "smoothing_step");
+  EXPECT_HAS(map_error([](Params& p) { p.r_robot = 20.0, p.r_exp = 40.0; }), "r_robot");  // 400 cells
+  EXPECT_HAS(map_error([](Params& p) { p.r_exp = 13.0; }), "r_exp");
+  EXPECT_EQ(map_error([](Params& p) { p.smoothing_step = 0.005, p.r_robot = 2.0, p.r_exp = 4.0; }), "");
+}
+
+TEST(BadInput, MapWithImpossibleHeights) {
+  // heights a corrupt file decodes to: infinite, or 3.4e38 (found with a flipped byte in a
+  // DEFLATE GeoTIFF, which libtiff decodes without an error). NaN and nodata stay "unknown".
+  GDALAllRegister();
+  GDALDataset* ds = GetGDALDriverManager()->GetDriverByName("GTiff")->Create(tmp("wild.tif").c_str(), 40, 30, 1, GDT_Float32, nullptr);
+  ASSERT_TRUE(ds);
+  double gt[6] = {0, 0.1, 0, 3.0, 0, -0.1};
+  ds->SetGeoTransform(gt);
+  std::vector<float> z(40 * 30, 1.0f);
+  z[5] = std::nanf("");  // unknown, fine
+  z[7 * 40 + 3] = 3.4e38f;
+  z[8 * 40 + 9] = INFINITY;
+  z[9 * 40 + 1] = -2e5f;
+  ASSERT_EQ(ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, 40, 30, z.data(), 40, 30, GDT_Float32, 0, 0), CE_None);
+  GDALClose(ds);
+  const std::string e = raster_error(tmp("wild.tif"));
+  EXPECT_HAS(e, "3 cells hold heights that are infinite or beyond +-100000 m");
+  EXPECT_HAS(e, "row 7 column 3");
+  io::RasterOptions o;
+  o.max_abs_height = 1e39;  // a looser bound still refuses infinity
+  EXPECT_HAS(raster_error(tmp("wild.tif"), o), "1 cell holds");
+  o.max_abs_height = 0;
+  EXPECT_HAS(raster_error(tmp("wild.tif"), o), "max_abs_height");
+}
+
+TEST(BadInput, MapDeflateGeoTiffWithFlippedBytes) {
+  // olinda as a DEFLATE GeoTIFF with one byte flipped in the middle: refused one way or the
+  // other (a decoding error, or heights no terrain has), never loaded as garbage
+  GDALAllRegister();
+  GDALDataset* src = static_cast<GDALDataset*>(GDALOpen(kOlinda.c_str(), GA_ReadOnly));
+  ASSERT_TRUE(src);
+  char** opts = CSLSetNameValue(nullptr, "COMPRESS", "DEFLATE");
+  GDALDataset* out = GetGDALDriverManager()->GetDriverByName("GTiff")->CreateCopy(tmp("deflate.tif").c_str(), src, FALSE, opts, nullptr, nullptr);
+  CSLDestroy(opts);
+  GDALClose(src);
+  ASSERT_TRUE(out);
+  GDALClose(out);
+  const std::string good = slurp(tmp("deflate.tif"));
+  EXPECT_EQ(raster_error(tmp("deflate.tif")), "");
+  int refused = 0, tried = 0;
+  for (const double at : {0.5, 0.37, 0.61, 0.83}) {
+    std::string bad = good;
+    bad[static_cast<std::size_t>(at * bad.size())] ^= 0x10;
+    spit(tmp("flipped.tif"), bad);
+    ++tried;
+    try {
+      const ElevationMap m = io::load_raster(tmp("flipped.tif"));
+      // loaded: then every height is one the original has a neighbour of (no garbage range)
+      const auto [lo, hi] = m.height_range();
+      EXPECT_GE(lo, -1e5);
+      EXPECT_LE(hi, 1e5);
+    } catch (const io::IoError& e) {
+      ++refused;
+      const std::string msg = e.what();
+      EXPECT_TRUE(msg.find("decoding") != std::string::npos || msg.find("reading the heights failed") != std::string::npos ||
+                  msg.find("beyond") != std::string::npos)
+          << msg;
+    }
+  }
+  EXPECT_GT(refused, 0) << "of " << tried;
+}

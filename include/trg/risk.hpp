@@ -48,7 +48,11 @@ const char* to_string(EdgeReject r);
 /// instance per thread (copies are cheap).
 class RiskModel {
  public:
-  /// Throws ParamError if the parameters are invalid or r_robot is below the map resolution.
+  /// The largest r_robot or r_exp in map cells (a node circle of 250 cells reads ~200k heights).
+  static constexpr double kMaxRadiusCells = 250.0;
+  /// Throws ParamError if the parameters are invalid, r_robot is below the map resolution, or a
+  /// parameter would size each check beyond reason on this map: r_robot or r_exp over
+  /// kMaxRadiusCells cells, smoothing_step under a tenth of a cell.
   /// The map must outlive the model (a temporary map is refused at compile time).
   RiskModel(const ElevationMap& map, const Params& params);
   RiskModel(ElevationMap&&, const Params&) = delete;

@@ -27,7 +27,20 @@ RiskModel::RiskModel(const ElevationMap& map, const Params& params) : map_(&map)
     throw ParamError("parameter r_robot = " + std::to_string(params_.r_robot) +
                      ": must be at least the map resolution (" + std::to_string(map.resolution()) +
                      " m), or the node circle holds no height points");
-  const double cells = std::ceil(params_.r_robot / map.resolution()) + 1;
+  // parameters that size the work of every check, against this map
+  const double res = map.resolution();
+  if (params_.r_robot > kMaxRadiusCells * res)
+    throw ParamError("parameter r_robot = " + std::to_string(params_.r_robot) + ": must be at most " +
+                     std::to_string(static_cast<int>(kMaxRadiusCells)) + " map cells (" + std::to_string(kMaxRadiusCells * res) +
+                     " m): each node check reads its whole circle");
+  if (params_.r_exp > kMaxRadiusCells * res)
+    throw ParamError("parameter r_exp = " + std::to_string(params_.r_exp) + ": must be at most " +
+                     std::to_string(static_cast<int>(kMaxRadiusCells)) + " map cells (" + std::to_string(kMaxRadiusCells * res) +
+                     " m): each edge check reads its whole ellipse");
+  if (params_.smoothing_step < 0.1 * res * (1 - 1e-9))
+    throw ParamError("parameter smoothing_step = " + std::to_string(params_.smoothing_step) +
+                     ": must be at least a tenth of the map resolution (" + std::to_string(0.1 * res) + " m)");
+  const double cells = std::ceil(params_.r_robot / res) + 1;
   scratch_.reserve(static_cast<std::size_t>((2 * cells + 1) * (2 * cells + 1)));
 }
 
