@@ -36,11 +36,17 @@ struct RasterOptions {
   /// file can declare an enormous raster, and reading it takes 4 bytes per cell. A robot-side
   /// caller sets its memory budget here.
   double max_cells = 2.0e9;
+  /// Heights beyond +-max_abs_height [m] (after the z range is applied), and infinite heights,
+  /// are refused (IoError counting them): no terrain on Earth has them, a corrupt file does
+  /// (a flipped byte in a DEFLATE strip decodes to values up to 3.4e38 without any error).
+  double max_abs_height = 1e5;
 };
 
 /// Reads a single-band raster that GDAL can open (GeoTIFF, PNG, ...) into an ElevationMap.
-/// The nodata value and non-finite values become unknown; the geotransform sets origin and
-/// resolution (square, north-up pixels are required). Throws IoError.
+/// The nodata value and NaN become unknown; the geotransform sets origin and resolution
+/// (square, north-up pixels are required). Throws IoError, also when GDAL reports any problem
+/// (even a warning) while decoding the heights, or when heights are infinite or beyond
+/// max_abs_height.
 ElevationMap load_raster(const std::string& path, const RasterOptions& options = {});
 
 /// The coordinate reference system of a map file. Empty for maps without one (PNG heightmaps,

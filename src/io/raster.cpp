@@ -2,6 +2,7 @@
 #include <gdal_priv.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -42,6 +43,8 @@ ElevationMap load_raster(const std::string& path, const RasterOptions& opt) {
     throw IoError("map '" + path + "': z_max must be larger than z_min");
   if (opt.resolution && !(*opt.resolution > 0.0 && std::isfinite(*opt.resolution)))
     throw IoError("map '" + path + "': resolution must be a positive number of metres");
+  if (!(opt.max_abs_height > 0.0))
+    throw IoError("map '" + path + "': the largest plausible height (max_abs_height) must be a positive number of metres");
 
   register_gdal_once();
   CPLErrorReset();
@@ -105,6 +108,9 @@ ElevationMap load_raster(const std::string& path, const RasterOptions& opt) {
   CPLErrorReset();
   if (band->RasterIO(GF_Read, 0, 0, cols, rows, h.data(), cols, rows, GDT_Float32, 0, 0) != CE_None)
     throw IoError("map '" + path + "': reading the heights failed (corrupt or truncated file?)" + last_gdal_error());
+  // a decoder that recovers from damage reports it as a warning: the heights are not the file's
+  if (CPLGetLastErrorType() != CE_None)
+    throw IoError("map '" + path + "': GDAL reported a problem while decoding the heights (corrupt file?)" + last_gdal_error());
 
   int has_nodata = 0;
   const double nodata = band->GetNoDataValue(&has_nodata);
@@ -127,7 +133,22 @@ ElevationMap load_raster(const std::string& path, const RasterOptions& opt) {
     }
   } else {
     for (float& v : h)
-      if (!std::isfinite(v) || (has_nodata && v == static_cast<float>(nodata))) v = nan;
+      if (std::isnan(v) || (has_nodata && v == static_cast<float>(nodata))) v = nan;
+  }
+  // heights no terrain has: infinite, or beyond +-max_abs_height (a corrupt file)
+  std::size_t bad = 0, first_bad = 0;
+  for (std::size_t k = 0; k < h.size(); ++k)
+    if (!std::isnan(h[k]) && !(std::abs(h[k]) <= opt.max_abs_height)) {
+      if (bad++ == 0) first_bad = k;
+    }
+  if (bad > 0) {
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  ": %zu cell%s hold%s heights that are infinite or beyond +-%g m (the first, %g, at row %zu column %zu): a corrupt file? "
+                  "(unknown cells should be NaN or the band's nodata value)",
+                  bad, bad == 1 ? "" : "s", bad == 1 ? "s" : "", opt.max_abs_height, static_cast<double>(h[first_bad]),
+                  first_bad / static_cast<std::size_t>(cols), first_bad % static_cast<std::size_t>(cols));
+    throw IoError("map '" + path + "'" + buf);
   }
   return ElevationMap(rows, cols, res, x_min, y_max, std::move(h));
 }
