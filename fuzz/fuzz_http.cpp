@@ -1,6 +1,6 @@
-// The HTTP layer of trg serve: raw bytes to a real server on 127.0.0.1 (cpp-httplib's request
-// parser and our handlers, all in this process so libFuzzer sees their coverage). The server
-// must answer or close, never crash or hang.
+// The HTTP layer of trg serve: raw bytes to a real server on 127.0.0.1 (Beast's request parser,
+// our checks of Host/Origin/type/token, the handlers and the static files, all in this process
+// so libFuzzer sees their coverage). The server must answer or close, never crash or hang.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -11,9 +11,11 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <string>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <memory>
+#include <string>
 #include <thread>
 
 #include "serve/server.hpp"
@@ -32,7 +34,20 @@ struct Fixture {
     service->build_from({1, 1});
     trg::serve::ServerOptions o;
     o.port = 0;
-    o.max_body_bytes = 1 << 16;
+    o.max_body_bytes = 1 << 14;  // small, so that seeds within -max_len can pass it
+    o.allow_hosts = {"x"};  // the seeds' Host
+    o.log = [](const std::string&) {};  // no access log: thousands of requests a second
+    o.idle_timeout = o.header_timeout = o.body_timeout = std::chrono::seconds(2);
+    // a page to serve, with a symlink out of it (per process: fuzzers may run side by side)
+    namespace fs = std::filesystem;
+    const fs::path web = fs::temp_directory_path() / ("trg_fuzz_http_web_" + std::to_string(getpid()));
+    fs::remove_all(web);
+    fs::create_directories(web / "assets");
+    std::ofstream(web / "index.html") << "<!doctype html><title>fuzz</title>";
+    std::ofstream(web / "assets" / "a.js") << "export {};";
+    std::error_code ec;
+    fs::create_directory_symlink("/etc", web / "etcdir", ec);
+    o.web_dir = web.string();
     server = std::make_unique<trg::serve::Server>(service, trg::Params{}, o);
     port = server->bind();
     thread = std::thread([this] { server->listen(); });
@@ -99,7 +114,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     sent += static_cast<std::size_t>(n);
   }
   shutdown(fd, SHUT_WR);
-  // read the answer until the server closes; the server's own read timeout (5 s) bounds this
+  // read the answer until the server closes; the server's own deadlines (2 s) bound this
   char buf[4096];
   for (;;) {
     pollfd p{fd, POLLIN, 0};
