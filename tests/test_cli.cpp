@@ -4,6 +4,7 @@
 #include <unistd.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdlib>
@@ -12,6 +13,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 struct CliRun {
@@ -142,10 +144,11 @@ TEST(Cli, SavedGraphPlansExactlyLikeABuiltOneAndBadFilesAreRefused) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(slurp(tmp("loaded.csv")), slurp(tmp("built.csv")));
 
-  // a different map: planned on, with a warning naming the mismatch
+  // a different map: refused, naming the mismatch (issue 12, item 12; Cli.GraphFromAnotherMap...)
   r = trg("plan --map " + std::string(TRG_DATA_DIR) + "/luxembourg_50m.tif --graph " + g + " --start 5,25 --goal 45,5");
-  EXPECT_TRUE(has(r, "warning")) << r.out;
+  EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_TRUE(has(r, "different heights")) << r.out;
+  EXPECT_TRUE(has(r, "--allow-map-mismatch")) << r.out;
 
   // damaged files: refused with one clear line
   std::string bytes = slurp(g);
@@ -228,4 +231,235 @@ TEST(Cli, ServeRefusesBadSetupsWithOneLine) {
   r = trg("serve --map " + kMap + " --start 500,500 --port 0");
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_TRUE(has(r, "cannot build the graph")) << r.out;
+}
+
+// ---- issue 12: files -------------------------------------------------------------------------
+
+namespace {
+/// Runs a shell command line (with the trg command as $TRG), stdout and stderr together.
+CliRun shell(const std::string& line) {
+  const std::string cmd = "TRG='" + std::string(TRG_CLI) + "'; " + line + " 2>&1";
+  CliRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+/// A fresh folder of this process.
+std::string folder(const std::string& name) {
+  const std::string d = tmp(name);
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+std::vector<std::string> names_in(const std::string& d) {
+  std::vector<std::string> v;
+  for (const auto& e : std::filesystem::directory_iterator(d)) v.push_back(e.path().filename().string());
+  std::sort(v.begin(), v.end());
+  return v;
+}
+
+/// An ESRI ASCII grid (GDAL reads it as a map): 20 m x 20 m of flat ground at 0.1 m; `walled`
+/// adds a wall 50 m high and 0.6 m thick at x = 10 from y = 0 to y = 14 (a 6 m gap in the north).
+std::string field_asc(const std::string& file, bool walled) {
+  std::ofstream f(file);
+  f << "ncols 200\nnrows 200\nxllcorner 0\nyllcorner 0\ncellsize 0.1\nNODATA_value -9999\n";
+  for (int r = 0; r < 200; ++r) {
+    const double y = 20.0 - (r + 0.5) * 0.1;
+    for (int c = 0; c < 200; ++c) {
+      const double x = (c + 0.5) * 0.1;
+      f << (walled && std::abs(x - 10.0) <= 0.3 && y <= 14.0 ? "50" : "0") << (c + 1 < 200 ? " " : "\n");
+    }
+  }
+  return file;
+}
+
+/// The x,y rows of a path CSV.
+std::vector<std::pair<double, double>> csv_xy(const std::string& file) {
+  std::vector<std::pair<double, double>> v;
+  std::ifstream in(file);
+  std::string line;
+  std::getline(in, line);
+  double x, y;
+  while (std::getline(in, line))
+    if (std::sscanf(line.c_str(), "%lf,%lf", &x, &y) == 2) v.push_back({x, y});
+  return v;
+}
+}  // namespace
+
+TEST(Cli, AFullDiskOrAPlantedSymlinkNeverCostsAGoodFile) {
+  const std::string d = folder("atomic");
+  const std::string geojson = d + "/graph.geojson", victim = d + "/victim.txt";
+  const std::string good = "{\"type\": \"FeatureCollection\", \"features\": []}\n";
+  std::ofstream(geojson) << good;
+  std::ofstream(victim) << "precious";
+  // a "disk" with 16 KB room (ulimit -f in 512-byte blocks; SIGXFSZ ignored: writes fail with EFBIG)
+  CliRun r = shell("trap '' XFSZ; ulimit -f 32; $TRG build --map " + kMap + " --start 25,25 --geojson " + geojson);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(has(r, "cannot write '" + geojson + "'")) << r.out;
+  EXPECT_TRUE(has(r, "File too large")) << r.out;
+  EXPECT_EQ(slurp(geojson), good);
+  EXPECT_EQ(names_in(d), (std::vector<std::string>{"graph.geojson", "victim.txt"}));  // no temporary left
+  // the old .part bug: --save wrote through a symlink planted at NAME.part
+  std::filesystem::create_symlink(victim, d + "/g.trg.part");
+  r = trg("build --map " + kMap + " --start 25,25 --save " + d + "/g.trg");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(slurp(victim), "precious");
+  EXPECT_TRUE(std::filesystem::is_symlink(d + "/g.trg.part"));
+  EXPECT_GT(std::filesystem::file_size(d + "/g.trg"), 1000000u);
+}
+
+TEST(Cli, AFailedPlanLeavesNoStaleFoundOutputs) {
+  const std::string d = folder("noplan");
+  const std::string outs = " --out " + d + "/p.json --out " + d + "/p.geojson --out " + d + "/p.csv --image " + d + "/p.png";
+  CliRun r = trg("plan --map " + kMap + " --start 5,5 --goal 45,45" + outs);
+  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_NE(slurp(d + "/p.json").find("\"status\": \"found\""), std::string::npos);
+  const std::string found_png = slurp(d + "/p.png");
+  // the same outputs for a goal off the map: exit 3, and every output says there is no path
+  r = trg("plan --map " + kMap + " --start 5,5 --goal 45,145" + outs);
+  EXPECT_EQ(r.code, 3) << r.out;
+  const std::string json = slurp(d + "/p.json"), geojson = slurp(d + "/p.geojson");
+  EXPECT_EQ(json.find("\"found\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"status\": \"goal_off_map\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"path\": []"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"message\": \""), std::string::npos) << json;
+  EXPECT_NE(geojson.find("\"features\": []"), std::string::npos) << geojson;
+  EXPECT_NE(geojson.find("\"status\": \"goal_off_map\""), std::string::npos) << geojson;
+  EXPECT_EQ(slurp(d + "/p.csv"), "x,y,z,s,w\n");  // the header only: no path rows
+  EXPECT_NE(slurp(d + "/p.png"), found_png);      // the picture of the failure
+  EXPECT_TRUE(has(r, "wrote     " + d + "/p.json (no path: goal_off_map)")) << r.out;
+}
+
+TEST(Cli, OutputsThatAreInputsOrCannotBeWrittenAreRefusedBeforeAnyWork) {
+  const std::string d = folder("guard");
+  const std::string map = d + "/mapcopy.tif", png = d + "/height.png", g = d + "/g.trg";
+  std::filesystem::copy_file(kMap, map);
+  ASSERT_EQ(std::system(("gdal_translate -q -of PNG -ot Byte -scale " + kMap + " " + png).c_str()), 0);
+  ASSERT_EQ(trg("build --map " + kMap + " --start 25,25 --save " + g).code, 0);
+  std::filesystem::create_symlink(g, d + "/link.json");
+  std::filesystem::create_directories(d + "/sim");
+  std::filesystem::copy_file(png, d + "/sim/final.png");
+  std::filesystem::create_directories(d + "/is_a_folder.csv");
+  const std::string map_bytes = slurp(map), png_bytes = slurp(png), g_bytes = slurp(g);
+  struct Case {
+    std::string args, expect;
+  } cases[] = {
+      {"build --map " + map + " --start 25,25 --save " + map, "--save: '" + map + "' is the same file as the --map input"},
+      {"build --map " + map + " --start 25,25 --image " + d + "/./mapcopy.tif", "same file as the --map input"},
+      {"plan --map " + png + " --resolution 0.05 --z-range 0,1.4 --start 5,5 --goal 45,45 --image " + png,
+       "--image: '" + png + "' is the same file as the --map input"},
+      {"plan --map " + kMap + " --graph " + g + " --start 5,5 --goal 45,45 --out " + d + "/link.json",
+       "same file as the --graph input"},
+      {"sim --map " + d + "/sim/final.png --resolution 0.05 --start 5,25 --goal 45,5 --out " + d + "/sim",
+       "same file as the --map input"},
+      {"plan --map " + kMap + " --start 5,5 --goal 45,45 --out /nonexistent-dir/p.csv", "folder '/nonexistent-dir' does not exist"},
+      {"plan --map " + kMap + " --start 5,5 --goal 45,45 --out " + d + "/is_a_folder.csv", "it is a folder"},
+      {"plan --map " + kMap + " --start 5,5 --goal 45,45 --image " + d + "/p.jpg", "unknown output format (use .png)"},
+      {"plan --map " + kMap + " --start 5,5 --goal 45,45 --out " + d + "/a.csv --out " + d + "/a.csv", "is also the --out output"},
+      {"build --map " + kMap + " --start 25,25 --save " + d + "/g.bin", "unknown output format (use .trg)"},
+      {"build --map " + kMap + " --start 25,25 --json /nonexistent-dir/g.json", "does not exist"},
+      {"bench paper --map " + kMap + " --scenarios 2 --out " + g, "is not a folder"},
+      {"bench scale --size 30 --image " + d + "/t.gif --out " + d, "unknown output format (use .png)"},
+  };
+  for (const Case& c : cases) {
+    const CliRun r = trg(c.args);
+    EXPECT_EQ(r.code, 2) << c.args << "\n" << r.out;
+    EXPECT_TRUE(has(r, c.expect)) << c.args << "\nexpected '" << c.expect << "' in:\n" << r.out;
+    EXPECT_FALSE(has(r, "map       ")) << "the map was loaded before the refusal: " << c.args << "\n" << r.out;
+  }
+  EXPECT_EQ(slurp(map), map_bytes);
+  EXPECT_EQ(slurp(png), png_bytes);
+  EXPECT_EQ(slurp(g), g_bytes);
+  EXPECT_EQ(slurp(d + "/sim/final.png"), png_bytes);
+}
+
+TEST(Cli, GraphFromAnotherMapIsRefusedUnlessAllowedAndThenAvoidsTheWall) {
+  const std::string d = folder("mismatch");
+  const std::string plain = field_asc(d + "/plain.asc", false), walled = field_asc(d + "/walled.asc", true);
+  CliRun r = trg("build --map " + plain + " --start 3,3 --save " + d + "/plain.trg");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string plan = "plan --map " + walled + " --graph " + d + "/plain.trg --start 3,3 --goal 17,3 --out " + d + "/p.csv";
+  r = trg(plan);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(has(r, "was built on another map")) << r.out;
+  EXPECT_TRUE(has(r, "200 x 200 cells at 0.1 m")) << r.out;
+  EXPECT_TRUE(has(r, "different heights")) << r.out;
+  EXPECT_TRUE(has(r, "--allow-map-mismatch")) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(d + "/p.csv"));
+  r = trg(plan + " --allow-map-mismatch");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(has(r, "recheck   against this map")) << r.out;
+  EXPECT_TRUE(has(r, "dropped ")) << r.out;
+  EXPECT_FALSE(has(r, "dropped 0 of")) << r.out;
+  const auto pts = csv_xy(d + "/p.csv");
+  ASSERT_GT(pts.size(), 2u);
+  double y_max = 0;
+  for (std::size_t k = 0; k + 1 < pts.size(); ++k)
+    for (int s = 0; s <= 20; ++s) {
+      const double u = s / 20.0, x = pts[k].first + u * (pts[k + 1].first - pts[k].first),
+                   y = pts[k].second + u * (pts[k + 1].second - pts[k].second);
+      EXPECT_FALSE(std::abs(x - 10.0) <= 0.3 && y <= 14.0) << "the path crosses the wall at (" << x << ", " << y << ")";
+      y_max = std::max(y_max, y);
+    }
+  EXPECT_GT(y_max, 14.0);  // through the gap
+}
+
+TEST(Cli, SimAndBenchRefuseAbsurdOrHugeOptionsBeforeAnyWork) {
+  const std::string sim = "sim --map " + kMap + " --start 5,25 --goal 45,5 --out " + tmp("sim_refused") + " ";
+  struct Case {
+    std::string args, expect;
+    bool before_map = true;
+  } cases[] = {
+      {sim + "--sensor-radius 1.08e8", "--sensor-radius: 108000000: must be in (0, 10000] m"},
+      {sim + "--sensor-radius 0", "--sensor-radius: 0: must be in (0, 10000] m"},
+      {sim + "--sensor-radius 0.01", "--sensor-radius: 0.01 m: must be at least the map's resolution, 0.05 m", false},
+      {sim + "--speed 1e9", "--speed: 1000000000: must be in (0, 10] m/s"},
+      {sim + "--speed -1", "--speed: -1: must be in (0, 10] m/s"},
+      {sim + "--time-limit 1e9", "--time-limit: 1000000000: must be in (0, 86400] s"},
+      {sim + "--frame-period 0.001", "--frame-period: 0.001: must be in [0.1, 86400] s"},
+      {sim + "--time-limit 86400 --frame-period 1", "--frame-period: 1: must be in [8.64, 86400] s"},
+      {sim + "--frame-size 20000", "--frame-size"},
+      {sim + "--add-wall 1,1,5,5,1e6", "--add-wall: '1,1,5,5,1e6': the height must be in [-1000, 1000] m"},
+      {sim + "--heading inf", "--heading"},
+      {"bench paper --map " + kMap + " --scenarios 100000", "--scenarios"},
+      {"bench scale --size 30 --updates 100000", "--updates"},
+  };
+  for (const Case& c : cases) {
+    const CliRun r = trg(c.args);
+    EXPECT_EQ(r.code, 2) << c.args << "\n" << r.out;
+    EXPECT_TRUE(has(r, c.expect)) << c.args << "\nexpected '" << c.expect << "' in:\n" << r.out;
+    if (c.before_map) EXPECT_FALSE(has(r, "map       ")) << c.args << "\n" << r.out;
+    EXPECT_FALSE(has(r, "outcome")) << c.args << "\n" << r.out;
+  }
+}
+
+TEST(Cli, SimReplacesItsFramesOneByOneAndRemovesOnlyStaleOnes) {
+  const std::string d = folder("sim_frames");
+  const std::string sim = "sim --map " + kMap + " --prior full --start 5,25 --goal 45,5 --time-limit 3 --frame-size 64 --out " + d;
+  CliRun r = trg(sim + " --frame-period 0.5");
+  EXPECT_EQ(r.code, 3) << r.out;  // time limit
+  const std::size_t first = names_in(d + "/frames").size();
+  ASSERT_GE(first, 7u) << r.out;
+  std::ofstream(d + "/frames/notes.png") << "mine";
+  // a run that fails before it starts (the start is off the map) keeps every earlier frame
+  r = trg("sim --map " + kMap + " --prior full --start 60,25 --goal 45,5 --out " + d);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(has(r, "off the map")) << r.out;
+  EXPECT_EQ(names_in(d + "/frames").size(), first + 1);
+  r = trg(sim + " --frame-period 1");
+  EXPECT_EQ(r.code, 3) << r.out;
+  // t = 0, 1, 2 and 3 (the end); the first run's frames 4 and later are gone, the user's file is not
+  const auto names = names_in(d + "/frames");
+  EXPECT_EQ(names, (std::vector<std::string>{"frame_0000.png", "frame_0001.png", "frame_0002.png", "frame_0003.png",
+                                             "notes.png"}))
+      << r.out;
+  EXPECT_EQ(slurp(d + "/frames/notes.png"), "mine");
+  EXPECT_EQ(names_in(d), (std::vector<std::string>{"figures.png", "final.png", "frames", "run.json", "trajectory.csv"}));
 }

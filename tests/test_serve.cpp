@@ -993,7 +993,7 @@ TEST(Serve, AccessLogHasOneLinePerRequestAndAStopLine) {
   call(srv.port, "POST", "/api/plan", "{}", "Authorization: Bearer log-token-0123456789abcdef\r\n");
   get(srv.port, "/api/info");  // 401
   {
-    Conn c(srv.port);  // a request line with bytes that must not reach a terminal raw
+    Conn c(srv.port);  // an escape sequence, %-encoded: logged as sent, never decoded
     c.send_all("GET /x%1b[2J HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
     read_answer(c);
   }
@@ -1006,6 +1006,7 @@ TEST(Serve, AccessLogHasOneLinePerRequestAndAStopLine) {
   EXPECT_NE(lines[1].find(" GET /api/graph?max_edges=5&token=*** 200 "), std::string::npos) << lines[1];
   EXPECT_NE(lines[2].find(" POST /api/plan 400 "), std::string::npos) << lines[2];
   EXPECT_NE(lines[3].find(" GET /api/info 401 "), std::string::npos) << lines[3];
+  EXPECT_NE(lines[4].find(" GET /x%1b[2J 404 "), std::string::npos) << lines[4];
   EXPECT_EQ(lines[4].find('\x1b'), std::string::npos) << lines[4];
   // the byte count is the body's
   const std::regex bytes(R"(.* (\d+) B)");

@@ -10,10 +10,10 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <map>
 
 #include "eval/eval.hpp"
+#include "trg/atomic_file.hpp"
 #include "trg/io.hpp"
 #include "trg/render.hpp"
 
@@ -35,11 +35,6 @@ double mean(const std::vector<double>& v) {
 
 std::string num(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "—"; }
 
-std::ofstream open_out(const std::filesystem::path& p) {
-  std::ofstream out(p);
-  if (!out) throw io::IoError("cannot write '" + p.string() + "'");
-  return out;
-}
 
 /// The terrain for the matplotlib figures: heights downsampled to at most 600 cells a side
 /// (every k-th cell, NaN where unknown) as a NumPy .npy file (version 1.0: magic, a header
@@ -52,21 +47,21 @@ void write_terrain_npy(const ElevationMap& map, const std::filesystem::path& dir
   const std::size_t total = 10 + header.size() + 1;
   header.append((64 - total % 64) % 64, ' ');
   header.push_back('\n');
-  std::ofstream npy(dir / "terrain.npy", std::ios::binary);
-  if (!npy) throw io::IoError("cannot write '" + (dir / "terrain.npy").string() + "'");
+  io::AtomicFile npy((dir / "terrain.npy").string());
   const std::uint16_t hlen = static_cast<std::uint16_t>(header.size());
   npy.write("\x93NUMPY\x01\x00", 8);
-  npy.write(reinterpret_cast<const char*>(&hlen), 2);
-  npy << header;
+  npy.write(&hlen, 2);
+  npy.write(header);
   std::vector<float> row(cols);
   for (int r = 0; r < rows; ++r) {
     for (int c = 0; c < cols; ++c) row[c] = map.at(r * stride, c * stride);
-    npy.write(reinterpret_cast<const char*>(row.data()), static_cast<std::streamsize>(row.size() * sizeof(float)));
+    npy.write(row.data(), row.size() * sizeof(float));
   }
-  if (!npy) throw io::IoError("writing '" + (dir / "terrain.npy").string() + "' failed");
-  std::ofstream js = open_out(dir / "terrain.json");
-  js << fmt::format("{{\"x_min\": {}, \"x_max\": {}, \"y_min\": {}, \"y_max\": {}, \"resolution\": {}, \"stride\": {}}}\n",
-                    map.x_min(), map.x_max(), map.y_min(), map.y_max(), map.resolution(), stride);
+  npy.commit();
+  io::write_file_atomically((dir / "terrain.json").string(), [&](std::ostream& js) {
+    js << fmt::format("{{\"x_min\": {}, \"x_max\": {}, \"y_min\": {}, \"y_max\": {}, \"resolution\": {}, \"stride\": {}}}\n",
+                      map.x_min(), map.x_max(), map.y_min(), map.y_max(), map.resolution(), stride);
+  });
 }
 }  // namespace
 
@@ -97,15 +92,18 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
 
   // the problems, so that any other planner can be run on exactly these
   {
-    std::ofstream sc = open_out(fs::path(o.out) / "scenarios.csv");
+    io::AtomicFile sc_file((fs::path(o.out) / "scenarios.csv").string());
+    std::ostream& sc = sc_file.stream();
     sc << "scenario,sequence,distance_m,start_x,start_y,start_heading_rad,goal_x,goal_y,goal_heading_rad\n";
     for (const auto& s : scenarios)
       sc << fmt::format("{},{},{:.1f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f}\n", s.id, s.sequence, s.distance, s.start.x,
                         s.start.y, s.start_heading, s.goal.x, s.goal.y, s.goal_heading);
+    sc_file.commit();
   }
   // every run
   {
-    std::ofstream csv = open_out(fs::path(o.out) / "runs.csv");
+    io::AtomicFile csv_file((fs::path(o.out) / "runs.csv").string());
+    std::ostream& csv = csv_file.stream();
     csv << "scenario,sequence,method,start_x,start_y,goal_x,goal_y,found,length_m,risk_W,infeasible_pieces,plan_ms,trav_success,trav_T,trav_failure\n";
     for (const auto& r : records)
       csv << fmt::format("{},{},{},{:.3f},{:.3f},{:.3f},{:.3f},{},{:.4f},{:.5f},{},{:.4f},{},{:.4f},{}\n", r.scenario.id,
@@ -113,6 +111,7 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
                          r.scenario.goal.y, r.metrics.found ? 1 : 0, r.metrics.length, r.metrics.risk,
                          r.metrics.infeasible_pieces, r.metrics.plan_ms, r.metrics.trav_success ? 1 : 0,
                          r.metrics.trav_T, r.metrics.trav_failure);
+    csv_file.commit();
   }
 
   // aggregate per (sequence, method)
@@ -140,7 +139,8 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
     }
   }
   const char* seqs[] = {"Short", "Medium", "Long"};
-  std::ofstream md = open_out(fs::path(o.out) / "report.md");
+  io::AtomicFile md_file((fs::path(o.out) / "report.md").string());  // committed last: the report sums up the others
+  std::ostream& md = md_file.stream();
   md << "# Paper experiments on " << map_name << "\n\n";
   md << fmt::format("{} scenarios per sequence (Short 10 m, Medium 20 m, Long 30 m straight-line distance), seed {}, "
                     "standable start and goal. Every method's path gets the same moving-average smoothing; L_path is "
@@ -196,7 +196,8 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
         "(smoothed paths; drawn by `scripts/plot_bench.py` with matplotlib from paths_long.csv)\n";
   int shown = 0;
   {
-    std::ofstream pc = open_out(fs::path(o.out) / "paths_long.csv");
+    io::AtomicFile pc_file((fs::path(o.out) / "paths_long.csv").string());
+    std::ostream& pc = pc_file.stream();
     pc << "scenario,method,length_m,risk_W,k,x,y\n";
     for (const auto& sc : scenarios) {
       if (sc.sequence != "Long" || shown >= 5) continue;
@@ -208,11 +209,13 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
                                 r.smoothed[k].x, r.smoothed[k].y);
       ++shown;
     }
+    pc_file.commit();
   }
   write_terrain_npy(map, fs::path(o.out));
   md << "\n## Fig. 8: success rates\n\n![success rates](fig8_success.png)\n\n(drawn by `scripts/plot_bench.py " << o.out
      << "` with matplotlib)\n";
   md << fmt::format("\nMade by `trg bench paper --map {} --scenarios {} --out {}`.\n", map_name, o.scenarios, o.out);
+  md_file.commit();
 
   fmt::print("bench     {} scenarios x {} methods on {}\n", scenarios.size(), methods.size(), map_name);
   for (const char* s : seqs)

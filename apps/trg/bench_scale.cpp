@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "trg/atomic_file.hpp"
 #include "trg/builder.hpp"
 #include "trg/io.hpp"
 #include "trg/manager.hpp"
@@ -510,9 +511,13 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
   }
 
   const fs::path csv = fs::path(o.out) / "scale.csv";
-  const bool fresh = !fs::exists(csv) || fs::file_size(csv) == 0;
-  std::ofstream out(csv, std::ios::app);
-  if (!out) throw io::IoError("cannot write '" + csv.string() + "'");
+  std::error_code size_ec;
+  const bool fresh = !fs::exists(csv) || fs::file_size(csv, size_ec) == 0;
+  // appended atomically: the earlier rows copied into a new temporary, this row added, renamed over
+  io::AtomicFileOptions append;
+  append.append = true;
+  io::AtomicFile out_file(csv.string(), append);
+  std::ostream& out = out_file.stream();
   if (fresh)
     out << "size_m,resolution,cells,nodes,edges,gen_s,build_s,plan_ms,plan_status,path_m,update_median_ms,"
            "update_max_ms,replan_after_update_ms,peak_rss_mb,truncated\n";
@@ -520,7 +525,7 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
                      o.resolution, cells, nodes, edges, gen_s, build_s, plan_ms,
                      plan.found() ? std::string("found") : csv_safe(to_string(plan.status)), path_m, upd_med, upd_max, replan_first,
                      peak_rss_mb(), truncated ? 1 : 0);
-  if (!out) throw io::IoError("writing '" + csv.string() + "' failed");
+  out_file.commit();
   fmt::print("wrote     {} (peak RSS of the process {:.0f} MB)\n", csv.string(), peak_rss_mb());
   return plan.found() ? 0 : 3;
 }

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cctype>
 #include <chrono>
 #include <cmath>
@@ -22,6 +23,7 @@
 #include "traverse.hpp"
 #include "serve/server.hpp"
 #include "sim/sim.hpp"
+#include "trg/atomic_file.hpp"
 #include "trg/graph_file.hpp"
 #include "trg/io.hpp"
 #include "trg/manager.hpp"
@@ -77,6 +79,85 @@ bool is_point_cloud(const std::string& file) {
   std::string ext = std::filesystem::path(file).extension().string();
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return ext == ".pcd" || ext == ".ply";
+}
+
+// ---- files read and written, checked before any work (issue 12, items 8 and 10) ------------------
+
+std::string lower_extension(const std::string& file) {
+  std::string ext = std::filesystem::path(file).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext;
+}
+
+/// The files a command reads and writes. check() refuses, before anything is loaded or built, an
+/// output that is the same file as an input (device and inode, symlinks followed: `build --save
+/// map.tif --map map.tif` must not destroy the map), one named twice, one with an unknown
+/// extension, one whose folder is missing or not writable, and one that is a folder or a device.
+class FileGuard {
+ public:
+  void input(const std::string& option, const std::string& path) {
+    if (!path.empty()) inputs_.push_back({option, path});
+  }
+  /// An output file; `extensions` lower case with the dot (".png"), empty for any.
+  void output(const std::string& option, const std::string& path, std::vector<std::string> extensions = {}) {
+    if (!path.empty()) outputs_.push_back({option, path, std::move(extensions), false});
+  }
+  /// An output folder (made later when missing) and the files the command writes into it.
+  void folder(const std::string& option, const std::string& dir, const std::vector<std::string>& names) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    fs::path existing = fs::absolute(dir, ec);  // the nearest folder that exists must take the new ones
+    while (!existing.empty() && !fs::exists(existing, ec) && existing != existing.parent_path()) existing = existing.parent_path();
+    if (!fs::is_directory(existing, ec))
+      throw CLI::ValidationError(option, "'" + dir + "': '" + existing.string() + "' is not a folder");
+    if (::access(existing.c_str(), W_OK | X_OK) != 0)
+      throw CLI::ValidationError(option, "'" + dir + "': folder '" + existing.string() + "' is not writable");
+    for (const auto& n : names) outputs_.push_back({option, (fs::path(dir) / n).string(), {}, true});
+  }
+  void check() const {
+    namespace fs = std::filesystem;
+    for (std::size_t k = 0; k < outputs_.size(); ++k) {
+      const Output& o = outputs_[k];
+      for (const auto& [in_option, in] : inputs_)
+        if (trg::io::same_file(o.path, in))
+          throw CLI::ValidationError(o.option, "'" + o.path + "' is the same file as the " + in_option + " input '" + in +
+                                                   "': refusing to overwrite an input");
+      std::error_code ec;
+      for (std::size_t j = 0; j < k; ++j)
+        if (trg::io::same_file(o.path, outputs_[j].path) ||
+            fs::absolute(o.path, ec).lexically_normal() == fs::absolute(outputs_[j].path, ec).lexically_normal())
+          throw CLI::ValidationError(o.option, "'" + o.path + "' is also the " + outputs_[j].option + " output");
+      if (!o.extensions.empty() &&
+          std::find(o.extensions.begin(), o.extensions.end(), lower_extension(o.path)) == o.extensions.end()) {
+        std::string list;
+        for (std::size_t i = 0; i < o.extensions.size(); ++i)
+          list += (i == 0 ? "" : i + 1 == o.extensions.size() ? " or " : ", ") + o.extensions[i];
+        throw CLI::ValidationError(o.option, "'" + o.path + "': unknown output format (use " + list + ")");
+      }
+      // (a file in a folder still to be made: folder() checked the folder can be made)
+      if (o.in_folder && !fs::is_directory(fs::path(o.path).parent_path(), ec)) continue;
+      try {
+        trg::io::check_output_path(o.path);
+      } catch (const trg::io::IoError& e) {
+        throw CLI::ValidationError(o.option, e.what());
+      }
+    }
+  }
+
+ private:
+  struct Output {
+    std::string option, path;
+    std::vector<std::string> extensions;
+    bool in_folder = false;
+  };
+  std::vector<std::pair<std::string, std::string>> inputs_;  // option, path
+  std::vector<Output> outputs_;
+};
+
+/// The inputs of the map options.
+void guard_map_inputs(FileGuard& guard, const MapOptions& o) {
+  guard.input("--map", o.map);
+  guard.input("--config", o.config);
 }
 
 trg::ElevationMap load_map(const MapOptions& o) {
@@ -151,6 +232,7 @@ void print_graph(const trg::BuildResult& r, double secs) {
 struct PlanOptions {
   std::string start, goal, image, graph;
   bool lonlat = false;
+  bool allow_map_mismatch = false;
   std::optional<double> safety;
   std::vector<std::string> outs;
   bool compare = false;
@@ -174,20 +256,40 @@ trg::io::OutputFrame output_frame(const MapOptions& mo, bool lonlat) {
   return f;
 }
 
-/// A graph loaded from a file, with a warning when it was built on another map.
-trg::io::GraphFile load_graph_file(const std::string& file, const trg::ElevationMap& map) {
+/// A graph loaded from a file. One built on another map (its map signature differs) is refused
+/// unless `allow_mismatch`; then every node and edge is re-checked against this map and what
+/// fails there is dropped (trg::io::fit_graph_to_map).
+trg::io::GraphFile load_graph_file(const std::string& file, const trg::ElevationMap& map, bool allow_mismatch = false) {
   const auto t0 = Clock::now();
   trg::io::GraphFile g = trg::io::load_graph(file);
   for (const auto& w : g.warnings) fmt::print(stderr, "warning: graph '{}': {}\n", file, w);
-  const std::string mismatch = trg::io::map_mismatch(g.map, map);
-  if (!mismatch.empty()) fmt::print(stderr, "warning: graph '{}': {}; its nodes may not fit this map\n", file, mismatch);
   fmt::print("graph     {}: {} nodes, {} edges, loaded in {:.3f} s (written by {}, format {})\n", file, g.graph.node_count(),
              g.graph.live_edge_count(), seconds_since(t0), g.writer, g.version);
+  const int edges_before = g.graph.live_edge_count();
+  trg::io::MapFit fit;
+  try {
+    fit = trg::io::fit_graph_to_map(g, map, allow_mismatch, file);
+  } catch (const trg::io::MapMismatchError& e) {
+    throw trg::io::MapMismatchError(std::string(e.what()) +
+                                    "; pass --allow-map-mismatch to re-check the graph against this map and drop what fails there");
+  }
+  if (!fit.same_map) {
+    const trg::RecheckStats& r = fit.recheck;
+    fmt::print(stderr, "warning: graph '{}': {}\n", file, fit.mismatch);
+    fmt::print("recheck   against this map (--allow-map-mismatch): dropped {} of {} nodes and {} of {} edges ({} re-weighted)\n",
+               r.nodes_dropped, r.nodes_checked, r.edges_dropped, edges_before, r.edges_reweighted);
+  }
   return g;
 }
 
 int run_plan(const MapOptions& mo, const PlanOptions& po) {
   trg::Point2 start = parse_xy(po.start, "--start"), goal = parse_xy(po.goal, "--goal");
+  FileGuard files;
+  guard_map_inputs(files, mo);
+  files.input("--graph", po.graph);
+  for (const auto& f : po.outs) files.output("--out", f, {".csv", ".json", ".geojson"});
+  files.output("--image", po.image, {".png"});
+  files.check();
   trg::Params params = load_params(mo);
   const trg::ElevationMap map = load_map(mo);
   print_map(map, mo.map);
@@ -201,7 +303,7 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
   }
   trg::Graph graph;
   if (!po.graph.empty()) {
-    trg::io::GraphFile g = load_graph_file(po.graph, map);
+    trg::io::GraphFile g = load_graph_file(po.graph, map, po.allow_map_mismatch);
     if (!mo.config.empty() || mo.seed)
       fmt::print(stderr, "warning: --config/--seed ignored for construction: the graph file's parameters are used\n");
     params = g.params;
@@ -223,11 +325,19 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
   ro.goal = goal;
   ro.max_side_px = po.image_size;
   if (!plan.found()) {
-    fmt::print(stderr, "error: no path: {}\n", plan.message);
+    // outputs that say so (JSON/GeoJSON: the status and message, no path; CSV: the header only),
+    // so that no earlier "found" file is left under these names
+    for (const auto& f : po.outs) {
+      trg::io::write_plan(f, plan, params.safety_factor, frame);
+      fmt::print("wrote     {} (no path: {})\n", f, trg::to_string(plan.status));
+    }
     if (!po.image.empty()) {
       ro.title = "no path: " + plan.message;
       trg::render::render_png(po.image, map, &graph, {}, ro);
+      fmt::print("wrote     {} (no path)\n", po.image);
     }
+    std::fflush(stdout);  // the summary first, also when both go to one pipe
+    fmt::print(stderr, "error: no path: {}\n", plan.message);
     return kNoPath;
   }
   print_path(plan, params.safety_factor, plan_s);
@@ -274,6 +384,13 @@ struct BuildOptions {
 
 int run_build(const MapOptions& mo, const BuildOptions& bo) {
   const trg::Point2 start = parse_xy(bo.start, "--start");
+  FileGuard files;
+  guard_map_inputs(files, mo);
+  files.output("--save", bo.save, {".trg"});
+  files.output("--geojson", bo.geojson, {".geojson", ".json"});
+  files.output("--json", bo.json, {".json"});
+  files.output("--image", bo.image, {".png"});
+  files.check();
   const trg::Params params = load_params(mo);
   const trg::ElevationMap map = load_map(mo);
   print_map(map, mo.map);
@@ -332,20 +449,31 @@ Wall parse_wall(const std::string& text) {
   return w;
 }
 
-std::ofstream open_out(const std::string& file) {
-  std::ofstream f(file);
-  if (!f) throw trg::io::IoError("cannot write '" + file + "'");
-  return f;
+void write_trajectory_csv(const std::string& file, const trg::sim::SimResult& r) {
+  trg::io::write_file_atomically(file, [&](std::ostream& f) {
+    f << "t,x,y,z,heading,nodes,edges,frontier,update_ms,plan_ms\n";
+    for (const auto& s : r.trajectory)
+      f << fmt::format("{:.2f},{:.4f},{:.4f},{:.4f},{:.5f},{},{},{},{:.3f},{:.3f}\n", s.t, s.pose.x, s.pose.y, s.pose.z,
+                       s.heading, s.nodes, s.edges, s.frontier, s.update_ms, s.plan_ms);
+  });
 }
 
-void write_trajectory_csv(const std::string& file, const trg::sim::SimResult& r) {
-  std::ofstream f = open_out(file);
-  f << "t,x,y,z,heading,nodes,edges,frontier,update_ms,plan_ms\n";
-  for (const auto& s : r.trajectory)
-    f << fmt::format("{:.2f},{:.4f},{:.4f},{:.4f},{:.5f},{},{},{},{:.3f},{:.3f}\n", s.t, s.pose.x, s.pose.y, s.pose.z,
-                     s.heading, s.nodes, s.edges, s.frontier, s.update_ms, s.plan_ms);
-  if (!f) throw trg::io::IoError("cannot write '" + file + "'");
+/// Refuses `value` of `option` outside [lo, hi] ((lo, hi] when `lo_open`) with one line naming the
+/// option, the value and the range, and why the range is what it is.
+void require_in(const char* option, double value, double lo, double hi, const char* unit, bool lo_open, const char* why) {
+  const bool ok = std::isfinite(value) && (lo_open ? value > lo : value >= lo) && value <= hi;
+  if (!ok)
+    throw CLI::ValidationError(option, fmt::format("{}: must be in {}{}, {}] {} ({})", value, lo_open ? "(" : "[", lo, hi,
+                                                   unit, why));
 }
+
+// Bounds of the trg sim options: what a run may cost, and what a ground robot can be.
+constexpr double kMaxSensorRadius = 1e4;  // [m]
+constexpr double kMaxSpeed = 10.0;        // [m/s]: one 0.1 s step within the 1 m pursuit lookahead
+constexpr double kMaxSimTime = 86400.0;   // [s]
+constexpr double kMaxFrames = 10000.0;
+constexpr std::size_t kMaxWalls = 1000;
+constexpr double kMaxWallHeight = 1000.0;  // [m]
 
 nlohmann::json params_json(const trg::Params& p) {
   nlohmann::json j = nlohmann::json::object();
@@ -374,21 +502,61 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   trg::sim::SimOptions opt;
   opt.start = parse_xy(so.start, "--start");
   opt.goal = parse_xy(so.goal, "--goal");
+  // everything that sizes the run or is physically absurd, before any work (issue 12, item 11)
+  if (so.heading_deg && !std::isfinite(*so.heading_deg)) throw CLI::ValidationError("--heading", "must be finite (degrees)");
   if (so.heading_deg) opt.start_heading = *so.heading_deg * M_PI / 180.0;
+  require_in("--sensor-radius", so.sensor_radius, 0.0, kMaxSensorRadius, "m", true,
+             "the half-width of the window the robot senses; the map's resolution is the least, checked with the map");
+  require_in("--speed", so.speed, 0.0, kMaxSpeed, "m/s", true,
+             "a ground robot; one 0.1 s simulation step must stay within the 1 m pursuit lookahead");
+  require_in("--time-limit", so.time_limit, 0.0, kMaxSimTime, "s", true, "at most a day of simulated time");
+  if (so.frame_period != 0.0)
+    require_in("--frame-period", so.frame_period, std::max(opt.dt, so.time_limit / kMaxFrames), kMaxSimTime, "s", false,
+               "0 for no frames; else at least the 0.1 s simulation step and at most 10,000 frames over --time-limit");
+  if (so.walls.size() > kMaxWalls)
+    throw CLI::ValidationError("--add-wall", fmt::format("given {} times: at most {} walls", so.walls.size(), kMaxWalls));
   opt.sensor_radius = so.sensor_radius;
   opt.circular_sensor = so.circular;
   opt.speed = so.speed;
   opt.time_limit = so.time_limit;
   std::vector<Wall> walls;
-  for (const auto& w : so.walls) walls.push_back(parse_wall(w));
-  if (!(std::isfinite(so.frame_period) && so.frame_period >= 0.0))
-    throw CLI::ValidationError("--frame-period", "must be >= 0 seconds (0: no frames)");
+  for (const auto& w : so.walls) {
+    walls.push_back(parse_wall(w));
+    if (std::abs(walls.back().height) > kMaxWallHeight)
+      throw CLI::ValidationError("--add-wall", fmt::format("'{}': the height must be in [-{}, {}] m", w, kMaxWallHeight,
+                                                           kMaxWallHeight));
+  }
   opt.validate();
+  const fs::path out(so.out);
+  const fs::path frames_dir = out / "frames";
+  const bool prior_file = so.prior != "none" && so.prior != "full";
+  {
+    FileGuard files;
+    guard_map_inputs(files, mo);
+    if (prior_file) files.input("--prior", so.prior);
+    files.folder("--out", so.out, {"trajectory.csv", "run.json", "final.png", "figures.png"});
+    files.folder("--out", frames_dir.string(), {});
+    files.check();
+    // and no input may be one of the frames (frame_NNNN.png), which are replaced or removed
+    for (const auto& [option, in] : {std::pair<const char*, std::string>{"--map", mo.map}, {"--config", mo.config},
+                                     {"--prior", prior_file ? so.prior : std::string()}}) {
+      std::error_code ec;
+      const fs::path p(in);
+      if (!in.empty() && p.filename().string().rfind("frame_", 0) == 0 &&
+          fs::equivalent(fs::absolute(p, ec).parent_path(), frames_dir, ec))
+        throw CLI::ValidationError("--out", fmt::format("'{}' holds the {} input '{}' among its frames: refusing to "
+                                                        "overwrite an input", frames_dir.string(), option, in));
+    }
+  }
   const trg::Params params = load_params(mo);
 
   // the true terrain: the map plus the walls; the prior: nothing, the map without the walls, or a file
   const trg::ElevationMap map = load_map(mo);
   print_map(map, mo.map);
+  if (so.sensor_radius < map.resolution())
+    throw CLI::ValidationError("--sensor-radius", fmt::format("{} m: must be at least the map's resolution, {} m (a "
+                                                              "smaller window holds no more than one cell)",
+                                                              so.sensor_radius, map.resolution()));
   trg::ElevationMap truth = map;
   for (const Wall& w : walls) {
     const int cells = trg::sim::add_wall(truth, w.a, w.b, w.height);
@@ -401,7 +569,7 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   } else if (so.prior == "full") {
     prior = map;
   } else {
-    MapOptions po = mo;
+    MapOptions po = mo;  // prior_file
     po.map = so.prior;
     prior = load_map(po);
     if (prior.rows() != map.rows() || prior.cols() != map.cols() || prior.resolution() != map.resolution() ||
@@ -413,13 +581,9 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
     print_map(prior, so.prior);
   }
 
-  const fs::path out(so.out);
-  const fs::path frames_dir = out / "frames";
   std::error_code ec;
   fs::create_directories(frames_dir, ec);
   if (ec) throw trg::io::IoError("cannot create '" + frames_dir.string() + "': " + ec.message());
-  for (const auto& e : fs::directory_iterator(frames_dir))  // frames of an earlier run
-    if (e.path().extension() == ".png" && e.path().filename().string().rfind("frame_", 0) == 0) fs::remove(e.path());
 
   const auto path_layer = [](const std::vector<trg::Point3>& pts, trg::render::Colour c, double width, std::string label) {
     trg::render::PathLayer l;
@@ -449,6 +613,15 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   const auto t0 = Clock::now();
   trg::sim::SimResult r = so.frame_period > 0 ? sim.run(on_frame, so.frame_period) : sim.run();
   const double wall_s = seconds_since(t0);
+  // frames of an earlier, longer run, beyond this run's last (the others were replaced one by one)
+  for (const auto& e : fs::directory_iterator(frames_dir)) {
+    const std::string name = e.path().filename().string();
+    int k = -1;
+    char tail = 0;
+    if (name.rfind("frame_", 0) == 0 && std::sscanf(name.c_str(), "frame_%d.pn%c", &k, &tail) == 2 && tail == 'g' &&
+        name == fmt::format("frame_{:04d}.png", k) && k >= frames)
+      fs::remove(e.path());
+  }
 
   // summary
   const GraphCounts gc = graph_counts(sim.manager().graph());
@@ -531,11 +704,7 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   nlohmann::json last = nlohmann::json::array();
   for (const auto& p : r.last_path) last.push_back({p.x, p.y, p.z});
   j["last_path"] = std::move(last);
-  {
-    std::ofstream f = open_out(json_file);
-    f << j.dump(1) << "\n";
-    if (!f) throw trg::io::IoError("cannot write '" + json_file + "'");
-  }
+  trg::io::write_file_atomically(json_file, [&](std::ostream& f) { f << j.dump(1) << "\n"; });
   trg::render::RenderOptions ro;
   ro.start = opt.start;
   ro.goal = opt.goal;
@@ -688,6 +857,9 @@ int main(int argc, char** argv) {
   plan->add_option("--goal", plan_opts.goal, "goal X,Y in the map's frame, or LON,LAT with --lonlat")->required();
   plan->add_option("--graph", plan_opts.graph, "plan on this prebuilt graph (trg build --save) instead of building one")
       ->check(CLI::ExistingFile);
+  plan->add_flag("--allow-map-mismatch", plan_opts.allow_map_mismatch,
+                 "with --graph: use a graph built on another map (its map signature differs) after re-checking every "
+                 "node and edge against this map and dropping what fails there; without it such a graph is refused");
   plan->add_flag("--lonlat", plan_opts.lonlat,
                  "--start/--goal and the written paths in WGS84 longitude/latitude (the map needs a CRS)");
   plan->add_option("--safety", plan_opts.safety, "safety factor Gamma (eq. 7), >= 0; default from the config (3.0)");
@@ -725,16 +897,18 @@ int main(int argc, char** argv) {
   simc->add_option("--goal", sim_opts.goal, "goal X,Y [m] in the map frame")->required();
   simc->add_option("--heading", sim_opts.heading_deg, "start heading [deg], 0 = east, counter-clockwise (default 0)");
   simc->add_option("--prior", sim_opts.prior, "none | full | PRIOR.tif: the robot's map at the start (default none)");
-  simc->add_option("--sensor-radius", sim_opts.sensor_radius, "half-width of the square sensor window [m] (default 5)");
+  simc->add_option("--sensor-radius", sim_opts.sensor_radius,
+                   "half-width of the square sensor window [m], from the map's resolution to 10000 (default 5)");
   simc->add_flag("--circular", sim_opts.circular, "a disc of --sensor-radius instead of a square");
-  simc->add_option("--speed", sim_opts.speed, "forward speed [m/s] (default 0.5)");
+  simc->add_option("--speed", sim_opts.speed, "forward speed [m/s], in (0, 10] (default 0.5)");
   simc->add_option("--add-wall", sim_opts.walls,
                    "X1,Y1,X2,Y2,H: a wall 0.3 m thick and H m high on the segment, in the true terrain only (repeatable)");
-  simc->add_option("--time-limit", sim_opts.time_limit, "simulated seconds before giving up (default 600)");
+  simc->add_option("--time-limit", sim_opts.time_limit, "simulated seconds before giving up, in (0, 86400] (default 600)");
   simc->add_option("--out", sim_opts.out, "output directory (default out/sim)");
-  simc->add_option("--frame-period", sim_opts.frame_period, "simulated seconds between frames, 0 for none (default 2)");
-  simc->add_option("--frame-size", sim_opts.frame_size, "longest side of a frame in pixels (default 500)")
-      ->check(CLI::Range(16, 20000));
+  simc->add_option("--frame-period", sim_opts.frame_period,
+                   "simulated seconds between frames, 0 for none; at least 0.1 and --time-limit / 10000 (default 2)");
+  simc->add_option("--frame-size", sim_opts.frame_size, "longest side of a frame in pixels, 16 to 4096 (default 500)")
+      ->check(CLI::Range(16, 4096));
 
   MapOptions serve_map;
   ServeOptions serve_opts;
@@ -778,7 +952,8 @@ int main(int argc, char** argv) {
                 "Fig. 8 as tables), paths_long.csv and terrain.npy/terrain.json (for Fig. 9) to --out; "
                 "scripts/plot_bench.py OUT draws Fig. 8 and Fig. 9 from them with matplotlib.");
   add_map_options(paper, bench_map);
-  paper->add_option("--scenarios", bench_opts.scenarios, "scenarios per sequence (default 100)")->check(CLI::Range(1, 100000));
+  paper->add_option("--scenarios", bench_opts.scenarios, "scenarios per sequence, 1 to 1000 (default 100, as in the paper)")
+      ->check(CLI::Range(1, 1000));
   paper->add_option("--out", bench_opts.out, "output directory (default out/bench)");
   trg::cli::EnvelopeCliOptions envelope_opts;
   CLI::App* envelopec = trg::cli::add_envelope_command(*benchc, envelope_opts);
@@ -795,7 +970,7 @@ int main(int argc, char** argv) {
   scale->add_option("--seed", scale_opts.seed, "seed of terrain, sampling, start/goal and updates (default 1)");
   scale->add_option("--out", scale_opts.out, "output directory of scale.csv (default out/scale)");
   scale->add_option("--max-nodes", scale_opts.max_nodes, "Params::max_nodes for the build (default 2e7; the Params default is 5e6)");
-  scale->add_option("--updates", scale_opts.updates, "local updates along the path (default 20)")->check(CLI::Range(1, 100000));
+  scale->add_option("--updates", scale_opts.updates, "local updates along the path, 1 to 1000 (default 20)")->check(CLI::Range(1, 1000));
   scale->add_option("--image", scale_opts.image, "also write a PNG of the terrain and the path");
   scale->add_option("--config", scale_config, "parameters YAML (field names of trg::Params)")->check(CLI::ExistingFile);
 
@@ -810,12 +985,24 @@ int main(int argc, char** argv) {
     if (*build) return run_build(build_map, build_opts);
     if (*simc) return run_sim(sim_map, sim_opts);
     if (*servec) return run_serve(serve_map, serve_opts);
-    if (*paper) return trg::cli::run_bench_paper(load_map(bench_map), bench_map.map, load_params(bench_map), bench_opts);
+    if (*paper) {
+      FileGuard files;
+      guard_map_inputs(files, bench_map);
+      files.folder("--out", bench_opts.out,
+                   {"scenarios.csv", "runs.csv", "report.md", "paths_long.csv", "terrain.npy", "terrain.json"});
+      files.check();
+      return trg::cli::run_bench_paper(load_map(bench_map), bench_map.map, load_params(bench_map), bench_opts);
+    }
     if (*travc) return trg::cli::run_traverse(load_map(trav_map), trav_map.map, trav_map.config, trav_map.seed, trav_opts);
     if (*envelopec) return trg::cli::run_envelope(envelope_opts);
     if (*scale) {
       MapOptions so;
       so.config = scale_config;
+      FileGuard files;
+      files.input("--config", scale_config);
+      files.folder("--out", scale_opts.out, {"scale.csv"});
+      files.output("--image", scale_opts.image, {".png"});
+      files.check();
       return trg::cli::run_bench_scale(scale_opts, load_params(so));
     }
   } catch (const CLI::ValidationError& e) {
