@@ -42,6 +42,11 @@ if(TRG_BUILD_APPS)
   add_test(NAME PlotBench.Fig8AndFig9FromARealRun
            COMMAND sh -c "rm -rf plot_bench && $<TARGET_FILE:trg_cli> bench paper --map ${PROJECT_SOURCE_DIR}/data/olinda_50m.tif --scenarios 2 --out plot_bench >/dev/null && /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/plot_bench.py plot_bench && test -s plot_bench/fig8_success.png && test -s plot_bench/fig9_paths.png")
 
+  # the quadruped and its trot controller through the physics evaluator (bounded: about a minute)
+  add_executable(trg_physics_quadruped_tests test_physics_quadruped.cpp)
+  target_link_libraries(trg_physics_quadruped_tests PRIVATE trg trg_physics Eigen3::Eigen GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(trg_physics_quadruped_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
   add_executable(trg_cli_tests test_cli.cpp)
   target_link_libraries(trg_cli_tests PRIVATE GTest::gtest GTest::gtest_main)
   target_compile_definitions(trg_cli_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data"

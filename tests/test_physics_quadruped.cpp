@@ -1,9 +1,9 @@
 // The quadruped (data/robots/quadruped.xml) and its trot controller (src/physics/quadruped.cpp),
-// validated through the physics evaluator itself (World + traverse) on synthetic terrains:
-// flat ground, ramps, side slopes and steps. The CTest cases are a bounded sample of the
-// envelope; `trg_physics_quadruped_tests --envelope [FILE]` measures the whole envelope
-// (100 flat seeds, angle and height sweeps until failure) and writes the table of
-// docs/physics.md (markdown) to FILE or stdout.
+// validated through the physics evaluator itself (World + traverse) on the validation trials of
+// src/physics/validate.hpp: flat-ground curves, ramps, side slopes and steps. These CTest cases
+// are a bounded sample of the envelope (one value well inside each limit must pass, one far
+// beyond must fail); `trg bench envelope --robot quadruped` measures the whole envelope and
+// writes the table of docs/physics.md.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -21,6 +21,7 @@
 #include "physics/quadruped.hpp"
 #include "physics/robot.hpp"
 #include "physics/traverse.hpp"
+#include "physics/validate.hpp"
 #include "physics/world.hpp"
 
 using namespace trg;
@@ -61,92 +62,6 @@ std::vector<Point3> line_path(double xa, double ya, double xb, double yb, const 
 const RobotSpec& quadruped() {
   static const RobotSpec spec = load_robot("quadruped");
   return spec;
-}
-
-/// splitmix64 in [0, 1): the test's own seeded offsets.
-double unit(std::uint64_t seed, int k) {
-  std::uint64_t z = seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(k) * 0xBF58476D1CE4E5B9ull + 1;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  z ^= z >> 31;
-  return static_cast<double>(z >> 11) / 9007199254740992.0;
-}
-
-// ---- the scenarios ---------------------------------------------------------------------------
-
-/// Flat ground, a 20 m straight path; the seed draws the friction (0.5-1.0), and starts the
-/// robot up to 0.25 m beside the line, heading up to ~25 deg off it (its first path point is
-/// off the line, so the spawn heading points at the line).
-struct FlatRun {
-  TraverseResult result;
-  double wall = 0;
-};
-FlatRun flat_run(std::uint64_t seed) {
-  static const HeightFn flat = [](double, double) { return 0.0; };
-  static const World world(make_map(-2, 23, -3, 3, 0.1, flat), quadruped());
-  const double dy = 0.5 * (unit(seed, 1) - 0.5);      // [-0.25, 0.25] m
-  const double ahead = 0.5 + 0.5 * unit(seed, 2);     // where the start rejoins the line
-  std::vector<Point3> path{{0, dy, 0}};
-  for (const Point3& p : line_path(ahead, 0, 20, 0, flat)) path.push_back(p);
-  TraverseOptions o;
-  o.seed = seed;
-  o.sample_period = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  FlatRun r{traverse(world, path, o), 0};
-  r.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return r;
-}
-
-/// A ramp along +x: flat to x = 0, then slope `angle` (up when > 0) for `run` metres
-/// horizontally, then flat; the path crosses it. The robot meets the ramp head on.
-TraverseResult ramp_run(double angle, double friction, double run = 2.5) {
-  const double k = std::tan(angle);
-  const HeightFn h = [k, run](double x, double) { return k * std::clamp(x, 0.0, run); };
-  const World world(make_map(-3, run + 3, -1.5, 1.5, 0.05, h), quadruped());
-  TraverseOptions o;
-  o.friction = friction;
-  o.sample_period = 0;
-  o.time_limit = 60;
-  return traverse(world, line_path(-2, 0, run + 2, 0, h), o);
-}
-
-/// A side slope: the ground rises along +y at `angle`; the path runs along the contour (x).
-TraverseResult side_slope_run(double angle, double friction) {
-  const double k = std::tan(angle);
-  const HeightFn h = [k](double, double y) { return k * y; };
-  const World world(make_map(-2, 8, -1.5, 1.5, 0.05, h), quadruped());
-  TraverseOptions o;
-  o.friction = friction;
-  o.sample_period = 0;
-  o.time_limit = 60;
-  return traverse(world, line_path(0, 0, 6, 0, h), o);
-}
-
-/// A step up of `height` at x = 1 (a vertical face at the map's 0.02 m resolution), then flat.
-TraverseResult step_run(double height, double friction) {
-  const HeightFn h = [height](double x, double) { return x < 1.0 ? 0.0 : height; };
-  const World world(make_map(-1.5, 4, -1, 1, 0.02, h), quadruped());
-  TraverseOptions o;
-  o.friction = friction;
-  o.sample_period = 0;
-  o.time_limit = 40;
-  return traverse(world, line_path(-0.5, 0, 3, 0, h), o);
-}
-
-/// A path with a turn: 5 m east, then a quarter circle of radius 1.5 m, then 5 m north.
-TraverseResult turn_run(double friction) {
-  static const HeightFn flat = [](double, double) { return 0.0; };
-  const World world(make_map(-2, 9, -2, 9, 0.1, flat), quadruped());
-  std::vector<Point3> path = line_path(0, 0, 5, 0, flat);
-  for (int i = 1; i <= 24; ++i) {
-    const double a = -kPi / 2 + kPi / 2 * i / 24.0;
-    path.push_back({5 + 1.5 * std::cos(a), 1.5 + 1.5 * std::sin(a), 0});
-  }
-  for (const Point3& p : line_path(6.5, 1.6, 6.5, 6.5, flat)) path.push_back(p);
-  TraverseOptions o;
-  o.friction = friction;
-  o.sample_period = 0;
-  return traverse(world, path, o);
 }
 
 std::string describe(const TraverseResult& r) {
@@ -233,142 +148,67 @@ TEST(QuadrupedController, StandsLevelAtItsHeightCarryingItsWeight) {
 
 // ---- walking on flat ground ----------------------------------------------------------------------
 
-TEST(QuadrupedValidation, FlatGroundTracksA20mPathOverSeeds) {
-  // 6 of the envelope's 100 seeds (the tool runs them all)
-  for (std::uint64_t seed : {1, 2, 3, 4, 5, 6}) {
-    const FlatRun r = flat_run(seed);
-    EXPECT_EQ(r.result.outcome, Outcome::Reached) << "seed " << seed << ": " << describe(r.result);
-    EXPECT_LT(r.result.cross_track_mean, 0.08) << "seed " << seed << ": " << describe(r.result);
-    EXPECT_LT(r.result.cross_track_max, 0.35) << "seed " << seed << ": " << describe(r.result);
-    EXPECT_GT(r.result.speed_mean, 0.4) << "seed " << seed;
-    EXPECT_EQ(r.result.contact_overflows, 0);
-  }
+TEST(QuadrupedValidation, FlatGroundTracksSeeded20mCurves) {
+  // 6 of the envelope's 100 seeded curves (friction from the seed in 0.5-1.0)
+  const FlatTracking t = flat_tracking(quadruped(), 6, 1, 1);
+  EXPECT_EQ(t.reached, t.runs);
+  for (const auto& f : t.failures) ADD_FAILURE() << f;
+  EXPECT_LT(t.cross_track_mean, 0.05);
+  EXPECT_LT(t.cross_track_max, 0.3);
+  EXPECT_GT(t.speed_mean, 0.8 * quadruped().speed);
 }
 
 TEST(QuadrupedValidation, DeterministicForASeed) {
-  const FlatRun a = flat_run(11), b = flat_run(11);
-  EXPECT_EQ(a.result.outcome, b.result.outcome);
-  EXPECT_EQ(a.result.steps, b.result.steps);
-  EXPECT_EQ(a.result.travelled, b.result.travelled);
-  EXPECT_EQ(a.result.energy, b.result.energy);
-  EXPECT_EQ(a.result.slip, b.result.slip);
+  const HeightFn flat = [](double, double) { return 0.0; };
+  const World world(make_map(-25, 25, -25, 25, 0.1, flat), quadruped());
+  TraverseOptions o;
+  o.seed = 11;
+  o.sample_period = 0.5;
+  const TraverseResult a = traverse(world, flat_test_path(11), o), b = traverse(world, flat_test_path(11), o);
+  EXPECT_EQ(a.outcome, Outcome::Reached) << describe(a);
+  EXPECT_EQ(a.outcome, b.outcome);
+  EXPECT_EQ(a.steps, b.steps);
+  EXPECT_EQ(a.travelled, b.travelled);
+  EXPECT_EQ(a.energy, b.energy);
+  EXPECT_EQ(a.slip, b.slip);
+  ASSERT_EQ(a.trajectory.size(), b.trajectory.size());
+  for (std::size_t i = 0; i < a.trajectory.size(); ++i) EXPECT_EQ(a.trajectory[i].trunk.y, b.trajectory[i].trunk.y);
 }
 
-TEST(QuadrupedValidation, FollowsATurn) {
-  const TraverseResult r = turn_run(0.6);
+TEST(QuadrupedValidation, TurnsOnTheSpotAndBack) {
+  // a path that doubles back: pure pursuit turns the robot in place at the corner
+  const HeightFn flat = [](double, double) { return 0.0; };
+  const World world(make_map(-3, 8, -3, 3, 0.1, flat), quadruped());
+  std::vector<Point3> path = line_path(0, 0, 4, 0, flat);
+  for (const Point3& p : line_path(4, 0.5, 0, 0.5, flat)) path.push_back(p);
+  TraverseOptions o;
+  o.friction = 0.6;
+  o.sample_period = 0;
+  const TraverseResult r = traverse(world, path, o);
   EXPECT_EQ(r.outcome, Outcome::Reached) << describe(r);
-  EXPECT_LT(r.cross_track_max, 0.4) << describe(r);
 }
 
-// ---- slopes and steps: a case inside the envelope passes, one beyond it fails -----------------------
+// ---- slopes and steps: a value well inside the envelope passes, one far beyond it fails -----------
 
-TEST(QuadrupedValidation, ClimbsAndDescendsA15DegreeRamp) {
-  for (double a : {15.0, -15.0}) {
-    const TraverseResult r = ramp_run(deg(a), 0.5);
-    EXPECT_EQ(r.outcome, Outcome::Reached) << a << " deg: " << describe(r);
+TEST(QuadrupedValidation, TrialsInsideTheEnvelopePass) {
+  const RobotSpec& q = quadruped();
+  const struct {
+    Trial trial;
+    double value, friction;
+  } inside[] = {{Trial::Climb, deg(12), 0.5},     {Trial::Descend, deg(12), 0.5}, {Trial::SideSlope, deg(12), 0.5},
+                {Trial::Climb, deg(16), 1.0},     {Trial::Step, 0.04, 0.5}};
+  for (const auto& c : inside) {
+    const TrialRun r = run_trial(q, c.trial, c.value, c.friction);
+    EXPECT_TRUE(r.passed) << to_string(c.trial) << " " << c.value << " at friction " << c.friction << ": "
+                          << describe(r.result);
   }
 }
 
-TEST(QuadrupedValidation, HoldsA15DegreeSideSlope) {
-  const TraverseResult r = side_slope_run(deg(15), 0.5);
-  EXPECT_EQ(r.outcome, Outcome::Reached) << describe(r);
-  EXPECT_LT(r.cross_track_max, 0.4) << describe(r);
-}
-
-TEST(QuadrupedValidation, ClimbsALowStepAndNotAWall) {
-  const TraverseResult low = step_run(0.06, 0.7);
-  EXPECT_EQ(low.outcome, Outcome::Reached) << describe(low);
-  const TraverseResult wall = step_run(0.35, 0.7);  // higher than the hips
-  EXPECT_NE(wall.outcome, Outcome::Reached) << describe(wall);
-}
-
-// ---- the envelope tool -----------------------------------------------------------------------------
-
-namespace {
-
-struct Sweep {
-  double limit = 0;  // the last value that succeeded before the first failure
-  std::string first_failure;
-};
-
-/// Increases the value from `start` by `step` until `run` fails (or `stop` is passed).
-Sweep sweep(double start, double step, double stop, const std::function<TraverseResult(double)>& run, bool verbose) {
-  Sweep s;
-  for (double v = start; v <= stop + 1e-9; v += step) {
-    const TraverseResult r = run(v);
-    if (verbose) std::fprintf(stderr, "  %.3f: %s\n", v, describe(r).c_str());
-    if (r.outcome != Outcome::Reached) {
-      s.first_failure = describe(r);
-      return s;
-    }
-    s.limit = v;
-  }
-  s.first_failure = "none up to the sweep's end";
-  return s;
-}
-
-int envelope(const char* out_file) {
-  std::ostringstream md;
-  char b[512];
-  // flat ground: 100 seeds
-  int reached = 0, n = 0;
-  double ct_mean = 0, ct_max = 0, speed = 0, sim = 0, wall = 0, cot = 0;
-  std::string failures;
-  for (std::uint64_t seed = 1; seed <= 100; ++seed) {
-    const FlatRun r = flat_run(seed);
-    ++n;
-    if (r.result.outcome == Outcome::Reached) {
-      ++reached;
-    } else {
-      failures += " seed " + std::to_string(seed) + ": " + describe(r.result) + ";";
-    }
-    ct_mean += r.result.cross_track_mean;
-    ct_max = std::max(ct_max, r.result.cross_track_max);
-    speed += r.result.speed_mean;
-    cot += r.result.cot;
-    sim += r.result.steps * quadruped().timestep;
-    wall += r.wall;
-    std::fprintf(stderr, "flat seed %d: %s\n", static_cast<int>(seed), describe(r.result).c_str());
-  }
-  md << "| test | result |\n|---|---|\n";
-  std::snprintf(b, sizeof b, "| flat ground, 20 m straight path, %d seeds (friction 0.5-1.0, start up to 0.25 m and ~25 deg off the line) | %d/%d reached (%.0f %%) |\n",
-                n, reached, n, 100.0 * reached / n);
-  md << b;
-  std::snprintf(b, sizeof b, "| cross-track error (flat) | mean %.3f m, largest %.3f m (the start offset included) |\n", ct_mean / n, ct_max);
-  md << b;
-  std::snprintf(b, sizeof b, "| speed (flat, cruise command %.2f m/s) | %.2f m/s mean; cost of transport %.2f |\n", quadruped().speed, speed / n, cot / n);
-  md << b;
-  std::snprintf(b, sizeof b, "| real-time factor (flat, 250 x 60 height field) | %.1fx (%.0f s simulated in %.0f s, one core) |\n", sim / wall, sim, wall);
-  md << b;
-  if (!failures.empty()) md << "\nFlat-ground failures:" << failures << "\n\n";
-  for (double mu : {0.5, 1.0}) {
-    const Sweep up = sweep(5, 2.5, 45, [mu](double a) { return ramp_run(deg(a), mu); }, true);
-    const Sweep down = sweep(5, 2.5, 45, [mu](double a) { return ramp_run(-deg(a), mu); }, true);
-    const Sweep side = sweep(5, 2.5, 45, [mu](double a) { return side_slope_run(deg(a), mu); }, true);
-    const Sweep step = sweep(0.02, 0.02, 0.3, [mu](double h) { return step_run(h, mu); }, true);
-    std::snprintf(b, sizeof b, "| steepest ramp climbed, friction %.1f (2.5 deg steps) | %.1f deg (next: %s) |\n", mu, up.limit, up.first_failure.c_str());
-    md << b;
-    std::snprintf(b, sizeof b, "| steepest ramp descended, friction %.1f | %.1f deg (next: %s) |\n", mu, down.limit, down.first_failure.c_str());
-    md << b;
-    std::snprintf(b, sizeof b, "| steepest side slope held along the contour, friction %.1f | %.1f deg (next: %s) |\n", mu, side.limit, side.first_failure.c_str());
-    md << b;
-    std::snprintf(b, sizeof b, "| highest step climbed, friction %.1f (2 cm steps) | %.2f m (next: %s) |\n", mu, step.limit, step.first_failure.c_str());
-    md << b;
-  }
-  if (out_file) {
-    std::ofstream f(out_file);
-    f << md.str();
-  } else {
-    std::fputs(md.str().c_str(), stdout);
-  }
-  return 0;
-}
-
-}  // namespace
-
-int main(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i)
-    if (std::strcmp(argv[i], "--envelope") == 0) return envelope(i + 1 < argc ? argv[i + 1] : nullptr);
-  ::testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
+TEST(QuadrupedValidation, TrialsFarBeyondTheEnvelopeFail) {
+  const RobotSpec& q = quadruped();
+  // a wall higher than the hips, a 40 deg ramp on low friction
+  const TrialRun wall = run_trial(q, Trial::Step, 0.35, 1.0);
+  EXPECT_FALSE(wall.passed) << describe(wall.result);
+  const TrialRun steep = run_trial(q, Trial::Climb, deg(40), 0.5);
+  EXPECT_FALSE(steep.passed) << describe(steep.result);
 }

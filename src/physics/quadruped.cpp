@@ -38,31 +38,16 @@ int need_id(const mjModel* m, mjtObj type, const std::string& name, const char* 
   return id;
 }
 
-/// Projection onto the friction cone {|f_t| <= mu f_n} about unit normal n, capped at f_n <= fmax.
-Vector3d project_cone(const Vector3d& f, const Vector3d& n, double mu, double fmax) {
-  double fn = f.dot(n);
-  Vector3d ft = f - fn * n;
-  const double s = ft.norm();
-  if (s > mu * fn) {
-    if (mu * s <= -fn) return Vector3d::Zero();
-    fn = (fn + mu * s) / (1 + mu * mu);
-    ft *= mu * fn / s;
-  }
-  if (fn > fmax) {
-    const double st = ft.norm();
-    if (st > mu * fmax) ft *= mu * fmax / st;
-    fn = fmax;
-  }
-  return fn * n + ft;
-}
-
-/// Stance forces: minimise |A f - b|_S^2 + alpha |f|^2 over f_i in the friction cones, where
-/// A f is the wrench of the forces about the CoM (r_i the feet relative to the CoM). Returns
-/// the number of projected-gradient iterations (0 when the unconstrained optimum is feasible).
-int solve_forces(int n, const Vector3d* r, const Vector3d* normal, const double* fmax, double mu,
-                 const Eigen::Matrix<double, 6, 1>& b, Vector3d* f) {
-  using MatX = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 12, 12>;
-  using VecX = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 12, 1>;
+/// Stance forces: minimise |A f - b|_S^2 + alpha |f|^2, where A f is the wrench of the feet's
+/// forces about the CoM (r_i the feet relative to the CoM), over friction pyramids: per foot,
+/// with unit normal n and tangents t1 (along `heading` in the contact plane) and t2,
+/// |t_k . f| <= mu n . f and fmin <= n . f <= fmax. A primal active-set method from a strictly
+/// feasible start (a small push along each normal): exact in a few iterations for these sizes
+/// (at most 12 unknowns, 24 constraints). Returns the number of iterations.
+int solve_forces(int n, const Vector3d* r, const Vector3d* normal, const double* fmax, double fmin, double mu,
+                 const Vector3d& heading, const Eigen::Matrix<double, 6, 1>& b, Vector3d* f) {
+  using MatX = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 36, 36>;
+  using VecX = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 36, 1>;
   const int nv = 3 * n;
   Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, 12> A(6, nv);
   for (int i = 0; i < n; ++i) {
@@ -70,43 +55,77 @@ int solve_forces(int n, const Vector3d* r, const Vector3d* normal, const double*
     A.block<3, 3>(3, 3 * i) = skew(r[i]);
   }
   Eigen::Matrix<double, 6, 1> w;
-  w << 1, 1, 1, 30, 30, 30;  // torque rows weigh more: they are smaller numbers
-  const double alpha = 1e-4;
+  w << 1, 1, 1, 20, 20, 20;  // torque rows weigh more: they are smaller numbers
+  const double alpha = 1e-3;
   MatX H = A.transpose() * w.asDiagonal() * A;
   H.diagonal().array() += alpha;
-  VecX g = A.transpose() * (w.asDiagonal() * b);
-  VecX x = H.llt().solve(g);
-  bool feasible = true;
+  const VecX g = A.transpose() * (w.asDiagonal() * b);
+  // constraints C x <= d: 6 per foot
+  const int nc = 6 * n;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 24, 12> C = Eigen::MatrixXd::Zero(nc, nv);
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 24, 1> dv(nc);
+  VecX x(nv);
   for (int i = 0; i < n; ++i) {
-    const Vector3d fi = x.segment<3>(3 * i);
-    if ((project_cone(fi, normal[i], mu, fmax[i]) - fi).squaredNorm() > 1e-12) feasible = false;
-  }
-  int iters = 0;
-  if (!feasible) {
-    // accelerated projected gradient (FISTA) from the projected unconstrained optimum
-    double L = 0;  // Gershgorin bound on the largest eigenvalue of H
-    for (int r0 = 0; r0 < nv; ++r0) L = std::max(L, H.row(r0).cwiseAbs().sum());
-    VecX xk(nv), y(nv), xn(nv);
-    for (int i = 0; i < n; ++i)
-      xk.segment<3>(3 * i) = project_cone(x.segment<3>(3 * i), normal[i], mu, fmax[i]);
-    y = xk;
-    double t = 1;
-    for (iters = 1; iters <= 80; ++iters) {
-      VecX grad = H * y - g;
-      xn = y - grad / L;
-      for (int i = 0; i < n; ++i)
-        xn.segment<3>(3 * i) = project_cone(xn.segment<3>(3 * i), normal[i], mu, fmax[i]);
-      const double tn = 0.5 * (1 + std::sqrt(1 + 4 * t * t));
-      y = xn + ((t - 1) / tn) * (xn - xk);
-      const double change = (xn - xk).squaredNorm();
-      xk = xn;
-      t = tn;
-      if (change < 1e-8) break;
+    const Vector3d& nn = normal[i];
+    Vector3d t1 = heading - heading.dot(nn) * nn;
+    if (t1.norm() < 1e-6) t1 = Vector3d::UnitX() - nn.x() * nn;
+    t1.normalize();
+    const Vector3d t2 = nn.cross(t1);
+    const Vector3d rows[6] = {t1 - mu * nn, -t1 - mu * nn, t2 - mu * nn, -t2 - mu * nn, -nn, nn};
+    const double rhs[6] = {0, 0, 0, 0, -fmin, fmax[i]};
+    for (int k = 0; k < 6; ++k) {
+      C.block<1, 3>(6 * i + k, 3 * i) = rows[k].transpose();
+      dv[6 * i + k] = rhs[k];
     }
-    x = xk;
+    x.segment<3>(3 * i) = (fmin + 0.05 * (fmax[i] - fmin)) * nn;  // strictly inside
+  }
+  int work[36];
+  int nw = 0;
+  auto in_work = [&](int j) { return std::find(work, work + nw, j) != work + nw; };
+  int it = 0;
+  for (; it < 60; ++it) {
+    // equality-constrained step: [H C_W'; C_W 0] [p; lambda] = [g - H x; 0]
+    const int m = nv + nw;
+    MatX K = MatX::Zero(m, m);
+    K.topLeftCorner(nv, nv) = H;
+    for (int k = 0; k < nw; ++k) {
+      K.block(nv + k, 0, 1, nv) = C.row(work[k]);
+      K.block(0, nv + k, nv, 1) = C.row(work[k]).transpose();
+    }
+    VecX rhs = VecX::Zero(m);
+    rhs.head(nv) = g - H * x;
+    const VecX sol = K.fullPivLu().solve(rhs);
+    const VecX p = sol.head(nv);
+    if (p.norm() < 1e-9) {
+      int worst = -1;
+      double lmin = -1e-9;
+      for (int k = 0; k < nw; ++k)
+        if (sol[nv + k] < lmin) {
+          lmin = sol[nv + k];
+          worst = k;
+        }
+      if (worst < 0) break;  // optimal
+      work[worst] = work[--nw];
+      continue;
+    }
+    double step = 1;
+    int block = -1;
+    for (int j = 0; j < nc; ++j) {
+      if (in_work(j)) continue;
+      const double cp = C.row(j).dot(p);
+      if (cp > 1e-12) {
+        const double sj = (dv[j] - C.row(j).dot(x)) / cp;
+        if (sj < step) {
+          step = std::max(sj, 0.0);
+          block = j;
+        }
+      }
+    }
+    x += step * p;
+    if (block >= 0 && nw < 36) work[nw++] = block;
   }
   for (int i = 0; i < n; ++i) f[i] = x.segment<3>(3 * i);
-  return iters;
+  return it;
 }
 
 /// Cycloid from 0 to 1 over s in [0, 1] with zero slope at both ends, and its derivative.
@@ -189,6 +208,12 @@ void QuadrupedController::reset(const mjModel* m, mjData* d) {
 
   jac_.assign(3 * m->nv, 0.0);
   steps_ = 0;
+  gait_phase_ = 0;
+  stood_ = false;
+  disturbance_.setZero();
+  commanded_sum_.setZero();
+  commanded_stance_ = false;
+  v_com_prev_.setZero();
   state_ = QuadrupedState{};
   v_cmd_.setZero();
   yaw_rate_cmd_ = 0;
@@ -294,6 +319,21 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
   const double yaw = std::atan2(R(1, 0), R(0, 0));
   read_contacts(m, d);
 
+  // --- force disturbance observer: what the feet really exerted (from the CoM's acceleration)
+  // minus what was commanded at the previous step, low-pass filtered
+  mj_subtreeVel(m, d);
+  const Vector3d v_com(d->subtree_linvel + 3 * trunk_);
+  if (steps_ > 1 && commanded_stance_) {
+    const Vector3d exerted = mass_ * ((v_com - v_com_prev_) / dt + Vector3d(0, 0, kGravity));
+    // horizontal only: the height loop needs no help, and a vertical estimate would fight it
+    Vector3d e = exerted - commanded_sum_ - disturbance_;
+    e.z() = -disturbance_.z();
+    disturbance_ += std::min(1.0, dt / P.observer_time) * e;
+    const double cap = P.observer_cap * mass_ * kGravity;
+    if (disturbance_.norm() > cap) disturbance_ *= cap / disturbance_.norm();
+  }
+  v_com_prev_ = v_com;
+
   // --- command: clamp and rate-limit ---------------------------------------------------------
   const bool walking = t >= P.settle_time;
   Vector3d target(clampd(cmd_in.v_forward, -0.5 * P.max_speed, P.max_speed),
@@ -308,18 +348,45 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
   v_cmd_ += dvn > dv_max ? Vector3d(dv * (dv_max / dvn)) : dv;
   yaw_rate_cmd_ += clampd(target_wz - yaw_rate_cmd_, -P.max_yaw_accel * dt, P.max_yaw_accel * dt);
 
+  // --- stand-up: joint PD to the standing posture until three feet are down -----------------------
+  if (!stood_) {
+    int down = 0;
+    for (const Leg& leg : legs_) down += leg.contact ? 1 : 0;
+    stood_ = (t >= 0.05 && down >= 3) || t >= P.stand_up_time;
+  }
+
   // --- gait schedule and contact events ------------------------------------------------------
   const double T = P.gait_period, duty = P.duty;
   const double t_stance = duty * T, t_swing = (1 - duty) * T;
-  double phase = walking ? std::fmod((t - P.settle_time) / T, 1.0) : 0.0;
+  // the gait clock waits (up to max_wait) while a foot that should be down has not found the
+  // ground: its diagonal partner then keeps the stance instead of lifting off into a one-foot support
+  bool waiting = false;
+  for (const Leg& leg : legs_) waiting = waiting || (leg.mode == LegMode::Late && leg.late_time < P.max_wait);
+  if (walking && !waiting) gait_phase_ = std::fmod(gait_phase_ + dt / T, 1.0);
+  const double phase = walking ? gait_phase_ : 0.0;
   bool touched = false;
   for (int i = 0; i < 4; ++i) {
     Leg& leg = legs_[i];
     const double ph = walking ? std::fmod(phase + kPhaseOffset[i], 1.0) : 0.0;
     const bool sched_stance = ph < duty;
     const bool up_normal = leg.contact && leg.contact_normal.z() > 0.5;
+    // a stance foot that has lost the ground (slid off an edge, lifted by a roll) reaches for it
+    leg.air_time = leg.contact ? 0.0 : leg.air_time + dt;
+    if (stood_ && leg.mode == LegMode::Stance && leg.air_time > 0.03 && (!walking || sched_stance)) {
+      leg.mode = LegMode::Late;
+      leg.late_time = 0;
+      leg.target = Vector3d(d->site_xpos + 3 * leg.foot_site);
+      leg.target.z() = ground_z(leg.target.x(), leg.target.y()) + foot_radius_;
+    }
     if (!walking) {
-      leg.mode = LegMode::Stance;
+      if (!stood_) {
+        leg.mode = LegMode::Stance;
+      } else if (leg.mode == LegMode::Late) {
+        leg.late_time += dt;
+        if (up_normal) leg.mode = LegMode::Stance;
+      } else {
+        leg.mode = LegMode::Stance;
+      }
     } else if (sched_stance) {
       if (leg.mode == LegMode::Swing) {  // scheduled touchdown
         leg.mode = up_normal ? LegMode::Stance : LegMode::Late;
@@ -343,6 +410,7 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
       }
     }
     leg.sched_stance = !walking || sched_stance;
+    leg.stance_time = leg.mode == LegMode::Stance ? leg.stance_time + dt : 0.0;
   }
   if (!walking) {  // standing: the plane under the feet as they touch
     for (Leg& leg : legs_)
@@ -371,11 +439,19 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
   const double yaw_err = std::remainder(yaw_des_ - yaw, 2 * kPi);
   yaw_des_ = yaw + clampd(yaw_err, -0.3, 0.3);
   p_des_.head<2>() += v_des.head<2>() * dt;
+  if (!walking && stood_) {  // standing: bring the CoM over the feet's centroid
+    Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+    for (const Leg& leg : legs_) centre += Eigen::Vector2d(d->site_xpos[3 * leg.foot_site], d->site_xpos[3 * leg.foot_site + 1]);
+    centre /= 4;
+    const Eigen::Vector2d e = centre - p_des_.head<2>();
+    const double step = 0.2 * dt;
+    p_des_.head<2>() += e.norm() > step ? Eigen::Vector2d(e * (step / e.norm())) : e;
+  }
   // the CoM's xy and the trunk origin's height are controlled
   for (int k = 0; k < 2; ++k) p_des_[k] = com[k] + clampd(p_des_[k] - com[k], -0.1, 0.1);
   const double z_ground = ground_z(p.x(), p.y());
   // height: held while settling on the joints, then rate-limited towards body_height above the plane
-  if (t < P.stand_up_time)
+  if (!stood_)
     p_des_.z() = p.z();
   else
     p_des_.z() += clampd(z_ground + P.body_height - p_des_.z(), -0.3 * dt, 0.3 * dt);
@@ -407,18 +483,39 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
     idx[n] = i;
     r[n] = Vector3d(d->site_xpos + 3 * leg.foot_site) - com;
     nrm[n] = leg.contact && leg.contact_normal.z() > 0.5 ? leg.contact_normal : n_ground;
-    fmax[n] = P.fz_max;
+    // a foot that just landed takes its load over a few steps (less slip at touchdown)
+    fmax[n] = P.fz_max * std::clamp(0.2 + 0.8 * leg.stance_time / P.load_time, 0.2, 1.0);
     ++n;
   }
   for (Leg& leg : legs_) leg.force.setZero();
   state_.qp_iterations = 0;
   if (n > 0) {
-    state_.qp_iterations = solve_forces(n, r, nrm, fmax, P.mu, wrench, f);
-    for (int k = 0; k < n; ++k) legs_[idx[k]].force = f[k];
+    state_.qp_iterations = solve_forces(n, r, nrm, fmax, P.fz_min, P.mu, head, wrench, f);
+    // the legs' own dynamics make the feet's forces differ from the commanded ones by a force
+    // the observer estimates; the QP chose the forces the feet should really exert
+    double fz_sum = 0;
+    for (int k = 0; k < n; ++k) fz_sum += std::max(f[k].dot(nrm[k]), 0.0);
+    for (int k = 0; k < n; ++k)
+      legs_[idx[k]].force = f[k] - disturbance_ * (fz_sum > 1e-6 ? std::max(f[k].dot(nrm[k]), 0.0) / fz_sum : 1.0 / n);
+    Eigen::Matrix<double, 6, 1> got = Eigen::Matrix<double, 6, 1>::Zero();
+    for (int k = 0; k < n; ++k) {
+      got.head<3>() += f[k];
+      got.tail<3>() += r[k].cross(f[k]);
+    }
+    state_.wrench_error = wrench - got;
+  } else {
+    state_.wrench_error = wrench;
   }
+
+  commanded_sum_.setZero();
+  for (const Leg& leg : legs_) commanded_sum_ += leg.force;
+  commanded_stance_ = n > 0 && stood_;
+  if (!stood_) disturbance_.setZero();
+  state_.disturbance = disturbance_;
 
   // --- per leg: torques ---------------------------------------------------------------------
   const double* qvel = d->qvel;
+  state_.swing_error.fill(0.0);
   for (int i = 0; i < 4; ++i) {
     Leg& leg = legs_[i];
     mj_jac(m, d, jac_.data(), nullptr, d->site_xpos + 3 * leg.foot_site, m->site_bodyid[leg.foot_site]);
@@ -428,7 +525,7 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
     Vector3d qd(qvel[leg.dadr[0]], qvel[leg.dadr[1]], qvel[leg.dadr[2]]);
     Vector3d q(d->qpos[leg.qadr[0]], d->qpos[leg.qadr[1]], d->qpos[leg.qadr[2]]);
     Vector3d torque = Vector3d::Zero();
-    if (t < P.stand_up_time) {
+    if (!stood_) {
       // settling: joint PD to the standing posture, whatever the spawn posture was
       const Vector3d q_home(home_[0], home_[1], home_[2]);
       torque = P.kp_swing * (q_home - q) - P.kd_swing * qd;
@@ -436,6 +533,11 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
       // the force at the foot, plus what holds the leg's own links (gravity, Coriolis)
       torque = -J.transpose() * leg.force;
       for (int k = 0; k < 3; ++k) torque[k] += d->qfrc_bias[leg.dadr[k]];
+      // and damping of the foot's own velocity (world): a landed foot stops instead of sliding
+      Vector3d v_foot = Vector3d::Zero();
+      for (int row = 0; row < 3; ++row)
+        for (int k = 0; k < m->nv; ++k) v_foot[row] += jac_[row * m->nv + k] * qvel[k];
+      torque -= J.transpose() * (P.kd_stance_foot * v_foot);
     } else {
       const Vector3d p_foot(d->site_xpos + 3 * leg.foot_site);
       // where the shoulder will be at touchdown, and the Raibert foothold below it
@@ -457,23 +559,34 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
       if (offset.norm() > P.max_step) offset *= P.max_step / offset.norm();
       foothold += offset;
       foothold.z() = ground_z(foothold.x(), foothold.y()) + foot_radius_;
-      if (leg.mode == LegMode::Swing) leg.target = foothold;
+      if (leg.mode == LegMode::Swing && s < 0.75) leg.target = foothold;  // then fixed: a still landing
       Vector3d p_sw, v_sw;
       if (leg.mode == LegMode::Swing) {
-        const double c = cycloid(s), cd = cycloid_d(s) / t_swing;
+        // over the first set_down share of the swing: a cycloid to just above the foothold with a
+        // bump of swing_height; then straight down through the expected ground at a steady speed,
+        // so that the foot lands moving down, not along the ground
+        const double sd = P.set_down;
+        const double sh = std::min(1.0, s / (1 - sd)), dsh = s < 1 - sd ? 1 / ((1 - sd) * t_swing) : 0.0;
+        const double c = cycloid(sh), cd = cycloid_d(sh) * dsh;
         const Vector3d delta = leg.target - leg.liftoff;
         p_sw = leg.liftoff + c * delta;
         v_sw = cd * delta;
-        p_sw.z() += P.swing_height * 0.5 * (1 - std::cos(2 * kPi * s)) - 0.01 * c;
-        v_sw.z() += P.swing_height * kPi * std::sin(2 * kPi * s) / t_swing - 0.01 * cd;
+        p_sw.z() += P.swing_height * 0.5 * (1 - std::cos(2 * kPi * sh));
+        v_sw.z() += P.swing_height * kPi * std::sin(2 * kPi * sh) * dsh;
+        if (s > 1 - sd) {
+          const double v_down = P.touchdown_depth / (sd * t_swing);
+          p_sw.z() -= v_down * (s - (1 - sd)) * t_swing;
+          v_sw.z() = -v_down;
+        }
       } else {  // late: keep reaching down below the planned foothold
         p_sw = leg.target;
-        p_sw.z() -= std::min(0.3 * leg.late_time + 0.01, 0.1);
-        v_sw = Vector3d(0, 0, -0.3);
+        p_sw.z() -= std::min(0.6 * leg.late_time + 0.01, 0.15);
+        v_sw = Vector3d(0, 0, -0.6);
       }
       // joint targets by inverse kinematics, joint velocities through the leg Jacobian
       const Vector3d hip(d->xpos + 3 * leg.hip_body);
       const Vector3d q_des = leg_ik(leg, R.transpose() * (p_sw - hip));
+      state_.swing_error[i] = (p_sw - Vector3d(d->site_xpos + 3 * leg.foot_site)).norm();
       Vector3d v_frozen = Vector3d::Zero();  // foot velocity with the leg joints held
       for (int row = 0; row < 3; ++row) {
         double acc_v = 0;

@@ -5,9 +5,9 @@
 //     with early touchdown (contact in the second half of swing ends the swing) and late
 //     touchdown (no contact at the scheduled touchdown: the foot keeps reaching down);
 //   - stance: the trunk's desired wrench (PD on height above the estimated ground, attitude and
-//     velocity, plus gravity) shared by the stance feet through a small QP (weighted least squares,
-//     friction cones, a normal-force cap; solved by Cholesky, then accelerated projected gradient
-//     when a cone is violated) and mapped to joint torques through the feet's Jacobians;
+//     velocity, plus gravity) shared by the stance feet through a small QP (weighted least squares
+//     over friction pyramids with a least and a largest normal force; exact, by a primal
+//     active-set method) and mapped to joint torques through the feet's Jacobians;
 //   - swing: a cycloid from lift-off to a Raibert foothold (the shoulder's point at touchdown +
 //     v T_stance / 2 + k (v - v_des)), tracked in joint space by PD on the legs' analytic inverse
 //     kinematics;
@@ -37,9 +37,12 @@ struct QuadrupedParams {
   double gait_period = 0.34;   ///< one trot cycle [s]
   double duty = 0.58;          ///< share of the cycle a foot is on the ground
   double swing_height = 0.09;  ///< swing apex above the straight lift-off -> touchdown line [m]
+  double touchdown_depth = 0.02;  ///< the swing ends this far below the expected ground [m]
+  double set_down = 0.2;          ///< last share of the swing: straight down onto the foothold
   double body_height = 0.28;   ///< trunk origin above the ground plane [m]
-  double stand_up_time = 0.3;  ///< joint PD to the standing posture after reset [s]
+  double stand_up_time = 0.3;  ///< at most this long joint PD to the standing posture after reset [s]
   double settle_time = 0.6;    ///< standing (force control) until the first step [s]
+  double max_wait = 0.12;      ///< longest the gait waits for a late foot [s]
   // command limits (the path follower's command is clamped and rate limited to these)
   double max_speed = 1.0;      ///< forward [m/s]
   double max_lateral = 0.3;    ///< sideways [m/s]
@@ -55,23 +58,32 @@ struct QuadrupedParams {
   double kp_att = 300, kd_att = 30;
   double max_tilt = 0.45;  ///< largest pitch/roll the trunk follows the ground plane with [rad]
   // force distribution
-  double mu = 0.4;         ///< friction coefficient the controller assumes
+  double mu = 0.5;         ///< friction coefficient the controller assumes (the low end of the evaluator's range)
   double fz_max = 180;     ///< normal force cap per foot [N]
+  double fz_min = 2;       ///< least normal force of a stance foot [N]
+  double load_time = 0.03; ///< a landed foot's force cap rises from 20 % to fz_max over this [s]
+  // force disturbance observer (the legs' own dynamics): filter time and cap (share of weight)
+  double observer_time = 0.2;  ///< [s]
+  double observer_cap = 0.25;
   // swing PD (joint space), N m/rad and N m s/rad
   double kp_swing = 60, kd_swing = 2.0;
+  double kd_stance_foot = 20;  ///< damping of a stance foot's velocity [N s/m]
 };
 
 /// What the controller believes, for tests and tools.
 struct QuadrupedState {
   std::array<bool, 4> stance{};    ///< per leg (FR, FL, RR, RL): in force-controlled stance
   std::array<bool, 4> contact{};   ///< per leg: foot touching something that is not the robot
+  std::array<double, 4> swing_error{};  ///< per leg: swing foot's distance from its trajectory [m]
   std::array<Eigen::Vector3d, 4> force{};  ///< per leg: commanded ground reaction force (world) [N]
   Eigen::Vector3d ground_normal = Eigen::Vector3d::UnitZ();  ///< of the fitted plane
   double ground_height = 0;        ///< of the fitted plane under the trunk [m]
   Eigen::Vector3d v_des = Eigen::Vector3d::Zero();  ///< filtered velocity command (world) [m/s]
   double yaw_rate_des = 0;         ///< filtered yaw-rate command [rad/s]
   bool walking = false;            ///< false while settling
-  int qp_iterations = 0;           ///< projected-gradient iterations in the last force solve
+  Eigen::Matrix<double, 6, 1> wrench_error = Eigen::Matrix<double, 6, 1>::Zero();  ///< desired - achieved (force, torque about the CoM) [N, N m]
+  Eigen::Vector3d disturbance = Eigen::Vector3d::Zero();  ///< observer's estimate (world) [N]
+  int qp_iterations = 0;           ///< active-set iterations of the last force solve
 };
 
 class QuadrupedController final : public Controller {
@@ -102,6 +114,8 @@ class QuadrupedController final : public Controller {
     Eigen::Vector3d touchdown = Eigen::Vector3d::Zero();  // last touchdown point (ground)
     Eigen::Vector3d target = Eigen::Vector3d::Zero();     // planned foothold (foot centre)
     double late_time = 0;
+    double air_time = 0;  // time without contact [s]
+    double stance_time = 0;  // time in stance [s]
     Eigen::Vector3d force = Eigen::Vector3d::Zero();      // last stance force (world)
   };
 
@@ -118,7 +132,12 @@ class QuadrupedController final : public Controller {
   Eigen::Matrix3d inertia_ = Eigen::Matrix3d::Identity();  // about the CoM, trunk frame
   std::array<double, 3> home_{0.0, 0.8, -1.6};             // settling posture
   long steps_ = 0;
-  double gait_start_ = 0;
+  Eigen::Vector3d disturbance_ = Eigen::Vector3d::Zero();   // feet's force beyond the commanded (world)
+  Eigen::Vector3d commanded_sum_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d v_com_prev_ = Eigen::Vector3d::Zero();
+  bool commanded_stance_ = false;
+  bool stood_ = false;  // the stand-up (joint PD) is over
+  double gait_phase_ = 0;  // [0, 1) of the trot cycle
   // filtered command and targets
   Eigen::Vector3d v_cmd_ = Eigen::Vector3d::Zero();  // heading frame (x, y), z unused
   double yaw_rate_cmd_ = 0, yaw_des_ = 0;
