@@ -206,6 +206,14 @@ void QuadrupedController::reset(const mjModel* m, mjData* d) {
   const Eigen::Map<const RowMat3> R(d->xmat + 9 * trunk_);
   inertia_ = R.transpose() * I * R;
 
+  // the ground the swing feet look at: every geom outside the robot that its feet collide with
+  terrain_geoms_.clear();
+  for (int g = 0; g < m->ngeom; ++g) {
+    if (m->body_rootid[m->geom_bodyid[g]] == trunk_) continue;
+    const int fg = legs_[0].foot_geom;
+    if ((m->geom_contype[g] & m->geom_conaffinity[fg]) || (m->geom_contype[fg] & m->geom_conaffinity[g]))
+      terrain_geoms_.push_back(g);
+  }
   jac_.assign(3 * m->nv, 0.0);
   steps_ = 0;
   gait_phase_ = 0;
@@ -280,6 +288,24 @@ void QuadrupedController::fit_ground() {
 
 double QuadrupedController::ground_z(double x, double y) const {
   return zc_ + slope_a_ * (x - xc_) + slope_b_ * (y - yc_);
+}
+
+double QuadrupedController::terrain_height(const mjModel* m, const mjData* d, double x, double y, double fallback) const {
+  if (terrain_geoms_.empty()) return fallback;
+  const mjtNum top = std::max(fallback, d->xpos[3 * trunk_ + 2]) + 1.0;
+  const mjtNum pnt[3] = {x, y, top}, vec[3] = {0, 0, -1};
+  double best = -1;
+  for (int g : terrain_geoms_) {
+    double dist;
+    if (m->geom_type[g] == mjGEOM_HFIELD)
+      dist = mj_rayHfield(m, d, g, pnt, vec);
+    else if (m->geom_type[g] == mjGEOM_MESH)
+      dist = mj_rayMesh(m, d, g, pnt, vec);
+    else
+      dist = mju_rayGeom(d->geom_xpos + 3 * g, d->geom_xmat + 9 * g, m->geom_size + 3 * g, pnt, vec, m->geom_type[g]);
+    if (dist >= 0 && (best < 0 || dist < best)) best = dist;
+  }
+  return best >= 0 ? top - best : fallback;
 }
 
 Vector3d QuadrupedController::leg_ik(const Leg& leg, const Vector3d& p) const {
@@ -558,21 +584,48 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
       Vector3d offset = v_h * (0.5 * t_stance) + P.raibert_gain * (v_h - v_dh);
       if (offset.norm() > P.max_step) offset *= P.max_step / offset.norm();
       foothold += offset;
-      foothold.z() = ground_z(foothold.x(), foothold.y()) + foot_radius_;
-      if (leg.mode == LegMode::Swing && s < 0.75) leg.target = foothold;  // then fixed: a still landing
+      if (leg.mode == LegMode::Swing && s < 0.75) {  // then fixed: a still landing
+        // the foothold's height and the highest ground on the way from the terrain (ray casts,
+        // every scan_every steps), else from the fitted plane
+        const bool scan = P.terrain_scan && (leg.scan_countdown-- <= 0 || (foothold - leg.target).head<2>().norm() > 0.03);
+        if (scan) {
+          leg.scan_countdown = P.scan_every;
+          const double zp = ground_z(foothold.x(), foothold.y());
+          leg.target_ground = terrain_height(m, d, foothold.x(), foothold.y(), zp);
+          double top = std::max(leg.liftoff.z() - foot_radius_, leg.target_ground);
+          const int ns = 6;
+          for (int k = 1; k < ns; ++k) {
+            const double u = static_cast<double>(k) / ns;
+            const double x = leg.liftoff.x() + u * (foothold.x() - leg.liftoff.x());
+            const double y = leg.liftoff.y() + u * (foothold.y() - leg.liftoff.y());
+            top = std::max(top, terrain_height(m, d, x, y, ground_z(x, y)));
+          }
+          leg.path_top = top;
+        } else if (!P.terrain_scan) {
+          leg.target_ground = ground_z(foothold.x(), foothold.y());
+          leg.path_top = std::max(leg.liftoff.z() - foot_radius_, leg.target_ground);
+        }
+        foothold.z() = leg.target_ground + foot_radius_;
+        leg.target = foothold;
+      }
       Vector3d p_sw, v_sw;
       if (leg.mode == LegMode::Swing) {
-        // over the first set_down share of the swing: a cycloid to just above the foothold with a
-        // bump of swing_height; then straight down through the expected ground at a steady speed,
-        // so that the foot lands moving down, not along the ground
+        // over the first 1 - set_down of the swing: a cycloid in xy to the foothold while z rises
+        // to swing_height above the highest ground on the way and comes down to the foothold
+        // (smoothsteps); then straight down through the expected ground at a steady speed, so
+        // that the foot lands moving down, not along the ground
         const double sd = P.set_down;
         const double sh = std::min(1.0, s / (1 - sd)), dsh = s < 1 - sd ? 1 / ((1 - sd) * t_swing) : 0.0;
         const double c = cycloid(sh), cd = cycloid_d(sh) * dsh;
         const Vector3d delta = leg.target - leg.liftoff;
         p_sw = leg.liftoff + c * delta;
         v_sw = cd * delta;
-        p_sw.z() += P.swing_height * 0.5 * (1 - std::cos(2 * kPi * sh));
-        v_sw.z() += P.swing_height * kPi * std::sin(2 * kPi * sh) * dsh;
+        const double z_peak = std::max(leg.path_top + foot_radius_, leg.liftoff.z()) + P.swing_height;
+        const double z0 = leg.liftoff.z(), z1 = leg.target.z();
+        const double u = sh < 0.5 ? sh / 0.5 : (sh - 0.5) / 0.5;
+        const double sm = u * u * (3 - 2 * u), smd = 6 * u * (1 - u) * dsh / 0.5;
+        p_sw.z() = sh < 0.5 ? z0 + (z_peak - z0) * sm : z_peak + (z1 - z_peak) * sm;
+        v_sw.z() = sh < 0.5 ? (z_peak - z0) * smd : (z1 - z_peak) * smd;
         if (s > 1 - sd) {
           const double v_down = P.touchdown_depth / (sd * t_swing);
           p_sw.z() -= v_down * (s - (1 - sd)) * t_swing;

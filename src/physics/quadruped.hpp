@@ -8,13 +8,19 @@
 //     velocity, plus gravity) shared by the stance feet through a small QP (weighted least squares
 //     over friction pyramids with a least and a largest normal force; exact, by a primal
 //     active-set method) and mapped to joint torques through the feet's Jacobians;
-//   - swing: a cycloid from lift-off to a Raibert foothold (the shoulder's point at touchdown +
-//     v T_stance / 2 + k (v - v_des)), tracked in joint space by PD on the legs' analytic inverse
-//     kinematics;
+//   - swing: from lift-off to a Raibert foothold (the shoulder's point at touchdown +
+//     v T_stance / 2 + k (v - v_des)) on a cycloid in xy, up to swing_height above the highest
+//     ground on the way and down onto the foothold, then straight down through it; tracked in
+//     joint space by PD on the legs' analytic inverse kinematics;
 //   - the ground plane fitted to the last touchdown points of the four feet; the trunk's pitch and
-//     roll follow it, its height is kept above it.
-// The controller is blind (it never looks at the terrain model): it knows the ground only
-// through its feet's contacts. Deterministic: no clocks, no random numbers.
+//     roll follow it, its height is kept above it;
+//   - a force observer: the CoM's acceleration says what the feet really exerted; the difference
+//     from the commanded forces (the legs' own dynamics) is added to the next command.
+// What it knows of the ground: the plane fitted to its feet's touchdown points (attitude and
+// body height), and, for the swing feet only, the terrain height at the foothold and along the
+// way (downward ray casts onto the world's terrain geoms: a perfect height scan, as a robot
+// carrying the planner's elevation map would have; terrain_scan = false makes it blind).
+// Deterministic: no clocks, no random numbers.
 #pragma once
 
 #include <mujoco/mujoco.h>
@@ -39,6 +45,8 @@ struct QuadrupedParams {
   double swing_height = 0.09;  ///< swing apex above the straight lift-off -> touchdown line [m]
   double touchdown_depth = 0.02;  ///< the swing ends this far below the expected ground [m]
   double set_down = 0.2;          ///< last share of the swing: straight down onto the foothold
+  bool terrain_scan = true;       ///< swing feet read the terrain height at the foothold and on the way
+  int scan_every = 5;             ///< control steps between two scans of a swing leg
   double body_height = 0.28;   ///< trunk origin above the ground plane [m]
   double stand_up_time = 0.3;  ///< at most this long joint PD to the standing posture after reset [s]
   double settle_time = 0.6;    ///< standing (force control) until the first step [s]
@@ -116,12 +124,16 @@ class QuadrupedController final : public Controller {
     double late_time = 0;
     double air_time = 0;  // time without contact [s]
     double stance_time = 0;  // time in stance [s]
+    double target_ground = 0, path_top = 0;  // ground at the foothold, highest on the way [m]
+    int scan_countdown = 0;
     Eigen::Vector3d force = Eigen::Vector3d::Zero();      // last stance force (world)
   };
 
   void read_contacts(const mjModel* m, const mjData* d);
   void fit_ground();
   double ground_z(double x, double y) const;
+  /// Terrain height under (x, y) by a ray cast onto the terrain geoms; `fallback` when none is hit.
+  double terrain_height(const mjModel* m, const mjData* d, double x, double y, double fallback) const;
   Eigen::Vector3d leg_ik(const Leg& leg, const Eigen::Vector3d& p_hip) const;
 
   QuadrupedParams params_;
@@ -146,6 +158,7 @@ class QuadrupedController final : public Controller {
   double slope_a_ = 0, slope_b_ = 0, xc_ = 0, yc_ = 0, zc_ = 0;
   double fit_a_ = 0, fit_b_ = 0;
   std::vector<double> jac_;  // 3 x nv scratch
+  std::vector<int> terrain_geoms_;
 };
 
 /// The factory of the controller table (src/physics/robot.cpp): the default parameters.
