@@ -487,7 +487,9 @@ TEST(Serve, ASimRunIsServedForReplayAndABrokenOneIsRefusedAtStart) {
 }
 
 TEST(Serve, ConcurrentPlanRequestsAllSucceed) {
-  Running srv(olinda_service(), Params{});
+  serve::ServerOptions o;
+  o.io_threads = 2;  // connections on two I/O threads (each on its own strand)
+  Running srv(olinda_service(), Params{}, o);
   std::vector<std::thread> threads;
   std::atomic<int> found{0};
   for (int k = 0; k < 6; ++k)
@@ -499,6 +501,36 @@ TEST(Serve, ConcurrentPlanRequestsAllSucceed) {
     });
   for (auto& t : threads) t.join();
   EXPECT_EQ(found.load(), 30);
+}
+
+TEST(Serve, StopEndsListenWhileRequestsAreInFlight) {
+  serve::ServerOptions o;
+  o.io_threads = 2;
+  Running srv(olinda_service(), Params{}, o);
+  std::atomic<bool> done{false};
+  std::atomic<int> answered{0};
+  std::vector<std::thread> clients;
+  for (int k = 0; k < 4; ++k)
+    clients.emplace_back([&, k] {
+      while (!done) {
+        Conn c(srv.port);  // (not call(): here a refused connection is expected)
+        if (!c.ok()) break;  // the server has stopped
+        const std::string r = k % 2 ? request_text("GET", "/api/graph?max_edges=20000")
+                                    : request_text("POST", "/api/plan", json{{"start", {5, 25}}, {"goal", {45, 5}}}.dump());
+        if (!c.send_all(r) || !read_answer(c, 30000).ok) break;
+        ++answered;
+      }
+    });
+  while (answered < 8) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  srv.stop();  // returns once listen() has (every connection closed, every answer in progress done)
+  done = true;
+  for (auto& t : clients) t.join();
+  const std::vector<std::string> lines = srv.log_lines();
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.back(), "stopped after " + std::to_string(srv.server->requests()) + " requests");
+  EXPECT_GE(srv.server->requests(), 8u);
+  Conn late(srv.port);
+  EXPECT_FALSE(late.ok()) << "still accepting after stop";
 }
 
 TEST(Serve, ThePortInUseIsAClearError) {
