@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "trg/terrain.hpp"
@@ -76,22 +77,33 @@ class Graph {
     edges_[e].d = d;
     edges_[e].w = w;
     ++revision_;
+    note(edges_[e].a);
+    note(edges_[e].b);
   }
   /// Sets the height of node i (its x, y never change).
   void set_height(int i, double z) {
     nodes_[i].p.z = z;
     ++revision_;
+    note(i);
   }
   /// Sets the state of node i.
-  void set_state(int i, NodeState s) {
-    nodes_[i].state = s;
-    ++revision_;
-  }
+  void set_state(int i, NodeState s);
   /// Counter that changes with every change to the graph (planners use it to refresh caches).
   std::uint64_t revision() const { return revision_; }
   /// Moves the counter past `other`: for a graph that replaces another in place, so that caches
-  /// made from the old one are refreshed.
-  void advance_revision_past(std::uint64_t other) { revision_ = (revision_ > other ? revision_ : other) + 1; }
+  /// made from the old one are refreshed (its change journal starts again, see changed_since).
+  void advance_revision_past(std::uint64_t other);
+  /// Identifies the history the revisions count: a new graph (built, loaded, or one that
+  /// replaced another in place) gets a new one; copies share it.
+  std::uint64_t lineage() const { return lineage_; }
+
+  /// The change journal: appends to `out` every node whose position, usability (Invalid or
+  /// not) or edges (added, removed, new d or w) changed after revision `since`, and nodes added
+  /// after it; a node may appear more than once. Returns false when the journal no longer
+  /// reaches back to `since` (it keeps about node_count() / 8 entries): then the caller must
+  /// look at the whole graph. A node that turns Invalid or usable again also notes its
+  /// neighbours, whose edges to it became unusable or usable.
+  bool changed_since(std::uint64_t since, std::vector<int>& out) const;
   /// Index of the edge a-b, or -1 when there is none.
   int find_edge(int a, int b) const;
   /// True when an edge a-b exists.
@@ -141,7 +153,8 @@ class Graph {
   std::size_t memory_bytes() const {
     return nodes_.capacity() * sizeof(Node) + edges_.capacity() * sizeof(Edge) +
            (next_half_.capacity() + bucket_head_.capacity() + bucket_next_.capacity() + free_edges_.capacity()) *
-               sizeof(int);
+               sizeof(int) +
+           journal_.capacity() * sizeof(journal_[0]);
   }
 
   /// Index of the nearest node within `radius` [m] of p (horizontal distance), or -1. Ties go
@@ -172,6 +185,13 @@ class Graph {
   std::vector<int> bucket_next_;
   std::vector<int> free_edges_;  // removed edge slots, reused last-in first-out
   std::uint64_t revision_ = 0;
+  // change journal: (revision of the change, node), in revision order; it holds every change
+  // made after revision journal_start_
+  void note(int node);
+  std::vector<std::pair<std::uint64_t, int>> journal_;
+  std::uint64_t journal_start_ = 0;
+  std::uint64_t lineage_ = new_lineage();
+  static std::uint64_t new_lineage();
 };
 
 }  // namespace trg

@@ -1,6 +1,7 @@
 #include "trg/graph.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -29,6 +30,47 @@ Graph::Graph(double x_min, double y_min, double x_max, double y_max, double buck
   bucket_head_.assign(static_cast<std::size_t>(bucket_cols_) * bucket_rows_, -1);
 }
 
+std::uint64_t Graph::new_lineage() {
+  static std::atomic<std::uint64_t> next{1};  // the only process-wide state of the core: a counter
+  return next.fetch_add(1, std::memory_order_relaxed);
+}
+
+void Graph::note(int node) {
+  // bounded: past the cap the older half goes, and with it the revisions it covered
+  const std::size_t cap = std::max<std::size_t>(8192, nodes_.size() / 8);
+  if (journal_.size() >= cap) {
+    const std::size_t drop = journal_.size() / 2;
+    journal_start_ = journal_[drop - 1].first;
+    journal_.erase(journal_.begin(), journal_.begin() + static_cast<std::ptrdiff_t>(drop));
+  }
+  journal_.emplace_back(revision_, node);
+}
+
+bool Graph::changed_since(std::uint64_t since, std::vector<int>& out) const {
+  if (since < journal_start_ || since > revision_) return false;
+  auto it = std::upper_bound(journal_.begin(), journal_.end(), since,
+                             [](std::uint64_t r, const std::pair<std::uint64_t, int>& e) { return r < e.first; });
+  for (; it != journal_.end(); ++it) out.push_back(it->second);
+  return true;
+}
+
+void Graph::advance_revision_past(std::uint64_t other) {
+  revision_ = (revision_ > other ? revision_ : other) + 1;
+  journal_.clear();
+  journal_start_ = revision_;
+  lineage_ = new_lineage();
+}
+
+void Graph::set_state(int i, NodeState s) {
+  const bool was_usable = nodes_[i].state != NodeState::Invalid, usable = s != NodeState::Invalid;
+  nodes_[i].state = s;
+  ++revision_;
+  if (was_usable != usable) {
+    note(i);
+    for_each_edge(i, [&](int, int other) { note(other); });
+  }
+}
+
 int Graph::bucket_col(double x) const {
   const double c = std::floor((x - x_min_) / bucket_size_);
   return static_cast<int>(std::clamp(c, 0.0, static_cast<double>(bucket_cols_ - 1)));
@@ -49,6 +91,7 @@ int Graph::add_node(const Point3& p, NodeState state) {
   bucket_next_.push_back(bucket_head_[b]);
   bucket_head_[b] = id;
   ++revision_;
+  note(id);
   return id;
 }
 
@@ -72,6 +115,8 @@ int Graph::add_edge(int a, int b, double d, double w) {
   ++nodes_[a].degree;
   ++nodes_[b].degree;
   ++revision_;
+  note(a);
+  note(b);
   return e;
 }
 
@@ -88,6 +133,8 @@ void Graph::remove_edge(int e) {
   edges_[e].alive = false;
   free_edges_.push_back(e);
   ++revision_;
+  note(edges_[e].a);
+  note(edges_[e].b);
 }
 
 int Graph::find_edge(int a, int b) const {
@@ -209,6 +256,7 @@ Graph Graph::from_data(GraphData d) {
   g.next_half_ = std::move(d.next_half);
   g.free_edges_ = std::move(d.free_edges);
   g.revision_ = 1;
+  g.journal_start_ = 1;
   return g;
 }
 
