@@ -1,11 +1,13 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
 
 #include "terrains.hpp"
 #include "trg/builder.hpp"
+#include "trg/manager.hpp"
 #include "trg/planner.hpp"
 
 using namespace trg;
@@ -263,4 +265,147 @@ TEST(Planner, WorksInAProjectedFrameFarFromTheOrigin) {
   EXPECT_NEAR(rb.metrics.length, ra.metrics.length, 0.05 * ra.metrics.length);
   EXPECT_NEAR(rb.metrics.normalised_risk, ra.metrics.normalised_risk, 0.3 * ra.metrics.normalised_risk + 0.01);
   EXPECT_NEAR(rb.path.points.back().x, 500010.0, 1e-6);
+}
+
+// ---- the search graph patched from the graph's change journal --------------------------------
+
+TEST(GraphJournal, NamesTheNodesAChangeTouchedAndSaysWhenItNoLongerReachesBack) {
+  Graph g(0, 0, 10, 10, 1.0);
+  const int a = g.add_node({1, 1, 0}), b = g.add_node({2, 1, 0}), c = g.add_node({3, 1, 0});
+  g.add_edge(a, b, 1.0, 0.1);
+  g.add_edge(b, c, 1.0, 0.1);
+  const std::uint64_t r0 = g.revision();
+  std::vector<int> out;
+  ASSERT_TRUE(g.changed_since(r0, out));
+  EXPECT_TRUE(out.empty());
+  g.set_height(a, 0.5);
+  ASSERT_TRUE(g.changed_since(r0, out));
+  EXPECT_EQ(out, std::vector<int>{a});
+  out.clear();
+  const std::uint64_t r1 = g.revision();
+  g.set_state(b, NodeState::Frontier);  // still usable: nothing for a search to redo
+  ASSERT_TRUE(g.changed_since(r1, out));
+  EXPECT_TRUE(out.empty());
+  g.set_state(b, NodeState::Invalid);  // b and both its neighbours
+  ASSERT_TRUE(g.changed_since(r1, out));
+  std::sort(out.begin(), out.end());
+  EXPECT_EQ(out, (std::vector<int>{a, b, c}));
+  // many changes: the journal keeps the recent ones and refuses to answer for older revisions
+  for (int k = 0; k < 20000; ++k) g.set_height(c, k * 1e-3);
+  out.clear();
+  EXPECT_FALSE(g.changed_since(r0, out));
+  EXPECT_TRUE(g.changed_since(g.revision() - 10, out));
+  EXPECT_EQ(out.size(), 10u);
+  // a graph that replaces another in place starts a new history
+  const std::uint64_t lineage = g.lineage();
+  g.advance_revision_past(g.revision());
+  EXPECT_NE(g.lineage(), lineage);
+  EXPECT_FALSE(g.changed_since(g.revision() - 1, out));
+}
+
+// A planner that lives through a robot's updates (walls appear, nodes turn invalid, the graph
+// grows) patches its search graph; a planner made fresh on the same graph gives exactly the
+// same answers after every update, on many seeds.
+TEST(Planner, PatchedSearchGraphGivesTheFreshPlannersPaths) {
+  int patched_versions = 0, compared = 0, found = 0;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(1.0, 19.0);
+    ElevationMap truth = test::sine_hills(0.3, 7.0, 20.0, 0.1);
+    ElevationMap prior = truth;
+    // walls the prior does not have
+    for (int w = 0; w < 4; ++w) {
+      const double x0 = u(rng), y0 = u(rng), len = 3.0 + 2.0 * (seed % 3);
+      const bool along_x = rng() & 1;
+      for (int r = 0; r < truth.rows(); ++r)
+        for (int c = 0; c < truth.cols(); ++c) {
+          const Point2 p = truth.center_of({r, c});
+          const bool on = along_x ? (std::abs(p.y - y0) < 0.15 && p.x > x0 && p.x < x0 + len)
+                                  : (std::abs(p.x - x0) < 0.15 && p.y > y0 && p.y < y0 + len);
+          if (on) truth.at(r, c) += 0.8f;
+        }
+    }
+    // half the prior unknown, so that updates also grow the graph
+    if (seed % 2 == 0) test::make_unknown(prior, 10.0, 0.0, 20.0, 20.0);
+    Params params;
+    params.seed = seed;
+    GraphManager mgr(prior, params);
+    ASSERT_EQ(mgr.build_from({3, 10}), BuildStatus::Ok);
+    const Planner live(mgr.graph(), mgr.map(), params);
+    for (int step = 0; step < 12; ++step) {
+      const Point2 robot{u(rng), u(rng)};
+      mgr.update(test::window_of(truth, robot, 2.5 + (step % 3)), robot);
+      const Planner fresh(mgr.graph(), mgr.map(), params);
+      for (int k = 0; k < 4; ++k) {
+        const Point2 a{u(rng), u(rng)}, b{u(rng), u(rng)};
+        const double gamma = (k % 2) ? 3.0 : 10.0;
+        const PlanResult p = live.plan(a, b, gamma), f = fresh.plan(a, b, gamma);
+        ASSERT_EQ(p.status, f.status) << "seed " << seed << " step " << step;
+        EXPECT_EQ(p.path.node_ids, f.path.node_ids);
+        EXPECT_EQ(p.path.segment_w, f.path.segment_w);
+        EXPECT_EQ(p.cost, f.cost);
+        EXPECT_EQ(p.expanded, f.expanded);
+        ++compared;
+        found += p.found();
+      }
+      patched_versions = std::max<int>(patched_versions, static_cast<int>(live.info().patches));
+    }
+  }
+  EXPECT_GT(patched_versions, 5) << "the live planner should have patched, not rebuilt";
+  EXPECT_EQ(compared, 6 * 12 * 4);
+  EXPECT_GT(found, compared / 2);
+}
+
+// ALT lower bounds: the same optimal cost as plain A* on random queries, with fewer expansions,
+// also after graph changes that the landmarks were not made for (walls, regrowth, new nodes).
+TEST(Planner, LandmarksKeepTheOptimalCostAndExpandFewerNodesAlsoAfterChanges) {
+  ElevationMap truth = test::sine_hills(0.35, 6.0, 30.0, 0.1);
+  test::add_noise(truth, 0.01, 5);
+  ElevationMap prior = truth;
+  test::make_unknown(prior, 22.0, 0.0, 30.0, 30.0);  // the east part is seen later
+  for (int r = 0; r < truth.rows(); ++r)                // walls the prior lacks
+    for (int c = 0; c < truth.cols(); ++c) {
+      const Point2 p = truth.center_of({r, c});
+      if ((std::abs(p.x - 12.0) < 0.15 && p.y > 6.0 && p.y < 24.0) || (std::abs(p.y - 15.0) < 0.15 && p.x > 16.0 && p.x < 27.0))
+        truth.at(r, c) += 1.0f;
+    }
+  Params params;
+  GraphManager mgr(prior, params);
+  ASSERT_EQ(mgr.build_from({3, 15}), BuildStatus::Ok);
+  const Planner with_alt(mgr.graph(), mgr.map(), params);
+  with_alt.prepare_landmarks(8);
+  ASSERT_EQ(with_alt.info().landmarks, 8);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(1.0, 29.0);
+  const double gammas[] = {0.0, 1.0, 3.0, 10.0};
+  long plain_expanded = 0, alt_expanded = 0;
+  int found = 0;
+  const auto compare = [&](const char* when, int queries) {
+    const Planner plain(mgr.graph(), mgr.map(), params);
+    for (int k = 0; k < queries; ++k) {
+      const Point2 a{u(rng), u(rng)}, b{u(rng), u(rng)};
+      const double gamma = gammas[k % 4];
+      const PlanResult p = plain.plan(a, b, gamma), x = with_alt.plan(a, b, gamma);
+      ASSERT_EQ(p.status, x.status) << when << " query " << k;
+      if (!p.found()) continue;
+      ++found;
+      EXPECT_NEAR(x.cost, p.cost, 1e-9 * p.cost) << when << " query " << k << " Gamma " << gamma;
+      plain_expanded += p.expanded;
+      alt_expanded += x.expanded;
+    }
+  };
+  compare("before any change", 120);
+  const long plain_before = plain_expanded, alt_before = alt_expanded;
+  EXPECT_LT(alt_before, plain_before * 0.7) << "landmarks should save expansions";
+  // the robot drives east along the walls: invalidations, new nodes in the unknown part
+  for (double x = 4.0; x <= 27.0; x += 3.0) {
+    mgr.update(test::window_of(truth, {x, 15.0}, 4.0), {x, 15.0});
+    compare("after an update", 12);
+  }
+  const PlannerInfo info = with_alt.info();
+  EXPECT_EQ(info.landmarks, 8);
+  EXPECT_GT(info.changed_regions, 0);
+  EXPECT_GT(found, 80);
+  std::printf("[ ALT ] expansions before changes: plain %ld, ALT %ld (%.1fx fewer); after: plain %ld, ALT %ld\n", plain_before,
+              alt_before, static_cast<double>(plain_before) / alt_before, plain_expanded - plain_before, alt_expanded - alt_before);
 }

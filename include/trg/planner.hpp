@@ -49,14 +49,27 @@ struct PlanResult {
   bool found() const { return status == PlanStatus::Found; }
 };
 
+/// What a planner's search graph holds now (Planner::info).
+struct PlannerInfo {
+  int slots = 0;                  ///< usable graph nodes it holds (and retired ones)
+  int pages = 0;                  ///< pages of slots (a change rebuilds only the pages it touches)
+  int appended_slots = 0;         ///< slots added by changes since it was last made whole
+  std::uint64_t patches = 0;      ///< versions made by patching since it was last made whole
+  std::size_t memory_bytes = 0;   ///< heap memory of the search graph
+  int landmarks = 0;              ///< ALT landmarks in use (0: none, or out of date)
+  int changed_regions = 0;        ///< regions changed since the landmarks were made
+  std::size_t landmark_bytes = 0; ///< memory of the landmark table
+};
+
 /// A* search with cost C(v_{i+1}) = C(v_i) + d (Gamma w + 1) and the Euclidean heuristic.
 ///
 /// One planner may be shared by any number of threads: plan() is const and thread-safe. The
-/// search runs on an immutable compact copy of the graph (rebuilt once when the graph's
-/// revision changes; queries already running keep the copy they started on), and every query
-/// takes its own search state (g-values, parents, open list) from a pool, so plans on one graph
-/// run in parallel. The graph itself must not change while a plan runs (the caller's lock, as
-/// in service::PlanningService).
+/// search runs on an immutable compact copy of the graph in pages; when the graph changes, the
+/// next plan makes the next version from the graph's change journal, rebuilding only the pages
+/// the change touched (queries already running keep the version they started on). Every query
+/// takes its own search state (g-values, parents, open list, allocated only where the search
+/// goes) from a pool, so plans on one graph run in parallel. The graph itself must not change
+/// while a plan runs (the caller's lock, as in service::PlanningService).
 class Planner {
  public:
   /// The graph and map must outlive the planner. Throws ParamError on invalid parameters.
@@ -72,9 +85,33 @@ class Planner {
   /// Plans from start to goal [m] with safety factor `safety_factor` (Gamma >= 0).
   PlanResult plan(Point2 start, Point2 goal, double safety_factor) const;
 
+  /// The search graph for the graph as it is now (made or patched if needed).
+  PlannerInfo info() const;
+  /// Makes the search graph whole again (Hilbert order for every slot, no retired slots): a
+  /// planner does it by itself when patches have added many slots; a caller with a spare
+  /// thread may do it sooner. The graph must not change meanwhile.
+  void compact() const;
+
+  /// Computes ALT lower bounds (landmarks, the triangle inequality: Goldberg and Harrelson,
+  /// SODA 2005): `count` landmarks chosen farthest-first, the eq. 7 cost with Gamma =
+  /// Params::safety_factor from each to every node. Later plans take h = max(Euclidean, ALT)
+  /// (for a smaller Gamma the ALT bound is scaled by (1 + Gamma) / (1 + Gamma_L)), which finds
+  /// the same optimal path with fewer expansions. Graph changes made after it keep the bound
+  /// admissible and consistent: a region that changed (edges added or cheaper, new nodes) gets
+  /// the bound min(ALT, distance to the region + the region's distance to the goal), so the
+  /// table stays usable until too many regions changed (then refresh it; needs_landmarks()).
+  /// Works on the search graph of the moment without holding any lock of the caller's for
+  /// long: the graph may change meanwhile (the table then starts out with those changes as
+  /// changed regions). Costs `count` + 1 Dijkstra searches over the whole graph.
+  void prepare_landmarks(int count = 8) const;
+  /// True when landmarks were prepared and are now out of date or too weak (many changed
+  /// regions): a caller with a spare thread calls prepare_landmarks() again.
+  bool needs_landmarks() const;
+
  private:
   struct SearchGraph;  // the compact graph of one revision (planner.cpp)
   struct Search;       // one query's state (planner.cpp)
+  struct Landmarks;    // ALT table (planner.cpp)
   struct Attach {
     PlanStatus status = PlanStatus::Found;
     Point3 p;
@@ -90,9 +127,15 @@ class Planner {
   const Graph* graph_;
   const ElevationMap* map_;
   Params params_;
-  mutable std::mutex mutex_;  // guards graph_copy_ and idle_
+  mutable std::mutex mutex_;  // guards graph_copy_, idle_, landmarks_ and the change log
   mutable std::shared_ptr<const SearchGraph> graph_copy_;
   mutable std::vector<std::unique_ptr<Search>> idle_;  // search states not in use
+  mutable std::shared_ptr<const Landmarks> landmarks_;
+  mutable bool landmarks_wanted_ = false;  // prepare_landmarks() was called
+  // regions of the graph changes since change_log_start_ (revision of the version they led to,
+  // the box of the changed nodes); changes before change_log_start_ are unknown
+  mutable std::vector<std::pair<std::uint64_t, Box>> change_log_;
+  mutable std::uint64_t change_log_start_ = 0;
 };
 
 }  // namespace trg

@@ -2,10 +2,16 @@
 #include "trg/planner.hpp"
 
 #include <algorithm>
+#include <initializer_list>
 #include <bit>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <new>
+#include <functional>
 #include <limits>
+#include <queue>
+#include <string>
 #include <utility>
 
 namespace trg {
@@ -91,71 +97,305 @@ bool comes_first(const OpenEntry& a, const OpenEntry& b) {
 }
 // fills the open list past its end; comes after every real entry
 constexpr OpenEntry kSentinel{~std::uint64_t{0}, ~std::uint32_t{0}, 0};
+
+// Slots come in pages of kPageSlots: a graph change rebuilds only the pages it touches.
+constexpr int kPageBits = 10;
+constexpr int kPageSlots = 1 << kPageBits;
+constexpr int kPageMask = kPageSlots - 1;
 }  // namespace
 
-// The search runs on a compact copy of the usable part of the graph (CSR), made when the
-// graph's revision changes. Its nodes ("slots") are the graph's non-Invalid nodes renumbered
-// along a Hilbert curve over their positions, so that nodes near each other on the terrain are
-// near each other in memory. Never changed once made: any number of queries read it at once.
+// The search runs on a compact copy of the usable part of the graph: its nodes ("slots") are
+// the graph's non-Invalid nodes, numbered along a Hilbert curve over their positions when the
+// copy is made whole, so that nodes near each other on the terrain are near each other in
+// memory, and cut into pages of kPageSlots slots, each with its own arc arrays (CSR). A version
+// is never changed once made, so any number of queries read it at once. A graph change makes
+// the next version from the graph's change journal: it shares every page the change did not
+// touch and rebuilds the others; nodes that become usable get new slots at the end. When the
+// journal does not reach back, or the change (or the slots added since the last whole copy)
+// is large, the next version is made whole.
 struct Planner::SearchGraph {
   struct Place {  // per slot; read when the heuristic of the slot is needed
     double x, y, z;
-    int node;  ///< graph node index
+    int node;  ///< graph node index, -1 for a slot no longer in use
   };
   struct ArcData {
     double d;  ///< edge length [m]
     double w;  ///< edge risk weight
   };
-  std::uint64_t revision = 0;
-  std::vector<int> slot_of;    // graph node -> slot, -1 for Invalid nodes
-  std::vector<Place> place;    // slot -> position and graph node
-  std::vector<int> first_arc;  // slot -> its first arc, size slots + 1
-  std::vector<int> arc_to;     // arc -> head slot
-  std::vector<ArcData> arc_data;
-  int slots() const { return static_cast<int>(place.size()); }
+  struct Page {
+    int size = 0;                       // slots in this page (kPageSlots but in the last page)
+    Place place[kPageSlots];            // per slot (inline: one load fewer in the heuristic)
+    int first_arc[kPageSlots + 1];      // local slot -> its first arc
+    std::vector<int> arc_to;            // arc -> head slot
+    std::vector<ArcData> arc_data;
+  };
+  struct SlotPage {  // graph node -> slot (-1: none) for kPageSlots consecutive nodes
+    int slot[kPageSlots];
+  };
 
+  std::uint64_t lineage = 0, revision = 0;
+  int slots = 0;            // slots in use or retired
+  int nodes = 0;            // graph nodes slot_of covers
+  int appended = 0;         // slots added by patches since the copy was made whole
+  std::uint64_t patches = 0;  // versions since the copy was made whole
+  std::vector<std::shared_ptr<const Page>> pages;
+  std::vector<const Page*> page_ptr;  // pages[k].get(), for the search's inner loop
+  std::vector<std::shared_ptr<const SlotPage>> slot_of;
+
+  int slot(int node) const { return slot_of[node >> kPageBits]->slot[node & kPageMask]; }
+  const Place& place(int s) const { return pages[s >> kPageBits]->place[s & kPageMask]; }
+
+  /// The whole graph, in Hilbert order.
   explicit SearchGraph(const Graph& g);
+  /// The next version of `old` for graph `g`, rebuilding the pages of the slots of `changed`;
+  /// nullptr when a whole copy is the better choice.
+  static std::shared_ptr<const SearchGraph> patched(const SearchGraph& old, const Graph& g, std::vector<int>& changed);
+
+ private:
+  SearchGraph() = default;
+  /// Fills page p from the graph: positions and arcs of its slots (node per slot from `node_of`).
+  void rebuild_page(const Graph& g, int p, const std::vector<int>& node_of);
+  void index_pages() {
+    page_ptr.resize(pages.size());
+    for (std::size_t k = 0; k < pages.size(); ++k) page_ptr[k] = pages[k].get();
+  }
 };
 
-// One query's state, sized for one search graph and reused by later queries on it.
-struct Planner::Search {
-  struct State {  // per slot; g and parent_arc are valid where (tag >> 1) == generation
-    double g;           ///< best cost so far, -inf once closed
-    std::uint32_t tag;  ///< generation << 1, bit 0 set once closed
-    int parent_arc;     ///< arc by which the slot was reached (-1 at the start)
+namespace {
+bool usable(const Graph& g, int u) { return g.node(u).state != NodeState::Invalid; }
+}  // namespace
+
+void Planner::SearchGraph::rebuild_page(const Graph& g, int p, const std::vector<int>& node_of) {
+  auto page = std::make_shared<Page>();
+  const int s0 = p << kPageBits, s1 = std::min(slots, s0 + kPageSlots);
+  page->size = s1 - s0;
+  page->first_arc[0] = 0;
+  int count = 0;
+  for (int s = s0; s < s1; ++s) {
+    const int u = node_of[s - s0];
+    if (u >= 0 && usable(g, u)) g.for_each_edge(u, [&](int, int v) { count += usable(g, v) && slot(v) >= 0; });
+  }
+  page->arc_to.resize(static_cast<std::size_t>(count));
+  page->arc_data.resize(static_cast<std::size_t>(count));
+  int k = 0;
+  for (int s = s0; s < s1; ++s) {
+    const int u = node_of[s - s0];
+    Place& pl = page->place[s - s0];
+    if (u < 0) {
+      pl = {0.0, 0.0, 0.0, -1};
+    } else {
+      const Point3& q = g.node(u).p;
+      pl = {q.x, q.y, q.z, u};
+      if (usable(g, u))
+        g.for_each_edge(u, [&](int e, int v) {
+          if (!usable(g, v)) return;
+          const int sv = slot(v);
+          if (sv < 0) return;
+          page->arc_to[k] = sv;
+          page->arc_data[k] = {g.edge(e).d, g.edge(e).w};
+          ++k;
+        });
+    }
+    page->first_arc[s - s0 + 1] = k;
+  }
+  pages[p] = std::move(page);
+}
+
+Planner::SearchGraph::SearchGraph(const Graph& g) : lineage(g.lineage()), revision(g.revision()) {
+  const int n = g.node_count();
+  // Slot order: usable nodes ordered by the Hilbert index of the cell they fall in, on a grid
+  // over their bounding box with about one cell per node (a counting sort; nodes that share a
+  // cell keep the graph's order).
+  double x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  int m = 0;  // usable nodes
+  for (int u = 0; u < n; ++u) {
+    if (!usable(g, u)) continue;
+    const Point3& p = g.node(u).p;
+    if (m++ == 0) {
+      x0 = x1 = p.x;
+      y0 = y1 = p.y;
+    }
+    x0 = std::min(x0, p.x), x1 = std::max(x1, p.x);
+    y0 = std::min(y0, p.y), y1 = std::max(y1, p.y);
+  }
+  const int bits = std::clamp((static_cast<int>(std::bit_width(static_cast<unsigned>(m))) + 1) / 2, 1, 15);
+  const std::uint32_t side = 1u << bits;
+  const double span = std::max(x1 - x0, y1 - y0);
+  const double scale = span > 0 ? (side - 1) / span : 0.0;
+  const auto cell = [&](double offset) {  // grid column or row of an offset, clamped
+    const double c = offset * scale;
+    return c >= 0 ? std::min(static_cast<std::uint32_t>(c), side - 1) : 0u;  // NaN goes to 0
   };
-  RiskModel risk;                       // its own: the model keeps scratch buffers
-  const SearchGraph* sized_for = nullptr;  // the buffers below fit this graph (compared, never read)
-  std::uint64_t sized_revision = ~std::uint64_t{0};
-  std::vector<State> state;
+  std::vector<std::uint32_t> key(static_cast<std::size_t>(n));
+  std::vector<int> start(static_cast<std::size_t>(side) * side + 1, 0);  // per key: first slot
+  for (int u = 0; u < n; ++u) {
+    if (!usable(g, u)) continue;
+    const Point3& p = g.node(u).p;
+    key[u] = hilbert_index(cell(p.x - x0), cell(p.y - y0), bits);
+    ++start[key[u] + 1];
+  }
+  for (std::size_t k = 1; k < start.size(); ++k) start[k] += start[k - 1];
+  std::vector<int> node_of(static_cast<std::size_t>(m));
+  nodes = n;
+  slots = m;
+  slot_of.resize(static_cast<std::size_t>((n + kPageSlots - 1) >> kPageBits));
+  std::vector<std::shared_ptr<SlotPage>> own(slot_of.size());
+  for (auto& sp : own) {
+    sp = std::make_shared<SlotPage>();
+    std::fill(std::begin(sp->slot), std::end(sp->slot), -1);
+  }
+  for (int u = 0; u < n; ++u) {
+    if (!usable(g, u)) continue;
+    const int i = start[key[u]]++;
+    own[u >> kPageBits]->slot[u & kPageMask] = i;
+    node_of[i] = u;
+  }
+  for (std::size_t k = 0; k < own.size(); ++k) slot_of[k] = std::move(own[k]);
+  pages.resize(static_cast<std::size_t>((m + kPageSlots - 1) >> kPageBits));
+  std::vector<int> page_nodes;
+  for (int p = 0; p < static_cast<int>(pages.size()); ++p) {
+    const int s0 = p << kPageBits, s1 = std::min(m, s0 + kPageSlots);
+    page_nodes.assign(node_of.begin() + s0, node_of.begin() + s1);
+    rebuild_page(g, p, page_nodes);
+  }
+  index_pages();
+}
+
+std::shared_ptr<const Planner::SearchGraph> Planner::SearchGraph::patched(const SearchGraph& old, const Graph& g,
+                                                                          std::vector<int>& changed) {
+  const int n = g.node_count();
+  if (n < old.nodes) return nullptr;  // nodes are never removed: not this graph's history
+  std::sort(changed.begin(), changed.end());
+  changed.erase(std::unique(changed.begin(), changed.end()), changed.end());
+  // a large change, or many slots out of Hilbert order: a whole copy is worth it
+  if (changed.size() > static_cast<std::size_t>(old.slots / 4 + 64)) return nullptr;
+  std::shared_ptr<SearchGraph> next(new SearchGraph());
+  next->lineage = g.lineage();
+  next->revision = g.revision();
+  next->slots = old.slots;
+  next->nodes = n;
+  next->appended = old.appended;
+  next->patches = old.patches + 1;
+  next->pages = old.pages;
+  next->slot_of = old.slot_of;
+  next->slot_of.resize(static_cast<std::size_t>((n + kPageSlots - 1) >> kPageBits));
+  // copy-on-write node -> slot pages
+  std::vector<std::shared_ptr<SlotPage>> own(next->slot_of.size());
+  const auto writable = [&](int u) -> int& {
+    const std::size_t k = static_cast<std::size_t>(u >> kPageBits);
+    if (!own[k]) {
+      own[k] = std::make_shared<SlotPage>();
+      if (next->slot_of[k]) {
+        *own[k] = *next->slot_of[k];
+      } else {
+        std::fill(std::begin(own[k]->slot), std::end(own[k]->slot), -1);
+      }
+      next->slot_of[k] = own[k];
+    }
+    return own[k]->slot[u & kPageMask];
+  };
+  for (int u = old.nodes; u < n; ++u) writable(u) = -1;  // new nodes have no slot yet
+  // new slots at the end for changed nodes that are usable and have none
+  std::vector<std::pair<int, int>> added;  // (slot, node)
+  for (const int u : changed) {
+    if (u < 0 || u >= n) return nullptr;
+    if (usable(g, u) && next->slot(u) < 0) {
+      writable(u) = next->slots;
+      added.emplace_back(next->slots++, u);
+    }
+  }
+  next->appended += static_cast<int>(added.size());
+  if (next->appended > next->slots / 4 + 1024) return nullptr;
+  next->pages.resize(static_cast<std::size_t>((next->slots + kPageSlots - 1) >> kPageBits));
+  // the pages to rebuild: those of changed nodes' slots and of the new slots
+  std::vector<int> dirty;
+  for (const int u : changed)
+    if (const int s = next->slot(u); s >= 0) dirty.push_back(s >> kPageBits);
+  std::sort(dirty.begin(), dirty.end());
+  dirty.erase(std::unique(dirty.begin(), dirty.end()), dirty.end());
+  std::vector<int> page_nodes;
+  std::size_t a = 0;  // next entry of `added` (in slot order)
+  for (const int p : dirty) {
+    const int s0 = p << kPageBits, s1 = std::min(next->slots, s0 + kPageSlots);
+    page_nodes.assign(static_cast<std::size_t>(s1 - s0), -1);
+    if (old.pages.size() > static_cast<std::size_t>(p) && old.pages[p]) {
+      const Page& op = *old.pages[p];
+      for (int k = 0; k < op.size; ++k) page_nodes[k] = op.place[k].node;
+    }
+    while (a < added.size() && added[a].first < s0) ++a;
+    for (std::size_t b = a; b < added.size() && added[b].first < s1; ++b) page_nodes[added[b].first - s0] = added[b].second;
+    next->rebuild_page(g, p, page_nodes);
+  }
+  next->index_pages();
+  return next;
+}
+
+// One query's state: per slot g, tag, parent and heap position, in one flat array of zeros
+// from calloc: for an array this large the system hands out zero pages only when they are
+// first written, so a query on a big graph costs memory only where its search goes, and the
+// search indexes the array directly. Reused by later queries (tags tell which are current).
+struct Planner::Search {
+  struct State {  // per slot; g and parent are valid where (tag >> 1) == generation
+    double g;           ///< best cost so far, -inf once closed
+    std::uint32_t tag;  ///< generation << 1, bit 0 set once closed; 0: never reached
+    int parent;         ///< slot from which it was reached (-1 at the start)
+  };
+  struct Free {
+    void operator()(void* p) const { std::free(p); }
+  };
+  RiskModel risk;  // its own: the model keeps scratch buffers
+  std::unique_ptr<State[], Free> state;
+  std::unique_ptr<int[], Free> heap_pos;  // slot -> its index in the open list while open
+  std::size_t state_capacity = 0;
   std::vector<OpenEntry> open;  // indexed 4-ary min-heap, padded with sentinels
-  std::vector<int> heap_pos;    // slot -> its index in open while open
   std::uint32_t generation = 0;
-  // arc -> its eq. 7 cost d (Gamma w + 1) for Gamma = cost_gamma, computed when the tail slot
-  // is first expanded with that Gamma (then cost_stamp[tail] == cost_generation)
-  std::vector<double> arc_cost;
-  std::vector<std::uint32_t> cost_stamp;
-  std::uint32_t cost_generation = 0;  // 0: no costs yet
-  double cost_gamma = 0;
   std::vector<std::pair<double, int>> candidates;  // attach() scratch
   std::vector<int> chain;                          // path reconstruction scratch
+  struct Region {  // a region changed since the landmarks were made, and its distance to the goal
+    Box box;
+    double to_goal;
+  };
+  std::vector<Region> regions;
 
   Search(const ElevationMap& map, const Params& params) : risk(map, params) {}
-  /// Makes the buffers fit `sg` (a new search graph forgets every tag and cached cost).
-  void fit(const SearchGraph& sg) {
-    if (sized_for == &sg && sized_revision == sg.revision) return;
-    const std::size_t m = static_cast<std::size_t>(sg.slots());
-    arc_cost.assign(sg.arc_to.size(), 0.0);
-    cost_stamp.assign(m, 0);
-    cost_generation = 0;
-    state.assign(m, State{0.0, 0, -1});
-    heap_pos.assign(m, 0);
-    // a slot is on the open list at most once; 3 more sentinels let every node have 4 children
-    open.assign(m + 4, kSentinel);
-    generation = 0;
-    sized_for = &sg;
-    sized_revision = sg.revision;
+  /// Starts a query on a graph of `slots` slots: a new generation of tags.
+  void begin(int slots) {
+    if (static_cast<std::size_t>(slots) > state_capacity) {
+      const std::size_t cap = static_cast<std::size_t>(slots) + static_cast<std::size_t>(slots) / 2 + 1024;
+      State* p = static_cast<State*>(std::calloc(cap, sizeof(State)));
+      int* h = static_cast<int*>(std::calloc(cap, sizeof(int)));
+      if (!p || !h) {
+        std::free(p);
+        std::free(h);
+        throw std::bad_alloc();
+      }
+      state.reset(p);
+      heap_pos.reset(h);
+      state_capacity = cap;
+      generation = 0;  // every tag is 0 again
+    }
+    if (++generation >= (1u << 31)) {  // wrapped: forget every old tag
+      for (std::size_t k = 0; k < state_capacity; ++k) state[k].tag = 0;
+      generation = 1;
+    }
+    if (open.size() < 64) open.assign(64, kSentinel);
   }
+};
+
+// ALT lower bounds: for `count` landmarks, the eq. 7 cost (Gamma = gamma) from each landmark
+// to every graph node, by node index (node indices never change, so the table outlives
+// compactions), rounded down to float; kUnreachable where a node cannot be reached. `slack`
+// is subtracted from every bound: float rounding can make a difference of two rounded
+// distances exceed the true one by an ulp.
+struct Planner::Landmarks {
+  static constexpr float kUnreachable = 1e30f;
+  std::uint64_t lineage = 0, revision = 0;
+  double gamma = 0.0;
+  int count = 0;
+  int nodes = 0;
+  double slack = 0.0;
+  std::vector<float> dist;  // node * count + l
+  const float* of(int node) const { return dist.data() + static_cast<std::size_t>(node) * count; }
 };
 
 Planner::Planner(const Graph& graph, const ElevationMap& map, const Params& params)
@@ -164,17 +404,152 @@ Planner::Planner(const Graph& graph, const ElevationMap& map, const Params& para
   // build the compact copy and one search state now, so that the first plan costs what the
   // others do
   auto q = take_search();
-  q->fit(*search_graph());
+  q->begin(search_graph()->slots);
   give_back(std::move(q));
 }
 
 Planner::~Planner() = default;
 
+namespace {
+constexpr std::size_t kMaxChangedRegions = 32;  // beyond this the landmarks need a refresh
+}  // namespace
+
 std::shared_ptr<const Planner::SearchGraph> Planner::search_graph() const {
   std::lock_guard lock(mutex_);
-  if (!graph_copy_ || graph_copy_->revision != graph_->revision())
-    graph_copy_ = std::make_shared<const SearchGraph>(*graph_);  // queries running keep theirs
+  const Graph& g = *graph_;
+  if (graph_copy_ && graph_copy_->lineage == g.lineage() && graph_copy_->revision == g.revision()) return graph_copy_;
+  std::shared_ptr<const SearchGraph> next;
+  bool known = false;  // do we know which nodes changed since the last version?
+  if (graph_copy_ && graph_copy_->lineage == g.lineage()) {
+    std::vector<int> changed;
+    if (g.changed_since(graph_copy_->revision, changed)) {
+      known = true;
+      // the region of the change, for the landmarks' bounds
+      Box box{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+              -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+      for (const int u : changed) {
+        if (u < 0 || u >= g.node_count()) continue;
+        const Point3& p = g.node(u).p;
+        box = {std::min(box.x0, p.x), std::min(box.y0, p.y), std::max(box.x1, p.x), std::max(box.y1, p.y)};
+      }
+      if (!changed.empty()) change_log_.emplace_back(g.revision(), box);
+      next = SearchGraph::patched(*graph_copy_, g, changed);
+    }
+  }
+  if (!known || change_log_.size() > kMaxChangedRegions) {  // the landmarks no longer know the graph
+    change_log_.clear();
+    change_log_start_ = g.revision();
+  }
+  if (!next) next = std::make_shared<const SearchGraph>(g);  // queries running keep theirs
+  graph_copy_ = std::move(next);
   return graph_copy_;
+}
+
+namespace {
+/// Dijkstra over a search graph from slot `src` with eq. 7 costs for Gamma; dist per slot.
+template <class SG>
+void dijkstra_slots(const SG& sg, int src, double Gamma, std::vector<double>& dist) {
+  dist.assign(static_cast<std::size_t>(sg.slots), std::numeric_limits<double>::infinity());
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
+  dist[src] = 0.0;
+  open.emplace(0.0, src);
+  while (!open.empty()) {
+    const auto [d, u] = open.top();
+    open.pop();
+    if (d > dist[u]) continue;
+    const auto& page = *sg.page_ptr[u >> kPageBits];
+    const int lu = u & kPageMask;
+    for (int k = page.first_arc[lu]; k < page.first_arc[lu + 1]; ++k) {
+      const double nd = d + page.arc_data[k].d * (Gamma * page.arc_data[k].w + 1.0);
+      const int v = page.arc_to[k];
+      if (nd < dist[v]) {
+        dist[v] = nd;
+        open.emplace(nd, v);
+      }
+    }
+  }
+}
+}  // namespace
+
+void Planner::prepare_landmarks(int count) const {
+  if (count < 1 || count > 64) throw ParamError("landmark count must lie in [1, 64], got " + std::to_string(count));
+  const std::shared_ptr<const SearchGraph> sg = search_graph();  // a snapshot: no lock held below
+  auto lm = std::make_shared<Landmarks>();
+  lm->lineage = sg->lineage;
+  lm->revision = sg->revision;
+  lm->gamma = params_.safety_factor;
+  lm->count = count;
+  lm->nodes = sg->nodes;
+  lm->dist.assign(static_cast<std::size_t>(lm->nodes) * count, Landmarks::kUnreachable);
+  std::vector<double> dist, nearest(static_cast<std::size_t>(sg->slots), std::numeric_limits<double>::infinity());
+  double farthest = 0.0;
+  // farthest-first: the first landmark is the slot farthest from slot 0, each next one the slot
+  // farthest from the landmarks so far (ties: the lower slot); unreachable slots never qualify
+  const auto farthest_slot = [&](const std::vector<double>& d) {
+    int best = -1;
+    for (int s = 0; s < sg->slots; ++s)
+      if (std::isfinite(d[s]) && sg->place(s).node >= 0 && (best < 0 || d[s] > d[best])) best = s;
+    return best;
+  };
+  int next = -1;
+  if (sg->slots > 0) {
+    dijkstra_slots(*sg, 0, lm->gamma, dist);
+    next = farthest_slot(dist);
+  }
+  for (int l = 0; l < count && next >= 0; ++l) {
+    dijkstra_slots(*sg, next, lm->gamma, dist);
+    for (int s = 0; s < sg->slots; ++s) {
+      const int node = sg->place(s).node;
+      if (node < 0 || !std::isfinite(dist[s])) continue;
+      float f = static_cast<float>(dist[s]);
+      if (static_cast<double>(f) > dist[s]) f = std::nextafter(f, 0.0f);  // round down
+      lm->dist[static_cast<std::size_t>(node) * count + l] = f;
+      farthest = std::max(farthest, dist[s]);
+      nearest[s] = std::min(nearest[s], dist[s]);
+    }
+    next = farthest_slot(nearest);
+    if (next >= 0 && nearest[next] == 0.0) break;  // every reachable slot is a landmark already
+  }
+  lm->slack = 4.0 * farthest * std::numeric_limits<float>::epsilon();
+  std::lock_guard lock(mutex_);
+  landmarks_wanted_ = true;
+  if (lm->lineage == graph_->lineage() && lm->revision >= change_log_start_) landmarks_ = std::move(lm);
+}
+
+bool Planner::needs_landmarks() const {
+  std::lock_guard lock(mutex_);
+  if (!landmarks_wanted_) return false;
+  if (!landmarks_ || landmarks_->lineage != graph_->lineage() || landmarks_->revision < change_log_start_) return true;
+  std::size_t regions = 0;
+  for (const auto& [rev, box] : change_log_) regions += rev > landmarks_->revision;
+  return regions > kMaxChangedRegions / 2;
+}
+
+PlannerInfo Planner::info() const {
+  const std::shared_ptr<const SearchGraph> sg = search_graph();
+  PlannerInfo out;
+  out.slots = sg->slots;
+  out.pages = static_cast<int>(sg->pages.size());
+  out.appended_slots = sg->appended;
+  out.patches = sg->patches;
+  std::size_t bytes = sg->slot_of.size() * sizeof(SearchGraph::SlotPage) + sg->pages.size() * sizeof(SearchGraph::Page);
+  for (const auto& p : sg->pages)
+    bytes += p->arc_to.capacity() * sizeof(int) + p->arc_data.capacity() * sizeof(SearchGraph::ArcData);
+  out.memory_bytes = bytes;
+  std::lock_guard lock(mutex_);
+  if (landmarks_ && landmarks_->lineage == sg->lineage && landmarks_->revision >= change_log_start_) {
+    out.landmarks = landmarks_->count;
+    for (const auto& [rev, box] : change_log_) out.changed_regions += rev > landmarks_->revision;
+    out.landmark_bytes = landmarks_->dist.capacity() * sizeof(float);
+  }
+  return out;
+}
+
+void Planner::compact() const {
+  auto whole = std::make_shared<const SearchGraph>(*graph_);
+  std::lock_guard lock(mutex_);
+  graph_copy_ = std::move(whole);
 }
 
 std::unique_ptr<Planner::Search> Planner::take_search() const {
@@ -242,78 +617,6 @@ Planner::Attach Planner::attach(Search& search, Point2 q, bool is_start) const {
   return out;
 }
 
-Planner::SearchGraph::SearchGraph(const Graph& g) : revision(g.revision()) {
-  const int n = g.node_count();
-  const auto usable = [&](int u) { return g.node(u).state != NodeState::Invalid; };
-
-  // Slot order: usable nodes ordered by the Hilbert index of the cell they fall in, on a grid
-  // over their bounding box with about one cell per node (a counting sort; nodes that share a
-  // cell keep the graph's order).
-  double x0 = 0, y0 = 0, x1 = 0, y1 = 0;
-  int m = 0;  // usable nodes
-  for (int u = 0; u < n; ++u) {
-    if (!usable(u)) continue;
-    const Point3& p = g.node(u).p;
-    if (m++ == 0) {
-      x0 = x1 = p.x;
-      y0 = y1 = p.y;
-    }
-    x0 = std::min(x0, p.x), x1 = std::max(x1, p.x);
-    y0 = std::min(y0, p.y), y1 = std::max(y1, p.y);
-  }
-  const int bits = std::clamp((static_cast<int>(std::bit_width(static_cast<unsigned>(m))) + 1) / 2, 1, 15);
-  const std::uint32_t side = 1u << bits;
-  const double span = std::max(x1 - x0, y1 - y0);
-  const double scale = span > 0 ? (side - 1) / span : 0.0;
-  const auto cell = [&](double offset) {  // grid column or row of an offset, clamped
-    const double c = offset * scale;
-    return c >= 0 ? std::min(static_cast<std::uint32_t>(c), side - 1) : 0u;  // NaN goes to 0
-  };
-  std::vector<std::uint32_t> key(static_cast<std::size_t>(n));
-  std::vector<int> start(static_cast<std::size_t>(side) * side + 1, 0);  // per key: first slot
-  for (int u = 0; u < n; ++u) {
-    if (!usable(u)) continue;
-    const Point3& p = g.node(u).p;
-    key[u] = hilbert_index(cell(p.x - x0), cell(p.y - y0), bits);
-    ++start[key[u] + 1];
-  }
-  for (std::size_t k = 1; k < start.size(); ++k) start[k] += start[k - 1];
-  slot_of.assign(static_cast<std::size_t>(n), -1);
-  place.resize(static_cast<std::size_t>(m));
-  for (int u = 0; u < n; ++u) {
-    if (!usable(u)) continue;
-    const int i = start[key[u]]++;
-    slot_of[u] = i;
-    const Point3& p = g.node(u).p;
-    place[i] = {p.x, p.y, p.z, u};
-  }
-
-  // Arcs, laid out in slot order: count each slot's arcs in one pass over the edges, then
-  // fill the ranges walking the graph's nodes in their own order. Each node keeps the graph's
-  // order of its edges.
-  first_arc.assign(static_cast<std::size_t>(m) + 1, 0);
-  for (const Edge& e : g.edges()) {
-    if (!e.alive) continue;
-    const int a = slot_of[e.a], b = slot_of[e.b];
-    if (a < 0 || b < 0) continue;  // an Invalid end
-    ++first_arc[a + 1];
-    ++first_arc[b + 1];
-  }
-  for (int i = 0; i < m; ++i) first_arc[i + 1] += first_arc[i];
-  arc_to.resize(static_cast<std::size_t>(first_arc[m]));
-  arc_data.resize(static_cast<std::size_t>(first_arc[m]));
-  for (int u = 0; u < n; ++u) {
-    if (slot_of[u] < 0) continue;
-    int k = first_arc[slot_of[u]];
-    g.for_each_edge(u, [&](int e, int v) {
-      if (slot_of[v] < 0) return;
-      arc_to[k] = slot_of[v];
-      arc_data[k] = {g.edge(e).d, g.edge(e).w};
-      ++k;
-    });
-  }
-}
-
 PlanResult Planner::plan(Point2 start, Point2 goal) const { return plan(start, goal, params_.safety_factor); }
 
 PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const {
@@ -342,7 +645,6 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
     res.message = std::string(describe(t.status)) + at(goal);
     return res;
   }
-
   const Graph& g = *graph_;
   // start and goal at the same place: nothing to travel (not an out-and-back to a node)
   if (std::hypot(goal.x - start.x, goal.y - start.y) < 1e-9) {
@@ -358,42 +660,59 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
 
   const std::shared_ptr<const SearchGraph> sg_owner = search_graph();  // kept while we read it
   const SearchGraph& sg = *sg_owner;
-  q.fit(sg);
-  if (++q.generation >= (1u << 31)) {  // wrapped: forget every old tag
-    for (Search::State& st : q.state) st.tag = 0;
-    q.generation = 1;
-  }
+  q.begin(sg.slots);
   const std::uint32_t open_tag = q.generation << 1, closed_tag = open_tag | 1u;
   const double Gamma = safety_factor;
-  if (q.cost_generation == 0 || Gamma != q.cost_gamma) {  // the cached arc costs are stale
-    if (++q.cost_generation == 0) {
-      std::fill(q.cost_stamp.begin(), q.cost_stamp.end(), 0);
-      q.cost_generation = 1;
-    }
-    q.cost_gamma = Gamma;
-  }
-  const std::uint32_t cost_generation = q.cost_generation;
+  const SearchGraph::Page* const* const pages = sg.page_ptr.data();
+  Search::State* const state = q.state.get();
+  int* const pos = q.heap_pos.get();
 
-  // raw views of the buffers for the inner loop
-  Search::State* const state = q.state.data();
-  const SearchGraph::Place* const place = sg.place.data();
-  const int* const first_arc = sg.first_arc.data();
-  const int* const arc_to = sg.arc_to.data();
-  const SearchGraph::ArcData* const arc_data = sg.arc_data.data();
-  double* const arc_cost = q.arc_cost.data();
-  std::uint32_t* const cost_stamp = q.cost_stamp.data();
-  int* const pos = q.heap_pos.data();
-  OpenEntry* const heap = q.open.data();
   std::size_t size = 0;  // heap[size..] are sentinels
-
-  // open list entry of slot v reached with cost gv: f = gv + h, h the Euclidean distance to the
-  // goal (eq. 7)
+  std::size_t capacity = q.open.size();
+  OpenEntry* heap = q.open.data();
+  // ALT: the landmarks' bound where they know the graph, and the changed regions' bound
+  std::shared_ptr<const Landmarks> lm;
+  q.regions.clear();
+  {
+    std::lock_guard lock(mutex_);
+    if (landmarks_ && landmarks_->lineage == sg.lineage && landmarks_->revision >= change_log_start_ &&
+        landmarks_->revision <= sg.revision) {
+      lm = landmarks_;
+      for (const auto& [rev, box] : change_log_)
+        if (rev > lm->revision && rev <= sg.revision) q.regions.push_back({box, 0.0});
+    }
+  }
+  const bool alt = lm != nullptr;
   const double gx = t.p.x, gy = t.p.y, gz = t.p.z;
+  const auto box_distance = [](const Box& b, double x, double y) {
+    const double dx = std::max({b.x0 - x, 0.0, x - b.x1}), dy = std::max({b.y0 - y, 0.0, y - b.y1});
+    return std::sqrt(dx * dx + dy * dy);
+  };
+  for (Search::Region& r : q.regions) r.to_goal = box_distance(r.box, gx, gy);
+  const int lm_count = alt ? lm->count : 0;
+  const float* const goal_row = alt && t.node < lm->nodes ? lm->of(t.node) : nullptr;
+  const double lm_scale = alt ? std::min(1.0, (1.0 + safety_factor) / (1.0 + lm->gamma)) : 0.0;
+  const double lm_slack = alt ? lm->slack : 0.0;
+  // a lower bound of the cost from a slot to the goal beyond the Euclidean one (ALT case)
+  const auto alt_bound = [&](const SearchGraph::Place& pv) {
+    double a = std::numeric_limits<double>::infinity();  // unknown to the table: changed
+    if (goal_row && pv.node < lm->nodes) {
+      const float* row = lm->of(pv.node);
+      float m = 0.0f;
+      for (int l = 0; l < lm_count; ++l) m = std::max(m, std::abs(goal_row[l] - row[l]));
+      a = std::max(0.0, static_cast<double>(m) - lm_slack) * lm_scale;
+    }
+    for (const Search::Region& r : q.regions) a = std::min(a, box_distance(r.box, pv.x, pv.y) + r.to_goal);
+    return a;
+  };
+  // open list entry of slot v reached with cost gv: f = gv + h, h the Euclidean distance to the
+  // goal (eq. 7), or with landmarks the larger of it and their bound
   const auto entry = [&](int v, double gv) {
-    const SearchGraph::Place& pv = place[v];
+    const SearchGraph::Place& pv = pages[v >> kPageBits]->place[v & kPageMask];
     const double dx = pv.x - gx, dy = pv.y - gy, dz = pv.z - gz;
-    return OpenEntry{order_bits(gv + std::sqrt(dx * dx + dy * dy + dz * dz)),
-                     static_cast<std::uint32_t>(pv.node), static_cast<std::uint32_t>(v)};
+    double h = std::sqrt(dx * dx + dy * dy + dz * dz);
+    if (alt) h = std::max(h, alt_bound(pv));
+    return OpenEntry{order_bits(gv + h), static_cast<std::uint32_t>(pv.node), static_cast<std::uint32_t>(v)};
   };
   // The open list: an indexed 4-ary min-heap on (f, graph node index) with decrease-key, so
   // it pops exactly what a heap of (f, node) pairs with lazy deletion would.
@@ -407,6 +726,12 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
     }
     heap[i] = e;
     pos[e.slot] = static_cast<int>(i);
+  };
+  const auto grow = [&] {  // room for one more entry and 4 sentinel children below every entry
+    if (size + 5 <= capacity) return;
+    q.open.resize(2 * capacity, kSentinel);
+    capacity = q.open.size();
+    heap = q.open.data();
   };
   const auto earlier = [&](std::size_t a, std::size_t b) {  // index of the entry that comes first
     bool b_first = heap[b].f_bits < heap[a].f_bits;
@@ -434,26 +759,23 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
     return top;
   };
 
-  // A* (eq. 7). A closed slot gets g = -inf, so that no arc improves it and one test on g
-  // covers both closed and open slots.
+  // A* (eq. 7). Without landmarks a closed slot gets g = -inf, so that no arc improves it and
+  // one test on g covers both closed and open slots (the Euclidean heuristic is consistent). The
+  // landmarks' bound is consistent but for float rounding, so with it a closed slot keeps its g
+  // and is opened again if an arc improves it: the path stays optimal.
   constexpr double inf = std::numeric_limits<double>::infinity();
-  const int s_slot = sg.slot_of[s.node], t_slot = sg.slot_of[t.node];
+  const int s_slot = sg.slot(s.node), t_slot = sg.slot(t.node);
   state[s_slot] = {s.d * (Gamma * s.w + 1.0), open_tag, -1};
+  grow();
   sift_up(size++, entry(s_slot, state[s_slot].g));
   double goal_g = 0;
   int expanded = 0;
   bool reached = false;
   while (size > 0) {
     const int u = pop();
-#if defined(__GNUC__) || defined(__clang__)
-    if (size > 0) {  // the next slot to expand is often the current first: fetch its arcs
-      __builtin_prefetch(arc_to + first_arc[heap[0].slot]);
-      __builtin_prefetch(arc_cost + first_arc[heap[0].slot]);
-    }
-#endif
     Search::State& su = state[u];
     const double gu = su.g;
-    su.g = -inf;
+    if (!alt) su.g = -inf;
     su.tag = closed_tag;
     ++expanded;
     if (u == t_slot) {
@@ -461,20 +783,27 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
       reached = true;
       break;
     }
-    const int k0 = first_arc[u], k1 = first_arc[u + 1];
-    if (cost_stamp[u] != cost_generation) {  // first expansion of u with this Gamma
-      for (int k = k0; k < k1; ++k)
-        arc_cost[k] = arc_data[k].d * (Gamma * arc_data[k].w + 1.0);  // eq. 7
-      cost_stamp[u] = cost_generation;
-    }
+    const SearchGraph::Page& pu = *pages[u >> kPageBits];
+    const int lu = u & kPageMask;
+    const int k0 = pu.first_arc[lu], k1 = pu.first_arc[lu + 1];
+    const int* const arc_to = pu.arc_to.data();
+    const SearchGraph::ArcData* const arc_data = pu.arc_data.data();
     for (int k = k0; k < k1; ++k) {
       const int v = arc_to[k];
       Search::State& sv = state[v];
-      const double gv = gu + arc_cost[k];
+      const double gv = gu + arc_data[k].d * (Gamma * arc_data[k].w + 1.0);  // eq. 7
       const bool seen = (sv.tag | 1u) == closed_tag;  // open or closed in this search
-      if (!seen | (gv < sv.g)) {  // v is new, or open and reached more cheaply
-        const std::size_t i = seen ? static_cast<std::size_t>(pos[v]) : size++;
-        sv = {gv, open_tag, k};
+      if (!seen | (gv < sv.g)) {  // v is new, or reached more cheaply
+        std::size_t i;
+        if (sv.tag == open_tag) {
+          i = static_cast<std::size_t>(pos[v]);
+        } else {
+          grow();
+          i = size++;
+        }
+        sv.g = gv;
+        sv.tag = open_tag;
+        sv.parent = u;
         sift_up(i, entry(v, gv));
       }
     }
@@ -487,17 +816,24 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
     return res;
   }
 
-  // walk back from the goal slot, arc by arc; the tail of arc k is the slot whose arc range
-  // holds k
-  std::vector<int>& chain = q.chain;  // arcs, goal end first
+  // walk back from the goal slot to the start
+  std::vector<int>& chain = q.chain;  // slots, goal first
   chain.clear();
-  for (int v = t_slot; state[v].parent_arc >= 0;) {
-    const int k = state[v].parent_arc;
-    chain.push_back(k);
-    v = static_cast<int>(std::upper_bound(sg.first_arc.begin(), sg.first_arc.end(), k) - sg.first_arc.begin()) - 1;
-  }
+  for (int v = t_slot; v >= 0; v = state[v].parent) chain.push_back(v);
+  // the weight of the arc the search took from slot a to slot b (the cheapest, as the search)
+  const auto arc_w = [&](int a, int b) {
+    const SearchGraph::Page& pa = *pages[a >> kPageBits];
+    const int la = a & kPageMask;
+    double best_cost = inf, w = 0.0;
+    for (int k = pa.first_arc[la]; k < pa.first_arc[la + 1]; ++k)
+      if (pa.arc_to[k] == b) {
+        const double c = pa.arc_data[k].d * (Gamma * pa.arc_data[k].w + 1.0);
+        if (c < best_cost) best_cost = c, w = pa.arc_data[k].w;
+      }
+    return w;
+  };
   Path& path = res.path;
-  const std::size_t waypoints = chain.size() + 3;
+  const std::size_t waypoints = chain.size() + 2;
   path.points.reserve(waypoints);
   path.node_ids.reserve(waypoints);
   path.segment_w.reserve(waypoints);
@@ -510,9 +846,9 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
   const bool goal_on_node = t.d == 0.0 && dist3(t.p, g.node(t.node).p) < 1e-9;
   if (!start_on_node) add(s.p, -1, 0.0);
   add(g.node(s.node).p, s.node, s.w);
-  for (auto it = chain.rbegin(); it != chain.rend(); ++it) {
-    const int v = place[arc_to[*it]].node;
-    add(g.node(v).p, v, arc_data[*it].w);  // the weight of the edge the search took
+  for (std::size_t k = chain.size() - 1; k-- > 0;) {
+    const int v = sg.place(chain[k]).node;
+    add(g.node(v).p, v, arc_w(chain[k + 1], chain[k]));  // the weight of the edge the search took
   }
   if (!goal_on_node) add(t.p, -1, t.w);
   if (path.points.size() == 1) add(path.points.front(), path.node_ids.front(), 0.0);
