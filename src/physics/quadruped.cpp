@@ -45,7 +45,8 @@ int need_id(const mjModel* m, mjtObj type, const std::string& name, const char* 
 /// feasible start (a small push along each normal): exact in a few iterations for these sizes
 /// (at most 12 unknowns, 24 constraints). Returns the number of iterations.
 int solve_forces(int n, const Vector3d* r, const Vector3d* normal, const double* fmax, double fmin, double mu,
-                 const Vector3d& heading, const Eigen::Matrix<double, 6, 1>& b, Vector3d* f) {
+                 const Vector3d& heading, const Eigen::Matrix<double, 6, 1>& b, const Eigen::Matrix<double, 6, 1>& w,
+                 Vector3d* f) {
   using MatX = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 36, 36>;
   using VecX = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 36, 1>;
   const int nv = 3 * n;
@@ -54,8 +55,6 @@ int solve_forces(int n, const Vector3d* r, const Vector3d* normal, const double*
     A.block<3, 3>(0, 3 * i).setIdentity();
     A.block<3, 3>(3, 3 * i) = skew(r[i]);
   }
-  Eigen::Matrix<double, 6, 1> w;
-  w << 1, 1, 1, 20, 20, 20;  // torque rows weigh more: they are smaller numbers
   const double alpha = 1e-3;
   MatX H = A.transpose() * w.asDiagonal() * A;
   H.diagonal().array() += alpha;
@@ -378,7 +377,7 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
   if (!stood_) {
     int down = 0;
     for (const Leg& leg : legs_) down += leg.contact ? 1 : 0;
-    stood_ = (t >= 0.05 && down >= 3) || t >= P.stand_up_time;
+    stood_ = (t >= 0.1 && down >= 3) || t >= P.stand_up_time;
   }
 
   // --- gait schedule and contact events ------------------------------------------------------
@@ -516,7 +515,9 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
   for (Leg& leg : legs_) leg.force.setZero();
   state_.qp_iterations = 0;
   if (n > 0) {
-    state_.qp_iterations = solve_forces(n, r, nrm, fmax, P.fz_min, P.mu, head, wrench, f);
+    Eigen::Matrix<double, 6, 1> weights;
+    weights << P.w_force, P.w_force, P.w_force, P.w_torque, P.w_torque, P.w_torque;
+    state_.qp_iterations = solve_forces(n, r, nrm, fmax, P.fz_min, P.mu, head, wrench, weights, f);
     // the legs' own dynamics make the feet's forces differ from the commanded ones by a force
     // the observer estimates; the QP chose the forces the feet should really exert
     double fz_sum = 0;
@@ -552,9 +553,18 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
     Vector3d q(d->qpos[leg.qadr[0]], d->qpos[leg.qadr[1]], d->qpos[leg.qadr[2]]);
     Vector3d torque = Vector3d::Zero();
     if (!stood_) {
-      // settling: joint PD to the standing posture, whatever the spawn posture was
-      const Vector3d q_home(home_[0], home_[1], home_[2]);
-      torque = P.kp_swing * (q_home - q) - P.kd_swing * qd;
+      // settling: joint PD to a standing posture whatever the spawn posture was: each foot
+      // straight below its shoulder (world vertical, so that the feet surround the CoM on a
+      // slope too) on the terrain, else the home posture
+      Vector3d q_stand(home_[0], home_[1], home_[2]);
+      if (P.terrain_scan && !terrain_geoms_.empty()) {
+        Vector3d foot = p + R * leg.shoulder;
+        foot.head<2>() += (com - p).head<2>();
+        foot.z() = terrain_height(m, d, foot.x(), foot.y(), foot.z() - P.body_height) + foot_radius_;
+        foot.z() = std::max(foot.z(), p.z() - (l1_ + l2_) * 0.9);
+        q_stand = leg_ik(leg, R.transpose() * (foot - Vector3d(d->xpos + 3 * leg.hip_body)));
+      }
+      torque = P.kp_swing * (q_stand - q) - P.kd_swing * qd;
     } else if (leg.mode == LegMode::Stance) {
       // the force at the foot, plus what holds the leg's own links (gravity, Coriolis)
       torque = -J.transpose() * leg.force;

@@ -69,6 +69,7 @@ struct QuadrupedParams {
   double mu = 0.5;         ///< friction coefficient the controller assumes (the low end of the evaluator's range)
   double fz_max = 180;     ///< normal force cap per foot [N]
   double fz_min = 2;       ///< least normal force of a stance foot [N]
+  double w_force = 1, w_torque = 20;  ///< QP weights of the wrench's force and torque rows
   double load_time = 0.03; ///< a landed foot's force cap rises from 20 % to fz_max over this [s]
   // force disturbance observer (the legs' own dynamics): filter time and cap (share of weight)
   double observer_time = 0.2;  ///< [s]
