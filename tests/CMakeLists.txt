@@ -42,6 +42,25 @@ if(TRG_BUILD_APPS)
   add_test(NAME PlotBench.Fig8AndFig9FromARealRun
            COMMAND sh -c "rm -rf plot_bench && $<TARGET_FILE:trg_cli> bench paper --map ${PROJECT_SOURCE_DIR}/data/olinda_50m.tif --scenarios 2 --out plot_bench >/dev/null && /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/plot_bench.py plot_bench && test -s plot_bench/fig8_success.png && test -s plot_bench/fig9_paths.png")
 
+  # `trg bench paper --traversal physics`: 3 scenarios (one per sequence) per robot, every found path
+  # travelled in MuJoCo; the rover's twice, on 2 threads and on 1, which must give the same physics
+  # results (physics_runs.csv without its CPU-time column)
+  set(_olinda ${PROJECT_SOURCE_DIR}/data/olinda_50m.tif)
+  add_test(NAME PhysicsBench.RoverThreeScenariosSameOnOneAndTwoThreads
+           COMMAND sh -c "rm -rf pb_rover_1 pb_rover_2 && \
+$<TARGET_FILE:trg_cli> bench paper --map ${_olinda} --scenarios 1 --traversal physics --robot rover --threads 2 --out pb_rover_2 >/dev/null && \
+$<TARGET_FILE:trg_cli> bench paper --map ${_olinda} --scenarios 1 --traversal physics --robot rover --threads 1 --out pb_rover_1 >/dev/null && \
+cut -d, -f1-26 pb_rover_1/physics_runs.csv > pb_rover_1/p.csv && cut -d, -f1-26 pb_rover_2/physics_runs.csv > pb_rover_2/p.csv && \
+cmp pb_rover_1/p.csv pb_rover_2/p.csv && test $(wc -l < pb_rover_2/physics_runs.csv) -ge 16 && grep -q ',reached,' pb_rover_2/p.csv && \
+grep -q 'Physics traversal: robot .rover.' pb_rover_2/report.md && echo physics-bench-ok")
+  add_test(NAME PhysicsBench.QuadrupedThreeScenarios
+           COMMAND sh -c "rm -rf pb_quadruped && \
+$<TARGET_FILE:trg_cli> bench paper --map ${_olinda} --scenarios 1 --traversal physics --robot quadruped --out pb_quadruped >/dev/null && \
+test $(wc -l < pb_quadruped/physics_runs.csv) -ge 16 && grep -q 'Physics traversal: robot .quadruped.' pb_quadruped/report.md && \
+echo physics-bench-ok")
+  set_tests_properties(PhysicsBench.RoverThreeScenariosSameOnOneAndTwoThreads PhysicsBench.QuadrupedThreeScenarios PROPERTIES
+                       PASS_REGULAR_EXPRESSION "physics-bench-ok" TIMEOUT 600)
+
   # the quadruped and its trot controller through the physics evaluator (bounded: about a minute)
   add_executable(trg_physics_quadruped_tests test_physics_quadruped.cpp)
   target_link_libraries(trg_physics_quadruped_tests PRIVATE trg trg_physics Eigen3::Eigen GTest::gtest GTest::gtest_main)

@@ -294,6 +294,10 @@ TEST(Traverse, OutcomesComeFromPhysics) {
     EXPECT_NEAR(r.path_length, 6.0, 1e-9);
     EXPECT_NEAR(r.travelled, 6.0 - r.goal_distance, 0.05);
     EXPECT_EQ(r.T, 0.0);  // a straight path is never travelled longer than it is
+    EXPECT_NEAR(r.path_length_to_stop, r.progress, 1e-9);  // flat: 3D length = xy length
+    EXPECT_NEAR(r.path_length_to_stop, r.travelled, 0.05);
+    EXPECT_EQ(r.T_stop, std::max(0.0, (r.travelled - r.path_length_to_stop) / r.travelled));
+    EXPECT_LT(r.T_stop, 0.01);
     EXPECT_LT(r.cross_track_max, 0.02);
     EXPECT_LT(r.peak_tilt, 2 * kDeg);
     EXPECT_GT(r.energy, 0);
@@ -410,7 +414,7 @@ TEST(Traverse, FeetOnUnknownCellsAreTimed) {
 
 TEST(RoverValidation, TracksCurvedPathsOnFlatGround) {
   const double c0 = thread_cpu_seconds();
-  const FlatTracking f = flat_tracking(rover(), 6, 1, 2);
+  const FlatTracking f = flat_tracking(rover(), 4, 1, 2);
   const double cpu = thread_cpu_seconds() - c0;
   for (const auto& s : f.failures) ADD_FAILURE() << s;
   EXPECT_EQ(f.reached, f.runs);

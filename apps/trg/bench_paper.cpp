@@ -2,6 +2,7 @@
 // same Short / Medium / Long scenarios, CSV of every run, a Markdown report in the layout of the
 // paper's tables, and pictures of the paths.
 #include "bench_paper.hpp"
+#include "bench_physics.hpp"
 
 #include <fmt/core.h>
 #include <fmt/format.h>
@@ -11,6 +12,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <optional>
 
 #include "eval/eval.hpp"
 #include "trg/atomic_file.hpp"
@@ -83,12 +85,18 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
 
   const bool tty = isatty(fileno(stderr));
   std::vector<double> init_ms;
-  const auto records = eval::run_all(map, params, methods, scenarios, &init_ms, [&](int done, int total) {
+  auto records = eval::run_all(map, params, methods, scenarios, &init_ms, [&](int done, int total) {
     if (!tty) return;
     const int width = 40, filled = width * done / total;
     fmt::print(stderr, "\r[{}{}] {}/{} runs", std::string(filled, '#'), std::string(width - filled, ' '), done, total);
     if (done == total) fmt::print(stderr, "\n");
   });
+  // physics: every found path travelled by the robot in MuJoCo (replaces the kinematic verdicts)
+  std::optional<PhysicsBench> physics;
+  if (o.traversal == "physics") physics = travel_physics(map, records, o.robot, params.seed, o.threads);
+  const PhysicsBench* pb = physics ? &*physics : nullptr;
+  std::vector<std::string> method_names;
+  for (const auto& m : methods) method_names.push_back(m->name());
 
   // the problems, so that any other planner can be run on exactly these
   {
@@ -113,6 +121,8 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
                          r.metrics.trav_T, r.metrics.trav_failure);
     csv_file.commit();
   }
+
+  if (pb) write_physics_runs((fs::path(o.out) / "physics_runs.csv").string(), records, *pb);
 
   // aggregate per (sequence, method)
   struct Agg {
@@ -150,9 +160,7 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
                     "was found *and* travelled to its end; T = max(0, (L_trav - L_path) / L_trav) is the mean "
                     "over the successful travels.\n\n",
                     o.scenarios, params.seed, params.r_exp);
-  md << "The travel numbers (S_trav, T) come from our deterministic traversal simulator (a rigid quadruped "
-        "footprint on the elevation map, pure-pursuit control; docs/traversal.md), not from the paper's physics "
-        "simulator, so they are comparable between the methods here but not with the paper's values.\n\n";
+  md << traversal_note(pb);
   md << "T-Hybrid is our implementation from the description of Liu et al. (IROS 2023); its choices are in "
         "docs/thybrid.md.\n\n";
 
@@ -164,6 +172,8 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
       md << fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", s, label, num(mean(a.length), 2), num(mean(a.risk), 3),
                         num(a.runs ? 100.0 * a.found / a.runs : NAN, 1), num(a.s_trav(), 1), num(mean(a.trav_T), 3));
     }
+
+  md << envelope_line(pb);
 
   md << "\n## Table III: planning and initialisation time\n\n| method | init [ms] |";
   for (const char* s : seqs) md << " " << s << " median [ms] |";
@@ -183,12 +193,16 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
                         num(mean(a.risk), 3), num(mean(a.trav_T), 3), num(100.0 * mean(a.infeasible), 1));
     }
 
+  md << envelope_line(pb);
+
   // why the travels failed (all sequences)
   md << "\n### Travel failures (all sequences)\n\n| method | reason | runs |\n|---|---|---|\n";
   for (const auto& m : methods)
     for (const auto& [key, n] : failures)
       if (key.first == m->name())
         md << fmt::format("| {} | {} | {} |\n", key.first, key.second.empty() ? "no path" : key.second, n);
+
+  if (pb) md << physics_section(records, *pb, method_names);
 
   // Fig. 9: the methods' paths on the first five Long scenarios, drawn by scripts/plot_bench.py
   // (matplotlib) from paths_long.csv and the terrain as terrain.npy + terrain.json
@@ -214,7 +228,8 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
   write_terrain_npy(map, fs::path(o.out));
   md << "\n## Fig. 8: success rates\n\n![success rates](fig8_success.png)\n\n(drawn by `scripts/plot_bench.py " << o.out
      << "` with matplotlib)\n";
-  md << fmt::format("\nMade by `trg bench paper --map {} --scenarios {} --out {}`.\n", map_name, o.scenarios, o.out);
+  md << fmt::format("\nMade by `trg bench paper --map {} --scenarios {} --traversal {}{} --out {}`.\n", map_name, o.scenarios,
+                    o.traversal, o.robot.empty() ? "" : " --robot " + o.robot, o.out);
   md_file.commit();
 
   fmt::print("bench     {} scenarios x {} methods on {}\n", scenarios.size(), methods.size(), map_name);
@@ -225,6 +240,12 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
                  s, m->name(), a.runs ? 100.0 * a.found / a.runs : 0.0, a.runs ? a.s_trav() : 0.0, mean(a.length),
                  mean(a.risk), mean(a.trav_T), median(a.plan_ms));
     }
+  if (pb)
+    fmt::print("physics   robot {}: {} found paths travelled in {:.0f} s on {} threads ({:.1f} s per scenario, {:.1f}x real time per "
+               "run on one core); physics_runs.csv\n",
+               pb->robot, std::count_if(pb->runs.begin(), pb->runs.end(), [](const PhysicsRun& r) { return r.travelled; }),
+               pb->wall_s, pb->threads, pb->wall_s / std::max<std::size_t>(1, scenarios.size()),
+               pb->cpu_s > 0 ? pb->sim_s / pb->cpu_s : 0.0);
   fmt::print("wrote     {0}/scenarios.csv, runs.csv, report.md, paths_long.csv ({1} Long scenarios), terrain.npy; "
              "figures: scripts/plot_bench.py {0}\n", o.out, shown);
   return 0;

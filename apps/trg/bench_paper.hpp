@@ -12,6 +12,9 @@ namespace trg::cli {
 struct BenchPaperOptions {
   int scenarios = 100;  ///< per sequence
   std::string out = "out/bench";
+  std::string traversal = "kinematic";  ///< kinematic (the fast screen, docs/traversal.md) or physics (docs/physics.md)
+  std::string robot;                    ///< physics: rover, quadruped or an MJCF file
+  int threads = 0;                      ///< physics: threads (0 = all cores); the results do not depend on it
 };
 
 /// Runs every method on the Short / Medium / Long scenarios and writes runs.csv, report.md and

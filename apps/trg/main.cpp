@@ -20,6 +20,7 @@
 
 #include "bench_paper.hpp"
 #include "bench_scale.hpp"
+#include "bench_physics.hpp"
 #include "traverse.hpp"
 #include "serve/server.hpp"
 #include "sim/sim.hpp"
@@ -955,6 +956,14 @@ int main(int argc, char** argv) {
   paper->add_option("--scenarios", bench_opts.scenarios, "scenarios per sequence, 1 to 1000 (default 100, as in the paper)")
       ->check(CLI::Range(1, 1000));
   paper->add_option("--out", bench_opts.out, "output directory (default out/bench)");
+  paper->add_option("--traversal", bench_opts.traversal,
+                    "how the paths are travelled: kinematic (a fast screen, default) or physics (MuJoCo; needs --robot)")
+      ->check(CLI::IsMember({"kinematic", "physics"}));
+  paper->add_option("--robot", bench_opts.robot,
+                    "rover | quadruped | an MJCF file: the robot physics travels with; its planner profile "
+                    "config/robots/ROBOT.yaml is used unless --config is given");
+  paper->add_option("--threads", bench_opts.threads, "physics: threads over the travels (default 0: all cores)")
+      ->check(CLI::Range(0, 1024));
   trg::cli::EnvelopeCliOptions envelope_opts;
   CLI::App* envelopec = trg::cli::add_envelope_command(*benchc, envelope_opts);
   trg::cli::BenchScaleOptions scale_opts;
@@ -989,12 +998,25 @@ int main(int argc, char** argv) {
       FileGuard files;
       guard_map_inputs(files, bench_map);
       files.folder("--out", bench_opts.out,
-                   {"scenarios.csv", "runs.csv", "report.md", "paths_long.csv", "terrain.npy", "terrain.json"});
+                   {"scenarios.csv", "runs.csv", "report.md", "paths_long.csv", "terrain.npy", "terrain.json", "physics_runs.csv"});
       files.check();
+      trg::cli::apply_bench_robot(bench_map.config, bench_opts.traversal, bench_opts.robot);
       return trg::cli::run_bench_paper(load_map(bench_map), bench_map.map, load_params(bench_map), bench_opts);
     }
-    if (*travc) return trg::cli::run_traverse(load_map(trav_map), trav_map.map, trav_map.config, trav_map.seed, trav_opts);
-    if (*envelopec) return trg::cli::run_envelope(envelope_opts);
+    if (*travc) {
+      FileGuard files;
+      guard_map_inputs(files, trav_map);
+      files.input("--path", trav_opts.path);
+      files.folder("--out", trav_opts.out, {"run.json", "trajectory.csv", "traverse.png"});
+      files.check();
+      return trg::cli::run_traverse(load_map(trav_map), trav_map.map, trav_map.config, trav_map.seed, trav_opts);
+    }
+    if (*envelopec) {
+      FileGuard files;
+      files.folder("--out", envelope_opts.out, {envelope_opts.robot + ".envelope.json", envelope_opts.robot + ".envelope.md"});
+      files.check();
+      return trg::cli::run_envelope(envelope_opts);
+    }
     if (*scale) {
       MapOptions so;
       so.config = scale_config;

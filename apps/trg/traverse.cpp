@@ -15,6 +15,7 @@
 
 #include "physics/traverse.hpp"
 #include "physics/validate.hpp"
+#include "trg/atomic_file.hpp"
 #include "trg/io.hpp"
 #include "trg/path.hpp"
 #include "trg/render.hpp"
@@ -32,15 +33,9 @@ constexpr std::size_t kMaxPathPoints = 2'000'000;
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-std::ofstream open_out(const fs::path& p) {
-  std::ofstream out(p);
-  if (!out) throw io::IoError("cannot write '" + p.string() + "'");
-  return out;
-}
-
-void close_out(std::ofstream& out, const fs::path& p) {
-  out.flush();
-  if (!out) throw io::IoError("writing '" + p.string() + "' failed");
+/// Writes a file atomically (trg/atomic_file.hpp): the whole text or nothing.
+void write_text(const fs::path& p, const std::string& text) {
+  io::write_file_atomically(p.string(), [&](std::ostream& out) { out << text; });
 }
 
 std::string lower(std::string s) {
@@ -157,11 +152,12 @@ std::vector<Bin> colour_bins(const std::string& by) {
 json limit_json(const physics::Limit& l) {
   const bool step = l.trial == physics::Trial::Step;
   const double k = step ? 1.0 : kRad2Deg;
+  const auto round6 = [](double v) { return std::round(v * 1e6) / 1e6; };
   return {{"trial", physics::to_string(l.trial)},
           {"friction", l.friction},
           {"unit", step ? "m" : "deg"},
-          {"limit", l.limit * k},
-          {"first_failure", std::isfinite(l.first_failure) ? json(l.first_failure * k) : json(nullptr)},
+          {"limit", round6(l.limit * k)},
+          {"first_failure", std::isfinite(l.first_failure) ? json(round6(l.first_failure * k)) : json(nullptr)},
           {"failure", l.failure},
           {"runs", l.runs}};
 }
@@ -284,9 +280,10 @@ int run_traverse(const ElevationMap& map, const std::string& map_file, const std
   const double sim_s = r.time + r.settle_time;
 
   fmt::print("outcome   {} ({}) at t = {:.1f} s, friction {:.3f}\n", physics::to_string(r.outcome), r.detail, r.time, r.friction);
-  fmt::print("travel    L_trav {:.2f} m of L_path {:.2f} m, T = {:.3f}, progress {:.2f} m, {:.2f} m from the goal, "
-             "cross-track mean {:.3f} m max {:.3f} m\n",
-             r.travelled, r.path_length, r.T, r.progress, r.goal_distance, r.cross_track_mean, r.cross_track_max);
+  fmt::print("travel    L_trav {:.2f} m of L_path {:.2f} m, T = {:.3f} (T_stop = {:.3f} against the {:.2f} m of path up to "
+             "where it stopped), {:.2f} m from the goal, cross-track mean {:.3f} m max {:.3f} m\n",
+             r.travelled, r.path_length, r.T, r.T_stop, r.path_length_to_stop, r.goal_distance, r.cross_track_mean,
+             r.cross_track_max);
   fmt::print("physics   slip {:.2f} m, peak roll {:.1f} deg, pitch {:.1f} deg, energy {:.0f} J, cost of transport {:.3f}, "
              "body contact {:.1f} s, on unknown cells {:.1f} s\n",
              r.slip, r.peak_roll * kRad2Deg, r.peak_pitch * kRad2Deg, r.energy, r.cot, r.body_contact_time, r.filled_contact_time);
@@ -295,9 +292,7 @@ int run_traverse(const ElevationMap& map, const std::string& map_file, const std
 
   const fs::path out(o.out);
   // trajectory.csv
-  {
-    const fs::path p = out / "trajectory.csv";
-    std::ofstream f = open_out(p);
+  io::write_file_atomically((out / "trajectory.csv").string(), [&](std::ostream& f) {
     f << "t,x,y,z,roll_deg,pitch_deg,yaw_deg,speed,slip_rate,s,cross_track";
     for (const auto& name : r.feet) f << "," << name << "_x," << name << "_y," << name << "_z," << name << "_contact";
     f << "\n";
@@ -309,8 +304,7 @@ int run_traverse(const ElevationMap& map, const std::string& map_file, const std
         f << fmt::format(",{:.4f},{:.4f},{:.4f},{}", s.feet[k].x, s.feet[k].y, s.feet[k].z, (s.contacts >> k) & 1u);
       f << "\n";
     }
-    close_out(f, p);
-  }
+  });
   // run.json
   bool stale = false;
   const json envelope = load_envelope(robot.name, &stale);
@@ -336,6 +330,8 @@ int run_traverse(const ElevationMap& map, const std::string& map_file, const std
               {"L_path_m", r.path_length},
               {"L_trav_m", r.travelled},
               {"T", r.T},
+              {"L_path_to_stop_m", r.path_length_to_stop},
+              {"T_stop", r.T_stop},
               {"progress_m", r.progress},
               {"goal_distance_m", r.goal_distance},
               {"goal_tolerance_m", o.goal_tolerance},
@@ -359,10 +355,7 @@ int run_traverse(const ElevationMap& map, const std::string& map_file, const std
               {"path", pts},
               {"envelope", envelope},
               {"envelope_stale", stale}};
-    const fs::path p = out / "run.json";
-    std::ofstream f = open_out(p);
-    f << j.dump(1) << "\n";
-    close_out(f, p);
+    write_text(out / "run.json", j.dump(1) + "\n");
   }
   // traverse.png: the path and the track over the terrain around them
   {
@@ -497,24 +490,14 @@ int run_envelope(const EnvelopeCliOptions& o) {
             {"wall_s", wall_s},
             {"measured_by", fmt::format("trg bench envelope --robot {} --flat-runs {}", o.robot, o.flat_runs)}};
   const fs::path jp = fs::path(o.out) / (robot.name + ".envelope.json"), mp = fs::path(o.out) / (robot.name + ".envelope.md");
-  {
-    std::ofstream out = open_out(jp);
-    out << j.dump(1) << "\n";
-    close_out(out, jp);
-  }
+  write_text(jp, j.dump(1) + "\n");
   const std::string md = envelope_markdown(j);
-  {
-    std::ofstream out = open_out(mp);
-    out << "# Validation envelope: " << robot.name << "\n\n" << md;
-    close_out(out, mp);
-  }
+  write_text(mp, "# Validation envelope: " + robot.name + "\n\n" + md);
   fmt::print("{}", md);
   fmt::print("wrote     {}, {}\n", jp.string(), mp.string());
   if (o.save) {
     const fs::path sp = fs::path(robot.file).parent_path() / (robot.name + ".envelope.json");
-    std::ofstream out = open_out(sp);
-    out << j.dump(1) << "\n";
-    close_out(out, sp);
+    write_text(sp, j.dump(1) + "\n");
     fmt::print("wrote     {}\n", sp.string());
   }
   return 0;

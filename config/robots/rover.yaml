@@ -5,9 +5,10 @@
 # --- Table I ------------------------------------------------------------------------------
 r_robot: 0.25       # half its width (0.47 m wheel to wheel); the node circle, ellipse semi-minor axis
 r_exp: 0.5          # its length (0.50 m wheel front to wheel back); must exceed r_robot
-h_max: 0.07         # a bit under the highest step it climbs at the low end of the friction range
-                    # (0.075 m at mu = 0.5, wheel radius 0.10 m); with r_robot this also caps the
-                    # slope of an edge at atan(h_max / r_robot) = 15.6 deg
+h_max: 0.08         # a bit under the wheel radius (0.10 m), between the highest steps it climbs at
+                    # the ends of the friction range (0.065 m at mu = 0.5, 0.095 m at mu = 1.0,
+                    # docs/physics.md); with r_robot it also caps an edge's slope at
+                    # atan(h_max / r_robot) = 17.7 deg, under the 26 deg it climbs at mu = 0.5
 gamma: 0.2          # share of the longitudinal risk in an edge weight, in [0, 1] (eq. 4)
 safety_factor: 3.0  # Gamma of eq. 7, >= 0 (1 optimistic, 3 balanced, 10 conservative)
 

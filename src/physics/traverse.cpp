@@ -74,8 +74,19 @@ PathFollower::PathFollower(const std::vector<Point3>& path, double lookahead) : 
   }
   if (pts_.size() < 2) throw std::invalid_argument("path: it needs at least two distinct points");
   s_.assign(pts_.size(), 0.0);
-  for (std::size_t k = 1; k < pts_.size(); ++k)
-    s_[k] = s_[k - 1] + std::hypot(pts_[k].x - pts_[k - 1].x, pts_[k].y - pts_[k - 1].y);
+  l3_.assign(pts_.size(), 0.0);
+  for (std::size_t k = 1; k < pts_.size(); ++k) {
+    const double dx = pts_[k].x - pts_[k - 1].x, dy = pts_[k].y - pts_[k - 1].y, dz = pts_[k].z - pts_[k - 1].z;
+    s_[k] = s_[k - 1] + std::hypot(dx, dy);
+    l3_[k] = l3_[k - 1] + std::sqrt(dx * dx + dy * dy + dz * dz);
+  }
+}
+
+double PathFollower::length3d(double s) const {
+  if (s <= 0) return 0.0;
+  if (s >= s_.back()) return l3_.back();
+  const std::size_t k = static_cast<std::size_t>(std::upper_bound(s_.begin(), s_.end(), s) - s_.begin()) - 1;
+  return l3_[k] + (s - s_[k]) / (s_[k + 1] - s_[k]) * (l3_[k + 1] - l3_[k]);
 }
 
 Point2 PathFollower::at(double s) const {
@@ -411,6 +422,8 @@ TraverseResult traverse(const World& world, const std::vector<Point3>& path, con
   res.contact_overflows = d->warning[mjWARN_CONTACTFULL].number + d->warning[mjWARN_CNSTRFULL].number;
   res.cross_track_mean = ct_n ? ct_sum / ct_n : 0.0;
   res.T = res.travelled > 0 ? std::max(0.0, (res.travelled - res.path_length) / res.travelled) : 0.0;
+  res.path_length_to_stop = follower.length3d(fstep.s);
+  res.T_stop = res.travelled > 0 ? std::max(0.0, (res.travelled - res.path_length_to_stop) / res.travelled) : 0.0;
   res.cot = res.travelled > 0 && res.mass > 0 ? res.energy / (res.mass * gravity * res.travelled) : 0.0;
   res.speed_mean = res.time > 0 ? res.travelled / res.time : 0.0;
   return res;

@@ -65,12 +65,15 @@ class PathFollower {
   double initial_heading() const;
 
   double length() const { return s_.back(); }  ///< xy length [m]
+  /// 3D length of the path from its start to the point at xy arc length s [m].
+  double length3d(double s) const;
   const std::vector<Point3>& points() const { return pts_; }
 
  private:
   Point2 at(double s) const;
   std::vector<Point3> pts_;
   std::vector<double> s_;  // cumulative xy arc length at each point
+  std::vector<double> l3_; // cumulative 3D length at each point
   double lookahead_;
   std::size_t seg_ = 0;    // segment of the last closest point
   double s_closest_ = 0;
@@ -123,6 +126,11 @@ struct TraverseResult {
   double path_length = 0;   ///< L_path: 3D length of the path given [m]
   double travelled = 0;     ///< L_trav: 3D length the trunk travelled (sampled every length_step) [m]
   double T = 0;             ///< max(0, (L_trav - L_path) / L_trav); 0 when nothing was travelled
+  /// 3D length of the path up to the point nearest where the trunk stopped (its progress) [m]
+  double path_length_to_stop = 0;
+  /// max(0, (L_trav - path_length_to_stop) / L_trav): T without the bias of stopping within the
+  /// goal tolerance (L_path counts the last goal_tolerance metres the trunk never needs to drive)
+  double T_stop = 0;
   double progress = 0;      ///< largest progress along the path (xy) [m]
   double goal_distance = 0; ///< final trunk distance (2D) to the last point [m]
   double slip = 0;          ///< distance the feet/wheels slid while in contact, summed over them [m]

@@ -177,9 +177,11 @@ Limit find_limit(const RobotSpec& robot, Trial trial, double friction, double st
     }
     return r.passed;
   };
+  // values as start + i * step (no accumulated rounding), rounded to 1e-9
+  const auto value = [](double base, int i, double step) { return std::round((base + i * step) * 1e9) / 1e9; };
   double v = start, passed = 0;
   bool any_fail = false;
-  for (; v <= max + 1e-12; v += coarse) {
+  for (int i = 0; (v = value(start, i, coarse)) <= max + 1e-12; ++i) {
     if (!attempt(v)) {
       any_fail = true;
       break;
@@ -187,8 +189,9 @@ Limit find_limit(const RobotSpec& robot, Trial trial, double friction, double st
     passed = v;
   }
   if (any_fail && passed > 0) {
-    const double fail_at = v;  // first_failure stays the last value that failed
-    for (double w = passed + fine; w < fail_at - 1e-9; w += fine) {
+    const double fail_at = v, from = passed;  // first_failure stays the last value that failed
+    for (int i = 1; value(from, i, fine) < fail_at - 1e-9; ++i) {
+      const double w = value(from, i, fine);
       if (!attempt(w)) break;
       passed = w;
     }
