@@ -902,7 +902,7 @@ TEST(Serve, HeavyRequestsOverTheCapGet503WithRetryAfter) {
   serve::ServerOptions o;
   o.workers = 1;
   o.max_heavy_requests = 2;
-  o.before_heavy = [&] {
+  o.before_heavy = [&](const std::string&) {
     std::unique_lock lock(m);
     ++entered;
     cv.notify_all();
@@ -933,6 +933,47 @@ TEST(Serve, HeavyRequestsOverTheCapGet503WithRetryAfter) {
   EXPECT_EQ(read_answer(a).status, 200);
   EXPECT_EQ(read_answer(b).status, 200);
   EXPECT_EQ(call(srv.port, "POST", "/api/plan", plan).status, 200);  // the slots are free again
+}
+
+TEST(Serve, APlanDoesNotWaitBehindGraphAndTerrainAnswers) {
+  // graph and terrain answers take one worker at a time: with two, a plan always finds one
+  std::mutex m;
+  std::condition_variable cv;
+  bool release = false;
+  int big = 0;
+  serve::ServerOptions o;
+  o.workers = 2;
+  o.before_heavy = [&](const std::string& what) {
+    if (what == "plan") return;
+    std::unique_lock lock(m);
+    ++big;
+    cv.notify_all();
+    cv.wait(lock, [&] { return release; });
+  };
+  Running srv(small_service(), Params{}, o);
+  Conn g1(srv.port), g2(srv.port), t1(srv.port);
+  ASSERT_TRUE(g1.send_all(request_text("GET", "/api/graph?max_edges=10")));
+  ASSERT_TRUE(g2.send_all(request_text("GET", "/api/graph?max_edges=10")));
+  ASSERT_TRUE(t1.send_all(request_text("GET", "/api/terrain?max_side=16")));
+  {
+    std::unique_lock lock(m);
+    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(30), [&] { return big >= 1; }));
+  }
+  // one big answer is held on a worker, two wait for it; plans are still answered
+  for (int k = 0; k < 3; ++k) {
+    const Answer p = call(srv.port, "POST", "/api/plan", R"({"start": [5, 5], "goal": [8, 8]})");
+    ASSERT_TRUE(p.ok);
+    EXPECT_EQ(p.status, 200);
+  }
+  {
+    std::lock_guard lock(m);
+    EXPECT_EQ(big, 1) << "a second big answer ran beside the first";
+    release = true;
+  }
+  cv.notify_all();
+  EXPECT_EQ(read_answer(g1).status, 200);
+  EXPECT_EQ(read_answer(g2).status, 200);
+  EXPECT_EQ(read_answer(t1).status, 200);
 }
 
 TEST(Serve, StaticFilesStayInsideTheWebFolder) {

@@ -5,8 +5,9 @@
 // the head (head deadline, size cap), check Host/Origin/token/method/type before reading any
 // body, read the body (deadline, size cap for every transfer coding), answer. Light answers
 // (info, sim, static files, errors) are made on the I/O thread; plan, graph and terrain on the
-// worker pool, admitted up to max_heavy_requests at a time (503 beyond), and the slot is held
-// until the answer is sent, which bounds the memory answers in flight take.
+// worker pool (graph and terrain one at a time, so that plans always find a free worker when
+// there are two), admitted up to max_heavy_requests at a time (503 beyond), and the slot is
+// held until the answer is sent, which bounds the memory answers in flight take.
 #include "serve/server.hpp"
 
 #include <fcntl.h>
@@ -203,6 +204,9 @@ struct Server::Impl {
   tcp::acceptor acceptor{ioc};
   asio::steady_timer accept_retry{ioc};
   std::optional<asio::thread_pool> pool;  // after ioc: destroyed (joined) first
+  // graph and terrain answers one at a time on the pool, so that with two workers or more one is
+  // always free for plans (a plan beside big answers waits for plans only)
+  std::optional<asio::strand<asio::thread_pool::executor_type>> big_lane;
 
   std::mutex sessions_mutex;
   std::list<std::weak_ptr<Session>> sessions;
@@ -667,11 +671,16 @@ struct Server::Impl::Session : std::enable_shared_from_this<Session> {
       return send(std::move(busy));
     }
     heavy_slot = true;
-    asio::post(*srv.pool, [self = shared_from_this(), job = std::move(job), work = asio::make_work_guard(srv.ioc)]() mutable {
-      if (self->srv.opt.before_heavy) self->srv.opt.before_heavy();
+    const char* what = r == Route::Plan ? "plan" : r == Route::Graph ? "graph" : "terrain";
+    auto work = [self = shared_from_this(), job = std::move(job), what, guard = asio::make_work_guard(srv.ioc)]() mutable {
+      if (self->srv.opt.before_heavy) self->srv.opt.before_heavy(what);
       Reply reply = guarded([&] { return json_reply(job()); });
       asio::post(self->stream.get_executor(), [self, reply = std::move(reply)]() mutable { self->send(std::move(reply)); });
-    });
+    };
+    if (r == Route::Plan)
+      asio::post(*srv.pool, std::move(work));
+    else
+      asio::post(*srv.big_lane, std::move(work));
   }
 
   template <class Body>
@@ -908,6 +917,7 @@ Server::Server(std::shared_ptr<service::PlanningService> service, const Params& 
   }
   m.info();  // computed once now (a scan of the map), then again only when the graph changes
   m.pool.emplace(static_cast<std::size_t>(o.workers));
+  m.big_lane.emplace(m.pool->get_executor());
 }
 
 Server::~Server() {

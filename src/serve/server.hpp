@@ -53,8 +53,9 @@ struct ServerOptions {
   /// status, milliseconds, body bytes; and "stopped after N requests" when listen() returns.
   /// Unset: the lines go to stderr. Called from the server's threads.
   std::function<void(const std::string&)> log;
-  /// For tests: called on a worker thread before each plan/graph/terrain answer is computed.
-  std::function<void()> before_heavy;
+  /// For tests: called on a worker thread before each plan/graph/terrain answer is computed,
+  /// with "plan", "graph" or "terrain".
+  std::function<void(const std::string&)> before_heavy;
 };
 
 /// Everything the API needs; the heavy parts (graph, map) live in the planning service.
