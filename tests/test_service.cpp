@@ -154,3 +154,42 @@ TEST(Planner, SharedPlannerFollowsTheGraphsRevision) {
     if ((a.x - 6.0) * (b.x - 6.0) < 0) EXPECT_LT(std::max(a.y, b.y), 3.0);
   }
 }
+
+// The service keeps landmarks in a thread of its own while a robot updates the graph and
+// others plan: plans keep the optimal cost a plain planner finds on the same graph.
+TEST(PlanningService, LandmarksKeptInTheBackgroundLeavePlansOptimal) {
+  const ElevationMap prior = test::sine_hills(0.3, 6.0, 20.0, 0.1);
+  ElevationMap truth = prior;
+  for (int r = 0; r < truth.rows(); ++r)
+    for (int c = 0; c < truth.cols(); ++c) {
+      const Point2 p = truth.center_of({r, c});
+      if (std::abs(p.x - 10.0) < 0.2 && p.y > 5.0) truth.at(r, c) += 1.0f;
+    }
+  Params params;
+  service::PlanningService svc(prior, params);
+  ASSERT_EQ(svc.build_from({2, 10}), BuildStatus::Ok);
+  svc.keep_landmarks(6);
+  for (int k = 0; k < 200 && svc.planner_info().landmarks == 0; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(svc.planner_info().landmarks, 6);
+  std::atomic<bool> done{false};
+  std::atomic<int> plans{0};
+  std::thread planner_thread([&] {
+    while (!done) {
+      svc.plan({2, 10}, {18, 12}, 3.0);
+      ++plans;
+    }
+  });
+  for (double x = 3.0; x <= 17.0; x += 1.0) {
+    svc.update(test::window_of(truth, {x, 10.0}, 3.0), {x, 10.0});
+    // against a plain planner on the same graph, under the service's lock
+    const PlanResult alt = svc.plan({2, 10}, {18, 12}, 3.0);
+    const PlanResult plain = svc.with_manager([](const GraphManager& m) {
+      return Planner(m.graph(), m.map(), Params{}).plan({2, 10}, {18, 12}, 3.0);
+    });
+    ASSERT_EQ(alt.status, plain.status);
+    if (plain.found()) EXPECT_NEAR(alt.cost, plain.cost, 1e-9 * plain.cost) << "after the update at x = " << x;
+  }
+  done = true;
+  planner_thread.join();
+  EXPECT_GT(plans.load(), 0);
+}

@@ -71,6 +71,8 @@ struct PlannerInfo {
 /// goes) from a pool, so plans on one graph run in parallel. The graph itself must not change
 /// while a plan runs (the caller's lock, as in service::PlanningService).
 class Planner {
+  struct SearchGraph;  // the compact graph of one revision (planner.cpp)
+
  public:
   /// The graph and map must outlive the planner. Throws ParamError on invalid parameters.
   Planner(const Graph& graph, const ElevationMap& map, const Params& params);
@@ -104,12 +106,26 @@ class Planner {
   /// long: the graph may change meanwhile (the table then starts out with those changes as
   /// changed regions). Costs `count` + 1 Dijkstra searches over the whole graph.
   void prepare_landmarks(int count = 8) const;
+
+  /// The search graph of the moment, held: made or patched from the graph during this call
+  /// (which must not change meanwhile), usable after it while the graph changes.
+  class Snapshot {
+   public:
+    Snapshot() = default;
+
+   private:
+    friend class Planner;
+    std::shared_ptr<const SearchGraph> graph_;
+  };
+  Snapshot snapshot() const;
+  /// prepare_landmarks() on a snapshot: the long part needs no lock of the caller's, only the
+  /// snapshot() call does.
+  void prepare_landmarks(const Snapshot& snapshot, int count) const;
   /// True when landmarks were prepared and are now out of date or too weak (many changed
   /// regions): a caller with a spare thread calls prepare_landmarks() again.
   bool needs_landmarks() const;
 
  private:
-  struct SearchGraph;  // the compact graph of one revision (planner.cpp)
   struct Search;       // one query's state (planner.cpp)
   struct Landmarks;    // ALT table (planner.cpp)
   struct Attach {

@@ -472,9 +472,18 @@ void dijkstra_slots(const SG& sg, int src, double Gamma, std::vector<double>& di
 }
 }  // namespace
 
-void Planner::prepare_landmarks(int count) const {
+Planner::Snapshot Planner::snapshot() const {
+  Snapshot s;
+  s.graph_ = search_graph();
+  return s;
+}
+
+void Planner::prepare_landmarks(int count) const { prepare_landmarks(snapshot(), count); }
+
+void Planner::prepare_landmarks(const Snapshot& snapshot, int count) const {
   if (count < 1 || count > 64) throw ParamError("landmark count must lie in [1, 64], got " + std::to_string(count));
-  const std::shared_ptr<const SearchGraph> sg = search_graph();  // a snapshot: no lock held below
+  if (!snapshot.graph_) throw std::invalid_argument("prepare_landmarks: an empty snapshot");
+  const std::shared_ptr<const SearchGraph> sg = snapshot.graph_;  // no lock held below
   auto lm = std::make_shared<Landmarks>();
   lm->lineage = sg->lineage;
   lm->revision = sg->revision;
@@ -514,13 +523,15 @@ void Planner::prepare_landmarks(int count) const {
   lm->slack = 4.0 * farthest * std::numeric_limits<float>::epsilon();
   std::lock_guard lock(mutex_);
   landmarks_wanted_ = true;
-  if (lm->lineage == graph_->lineage() && lm->revision >= change_log_start_) landmarks_ = std::move(lm);
+  // the graph's latest version (not the graph itself, which may be changing now)
+  if (graph_copy_ && lm->lineage == graph_copy_->lineage && lm->revision >= change_log_start_) landmarks_ = std::move(lm);
 }
 
 bool Planner::needs_landmarks() const {
   std::lock_guard lock(mutex_);
   if (!landmarks_wanted_) return false;
-  if (!landmarks_ || landmarks_->lineage != graph_->lineage() || landmarks_->revision < change_log_start_) return true;
+  if (!landmarks_ || !graph_copy_ || landmarks_->lineage != graph_copy_->lineage || landmarks_->revision < change_log_start_)
+    return true;
   std::size_t regions = 0;
   for (const auto& [rev, box] : change_log_) regions += rev > landmarks_->revision;
   return regions > kMaxChangedRegions / 2;

@@ -1,5 +1,8 @@
 #include "service/service.hpp"
 
+#include <chrono>
+#include <string>
+
 namespace trg::service {
 
 PlanningService::PlanningService(ElevationMap known, const Params& params)
@@ -7,6 +10,47 @@ PlanningService::PlanningService(ElevationMap known, const Params& params)
       manager_(std::move(known), params),
       navigator_(manager_, params),
       planner_(manager_.graph(), manager_.map(), params) {}
+
+PlanningService::~PlanningService() {
+  {
+    std::lock_guard lock(landmarks_mutex_);
+    landmarks_stop_ = true;
+  }
+  landmarks_wake_.notify_all();
+  if (landmarks_thread_.joinable()) landmarks_thread_.join();
+}
+
+void PlanningService::keep_landmarks(int count) {
+  if (count < 1 || count > 64) throw ParamError("landmark count must lie in [1, 64], got " + std::to_string(count));
+  std::lock_guard lock(landmarks_mutex_);
+  landmarks_count_ = count;
+  if (landmarks_thread_.joinable()) return;
+  landmarks_thread_ = std::thread([this] {
+    for (bool first = true;; first = false) {
+      int count = 0;
+      {
+        std::unique_lock lock(landmarks_mutex_);
+        // after the first table: wait until changes have made it weak (checked on every update
+        // and at least once a second)
+        while (!landmarks_stop_ && !first && !planner_.needs_landmarks())
+          landmarks_wake_.wait_for(lock, std::chrono::seconds(1));
+        if (landmarks_stop_) return;
+        count = landmarks_count_;
+      }
+      Planner::Snapshot snap;
+      {
+        const auto read = read_lock();  // the graph holds still while its search graph is taken
+        snap = planner_.snapshot();
+      }
+      planner_.prepare_landmarks(snap, count);
+    }
+  });
+}
+
+PlannerInfo PlanningService::planner_info() const {
+  const auto lock = read_lock();
+  return planner_.info();
+}
 
 BuildStatus PlanningService::build_from(Point2 start) {
   WriteLock lock(*this);
@@ -19,8 +63,13 @@ void PlanningService::adopt(Graph graph) {
 }
 
 UpdateStats PlanningService::update(const ElevationMap& local, Point2 robot) {
-  WriteLock lock(*this);
-  return manager_.update(local, robot);
+  UpdateStats st;
+  {
+    WriteLock lock(*this);
+    st = manager_.update(local, robot);
+  }
+  landmarks_wake_.notify_all();
+  return st;
 }
 
 PlanResult PlanningService::plan(Point2 start, Point2 goal, double safety_factor) {

@@ -4,6 +4,7 @@
 // an update holds the lock exclusively, a plan holds it shared.
 #pragma once
 
+#include <condition_variable>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -29,6 +30,17 @@ class PlanningService {
  public:
   /// `known` is the terrain known at the start (all NaN for none); see GraphManager.
   PlanningService(ElevationMap known, const Params& params);
+  ~PlanningService();
+  PlanningService(const PlanningService&) = delete;
+  PlanningService& operator=(const PlanningService&) = delete;
+
+  /// Keeps ALT landmarks for the planner (Planner::prepare_landmarks) from a thread of the
+  /// service's own: made now, in the background, and again when graph changes have made them
+  /// weak. Plans use them as soon as they are ready, with the same paths' costs (only faster).
+  /// The long part holds no lock: updates and plans go on meanwhile.
+  void keep_landmarks(int count = 8);
+  /// The planner's search graph and landmarks now.
+  PlannerInfo planner_info() const;
 
   /// Builds the graph on the known terrain from `start` (prebuilt map); exclusive.
   BuildStatus build_from(Point2 start);
@@ -73,6 +85,12 @@ class PlanningService {
   GraphManager manager_;
   Navigator navigator_;
   Planner planner_;  // on manager_'s graph; thread-safe, follows the graph's revision
+  // landmark keeper
+  std::thread landmarks_thread_;
+  std::mutex landmarks_mutex_;
+  std::condition_variable landmarks_wake_;
+  bool landmarks_stop_ = false;
+  int landmarks_count_ = 0;
 };
 
 }  // namespace trg::service
