@@ -368,18 +368,32 @@ PYBIND11_MODULE(trg, m) {
 
   m.def(
       "load_graph",
-      [](const std::string& path, const ElevationMap* map) {
-        io::GraphFile f = io::load_graph(path);
+      [](const std::string& path, const ElevationMap* map, bool allow_map_mismatch) {
+        io::GraphFile f = [&] {
+          py::gil_scoped_release nogil;
+          return io::load_graph(path);
+        }();
         for (const auto& w : f.warnings) PyErr_WarnEx(PyExc_UserWarning, w.c_str(), 1);
         if (map) {
-          const std::string mismatch = io::map_mismatch(f.map, *map);
-          if (!mismatch.empty()) PyErr_WarnEx(PyExc_UserWarning, mismatch.c_str(), 1);
+          io::MapFit fit;
+          {
+            py::gil_scoped_release nogil;
+            fit = io::fit_graph_to_map(f, *map, allow_map_mismatch, path);
+          }
+          if (!fit.same_map) {
+            const std::string what = "graph '" + path + "' was built on another map (" + fit.mismatch + "); re-checked on this one: " +
+                                     std::to_string(fit.recheck.nodes_dropped) + " nodes and " +
+                                     std::to_string(fit.recheck.edges_dropped) + " edges dropped";
+            PyErr_WarnEx(PyExc_UserWarning, what.c_str(), 1);
+          }
         }
         return py::make_tuple(std::move(f.graph), f.params);
       },
-      py::arg("path"), py::arg("map") = nullptr,
-      "Loads a graph file: returns (graph, params). Warns when map is given and is not the map the graph was built\n"
-      "on; raises trg.IoError for anything but an intact graph file.");
+      py::arg("path"), py::arg("map") = nullptr, py::arg("allow_map_mismatch") = false,
+      "Loads a graph file: returns (graph, params). With map, the graph must have been built on that map (its\n"
+      "signature is in the file): another map raises trg.IoError naming both, unless allow_map_mismatch=True, which\n"
+      "re-checks every node and edge on map and drops what fails there (with a warning saying how many). Raises\n"
+      "trg.IoError for anything but an intact graph file.");
 
   // ---- planning -----------------------------------------------------------------------------
   py::class_<PlanResult>(m, "PlanResult", "The answer to a planning request.")

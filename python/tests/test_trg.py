@@ -111,6 +111,33 @@ def test_graph_save_load_plans_the_same(tmp_path):
         trg.load_graph(str(tmp_path / "missing.trg"))
 
 
+def test_a_graph_from_another_map_is_refused_or_rechecked(tmp_path):
+    # built on a flat map, used on one with a 1 m wall across x = 5 (a gap at y > 8)
+    flat = plane(0.0)
+    h = flat.heights.copy()
+    n = h.shape[0]
+    x = (np.arange(n) + 0.5) * 0.05
+    y = 10.0 - (np.arange(n) + 0.5) * 0.05
+    wall = (np.abs(x - 5.0) < 0.2)[None, :] & (y < 8.0)[:, None]
+    h[wall] = 1.0
+    walled = trg.ElevationMap(h, 0.05)
+    params = trg.Params()
+    g = trg.build(flat, (1, 2), params)
+    f = str(tmp_path / "flat.trg")
+    g.save(f, params, flat)
+    with pytest.raises(trg.IoError, match="another map|built on"):
+        trg.load_graph(f, walled)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        g2, p2 = trg.load_graph(f, walled, allow_map_mismatch=True)
+    assert any("dropped" in str(x.message) for x in w)
+    assert g2.edge_count < g.edge_count
+    r = trg.Planner(g2, walled, p2).plan((1, 2), (9, 2))
+    assert r.found
+    crosses = [(a, b) for a, b in zip(r.path[:-1], r.path[1:]) if (a[0] - 5.0) * (b[0] - 5.0) < 0]
+    assert crosses and all(min(a[1], b[1]) > 7.5 for a, b in crosses)  # through the gap, not the wall
+
+
 def test_errors_carry_the_cpp_message():
     with pytest.raises(trg.ParamError, match="gamma"):
         trg.Params(gamma=1.5)
