@@ -42,6 +42,14 @@ if(TRG_BUILD_APPS)
   add_test(NAME PlotBench.Fig8AndFig9FromARealRun
            COMMAND sh -c "rm -rf plot_bench && $<TARGET_FILE:trg_cli> bench paper --map ${PROJECT_SOURCE_DIR}/data/olinda_50m.tif --scenarios 2 --out plot_bench >/dev/null && /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/plot_bench.py plot_bench && test -s plot_bench/fig8_success.png && test -s plot_bench/fig9_paths.png")
 
+  # `trg traverse` end to end and its bad input
+  add_executable(trg_physics_cli_tests test_physics_cli.cpp)
+  target_link_libraries(trg_physics_cli_tests PRIVATE nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+  target_compile_definitions(trg_physics_cli_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+                                                            TRG_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TRG_CLI="$<TARGET_FILE:trg_cli>")
+  add_dependencies(trg_physics_cli_tests trg_cli)
+  gtest_discover_tests(trg_physics_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
   # `trg bench paper --traversal physics`: 3 scenarios (one per sequence) per robot, every found path
   # travelled in MuJoCo; the rover's twice, on 2 threads and on 1, which must give the same physics
   # results (physics_runs.csv without its CPU-time column)

@@ -410,7 +410,18 @@ TEST(Traverse, FeetOnUnknownCellsAreTimed) {
   EXPECT_LT(r.filled_contact_time, 3.5);
 }
 
-// ---- the rover's validation (bounded; the full table: trg traverse --validate) -----------------
+// ---- the rover's validation (bounded; the full table: trg bench envelope) ----------------------
+
+TEST(RoverValidation, LimitSearchStepsCoarseThenFine) {
+  // steps at mu = 1: 0.05 and 0.09 pass, 0.13 fails (above the wheel radius), then the fine step
+  // 0.11 fails too: the limit is 0.09 after four runs (the full search gives 0.095 m)
+  const Limit l = find_limit(rover(), Trial::Step, 1.0, 0.05, 0.04, 0.02, 0.2);
+  EXPECT_EQ(l.runs, 4);
+  EXPECT_NEAR(l.limit, 0.09, 1e-9);
+  EXPECT_NEAR(l.first_failure, 0.11, 1e-9);
+  EXPECT_NE(l.failure.find("stuck"), std::string::npos) << l.failure;
+  EXPECT_GT(l.sim_s, 0);
+}
 
 TEST(RoverValidation, TracksCurvedPathsOnFlatGround) {
   const double c0 = thread_cpu_seconds();
