@@ -81,6 +81,7 @@ TEST(Cli, ErrorsExitNonZeroWithOneClearLine) {
       {plan + "--start 5,5 --goal 45,45 --config " + tmp("bad.yaml"), "gamma"},
       {plan + "--start 5,5 --goal 45,45 --config " + tmp("notyaml.yaml"), "YAML"},
       {plan + "--start 5,5 --goal 45,45 --out " + tmp("p.txt"), "unknown output format"},
+      {plan + "--start 5,5 --goal 45,45 --image " + tmp("p.png") + " --image-size 20000", "--image-size"},
       {plan + "--start 5,5", "--goal"},
       {"fly", "subcommand"},
   };

@@ -866,7 +866,8 @@ int main(int argc, char** argv) {
   plan->add_option("--safety", plan_opts.safety, "safety factor Gamma (eq. 7), >= 0; default from the config (3.0)");
   plan->add_option("--out", plan_opts.outs, "write the path: .csv, .json or .geojson (repeatable)");
   plan->add_option("--image", plan_opts.image, "write a PNG of terrain, graph and path");
-  plan->add_option("--image-size", plan_opts.image_size, "longest side of the PNG in pixels")->check(CLI::Range(16, 20000));
+  // a 8192 px square is 256 MB of pixels (20000 px was 1.6 GB)
+  plan->add_option("--image-size", plan_opts.image_size, "longest side of the PNG in pixels, 16 to 8192")->check(CLI::Range(16, 8192));
   plan->add_flag("--compare", plan_opts.compare,
                  "also plan with Gamma = 1, 3 and 10 (optimistic, balanced, conservative) and draw all three");
 

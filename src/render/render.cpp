@@ -688,8 +688,8 @@ void draw_chart_panel(cairo_t* cr, const Panel& spec, const Axis& xa, const Axis
 void render_png(const std::string& file, const ElevationMap& map, const Graph* graph,
                 const std::vector<PathLayer>& paths, const RenderOptions& options) {
   if (map.empty()) throw std::invalid_argument("render_png: the elevation map is empty");
-  if (options.max_side_px < 16 || options.max_side_px > 20000)
-    throw std::invalid_argument("render_png: max_side_px must be in [16, 20000], got " +
+  if (options.max_side_px < 16 || options.max_side_px > 8192)
+    throw std::invalid_argument("render_png: max_side_px must be in [16, 8192], got " +
                                 std::to_string(options.max_side_px));
 
   // the longest side gets exactly max_side_px pixels, the other one keeps the aspect
