@@ -230,6 +230,7 @@ void QuadrupedController::reset(const mjModel* m, mjData* d) {
   for (Leg& leg : legs_) {
     leg.touchdown = Vector3d(d->site_xpos + 3 * leg.foot_site) - foot_radius_ * Vector3d::UnitZ();
     leg.target = leg.liftoff = Vector3d(d->site_xpos + 3 * leg.foot_site);
+    leg.q_spawn = Vector3d(d->qpos[leg.qadr[0]], d->qpos[leg.qadr[1]], d->qpos[leg.qadr[2]]);
     leg.mode = LegMode::Stance;
   }
   fit_ground();
@@ -564,6 +565,9 @@ void QuadrupedController::control(const mjModel* m, mjData* d, const MotionComma
         foot.z() = std::max(foot.z(), p.z() - (l1_ + l2_) * 0.9);
         q_stand = leg_ik(leg, R.transpose() * (foot - Vector3d(d->xpos + 3 * leg.hip_body)));
       }
+      // blended in from the spawn posture over the first 0.15 s (no kick on a rough spawn)
+      const double a = std::min(1.0, t / 0.15);
+      q_stand = (1 - a) * leg.q_spawn + a * q_stand;
       torque = P.kp_swing * (q_stand - q) - P.kd_swing * qd;
     } else if (leg.mode == LegMode::Stance) {
       // the force at the foot, plus what holds the leg's own links (gravity, Coriolis)

@@ -127,6 +127,7 @@ class QuadrupedController final : public Controller {
     double stance_time = 0;  // time in stance [s]
     double target_ground = 0, path_top = 0;  // ground at the foothold, highest on the way [m]
     int scan_countdown = 0;
+    Eigen::Vector3d q_spawn = Eigen::Vector3d::Zero();  // joint angles at reset
     Eigen::Vector3d force = Eigen::Vector3d::Zero();      // last stance force (world)
   };
 
