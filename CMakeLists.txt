@@ -41,7 +41,7 @@ target_compile_options(trg PRIVATE -Wall -Wextra -Wpedantic)
 
 # --- thread-safe planning service (threads live here, not in the core) -------------------
 find_package(Threads REQUIRED)
-add_library(trg_service src/service/service.cpp)
+add_library(trg_service src/service/service.cpp src/service/workers.cpp)
 add_library(trg::service ALIAS trg_service)
 target_include_directories(trg_service PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
 target_link_libraries(trg_service PUBLIC trg Threads::Threads)
@@ -167,7 +167,7 @@ if(TRG_BUILD_APPS AND TRG_BUILD_PYTHON)
     set_target_properties(trg_python PROPERTIES CXX_VISIBILITY_PRESET hidden)
     set_target_properties(trg_python PROPERTIES OUTPUT_NAME trg LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python
                                                 INSTALL_RPATH "$ORIGIN/../..")
-    target_link_libraries(trg_python PRIVATE trg trg_io)
+    target_link_libraries(trg_python PRIVATE trg trg_io trg_service)
     target_compile_definitions(trg_python PRIVATE TRG_VERSION="${PROJECT_VERSION}")
     set(TRG_PYTHON_INSTALL_DIR ${CMAKE_INSTALL_LIBDIR}/python3/dist-packages CACHE STRING "where cmake --install puts the module")
     install(TARGETS trg_python LIBRARY DESTINATION ${TRG_PYTHON_INSTALL_DIR})

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "service/service.hpp"
+#include "service/workers.hpp"
 #include "trg/builder.hpp"
 #include "terrains.hpp"
 
@@ -192,4 +193,71 @@ TEST(PlanningService, LandmarksKeptInTheBackgroundLeavePlansOptimal) {
   done = true;
   planner_thread.join();
   EXPECT_GT(plans.load(), 0);
+}
+
+// The parallel build (evaluations ahead on a worker pool, the wavefront on one thread) gives
+// the one-thread graph node for node and edge for edge, and the same counters, for 2 and 3
+// workers, on terrain with cliffs, unknown cells and a node cap.
+TEST(ParallelBuild, SameGraphNodeForNodeAsOneThread) {
+  ElevationMap map = test::sine_hills(0.35, 5.0, 24.0, 0.05);
+  test::add_noise(map, 0.02, 9);
+  test::make_unknown(map, 14.0, 3.0, 17.0, 9.0);
+  for (int r = 0; r < map.rows(); ++r)
+    for (int c = 0; c < map.cols(); ++c) {
+      const Point2 p = map.center_of({r, c});
+      if (std::abs(p.y - 12.0) < 0.1 && p.x > 4.0 && p.x < 20.0) map.at(r, c) += 0.6f;  // a cliff
+    }
+  for (const int cap : {5'000'000, 3000}) {
+    Params params;
+    params.seed = 17;
+    params.max_nodes = cap;
+    const GraphBuilder builder(map, params);
+    const BuildResult one = builder.build({3, 3});
+    ASSERT_EQ(one.status, BuildStatus::Ok);
+    ASSERT_GT(one.graph.node_count(), 1000);
+    for (const int workers : {2, 3}) {
+      service::WorkerPool pool(workers);
+      const Parallel par = pool.parallel();
+      const BuildResult many = builder.build({3, 3}, {}, &par);
+      ASSERT_EQ(many.graph.node_count(), one.graph.node_count()) << workers << " workers, cap " << cap;
+      ASSERT_EQ(many.graph.edge_count(), one.graph.edge_count());
+      for (int i = 0; i < one.graph.node_count(); ++i) {
+        ASSERT_EQ(many.graph.node(i).p.x, one.graph.node(i).p.x) << "node " << i;
+        ASSERT_EQ(many.graph.node(i).p.y, one.graph.node(i).p.y);
+        ASSERT_EQ(many.graph.node(i).p.z, one.graph.node(i).p.z);
+        ASSERT_EQ(many.graph.node(i).state, one.graph.node(i).state);
+      }
+      for (int e = 0; e < one.graph.edge_count(); ++e) {
+        const Edge &a = many.graph.edge(e), &b = one.graph.edge(e);
+        ASSERT_EQ(a.a, b.a) << "edge " << e;
+        ASSERT_EQ(a.b, b.b);
+        ASSERT_EQ(a.d, b.d);
+        ASSERT_EQ(a.w, b.w);
+      }
+      EXPECT_EQ(many.stats.samples, one.stats.samples);
+      EXPECT_EQ(many.stats.node_checks, one.stats.node_checks);
+      EXPECT_EQ(many.stats.edge_checks, one.stats.edge_checks);
+      EXPECT_EQ(many.stats.added, one.stats.added);
+      EXPECT_EQ(many.stats.truncated, one.stats.truncated);
+    }
+  }
+}
+
+TEST(WorkerPool, RunsEveryIndexOnceAndPassesExceptionsOn) {
+  service::WorkerPool pool(3);
+  std::vector<std::atomic<int>> hits(1000);
+  pool.run(1000, [&](int i, int worker) {
+    EXPECT_GE(worker, 0);
+    EXPECT_LT(worker, 3);
+    ++hits[i];
+  });
+  for (auto& h : hits) EXPECT_EQ(h.load(), 1);
+  EXPECT_THROW(pool.run(100, [](int i, int) {
+                 if (i == 57) throw std::runtime_error("item 57");
+               }),
+               std::runtime_error);
+  int after = 0;
+  pool.run(10, [&](int, int) {});
+  pool.run(1, [&](int, int) { ++after; });
+  EXPECT_EQ(after, 1);
 }

@@ -50,7 +50,23 @@ struct BuildResult {
 /// and the queue length. It may throw to abandon the build; the exception leaves build().
 using BuildProgress = std::function<void(int nodes, int queued)>;
 
+/// A way to run work on several threads, given by a caller that has them (the core has no
+/// threads of its own): run(n, body) calls body(i, worker) for every i in [0, n), with worker in
+/// [0, workers), and returns when all calls are done.
+struct Parallel {
+  int workers = 1;
+  std::function<void(int n, const std::function<void(int i, int worker)>& body)> run;
+};
+
 /// Builds a TRG by wavefront sampling from a start position.
+///
+/// With a Parallel of two or more workers the build evaluates ahead: for a batch of reference
+/// nodes at the head of the wavefront queue, the workers compute the stability of their samples
+/// and the feasibility and risk of the edges those samples would get against the graph as it
+/// is, then one thread runs the wavefront exactly as alone, taking each evaluation from what
+/// was computed ahead when its inputs are the same (they are pure functions of the map and the
+/// positions) and computing the rest. So the graph is the one-thread graph, node for node and
+/// edge for edge, for any number of workers.
 class GraphBuilder {
  public:
   /// Throws ParamError if the parameters are invalid for this map.
@@ -60,14 +76,15 @@ class GraphBuilder {
 
   /// Grows a graph from `start` [m] until the expansion queue is empty. Deterministic for
   /// Params::seed.
-  BuildResult build(Point2 start, const BuildProgress& progress = {}) const;
+  BuildResult build(Point2 start, const BuildProgress& progress = {}, const Parallel* parallel = nullptr) const;
 
   /// Grows `graph` from the reference nodes in `queue` (the wavefront of Sec. III-B) until the
   /// queue is empty. Samples outside `bounds` (when given) are discarded, so the work stays in
   /// that box. Uses and advances `rng`; adds to `stats`. Returns the nodes it added. Node
   /// states are not touched (new nodes are Valid).
   std::vector<int> expand(Graph& graph, std::vector<int> queue, std::mt19937_64& rng, BuildStats& stats,
-                          const Box* bounds = nullptr, const BuildProgress& progress = {}) const;
+                          const Box* bounds = nullptr, const BuildProgress& progress = {},
+                          const Parallel* parallel = nullptr) const;
 
   const RiskModel& risk() const { return risk_; }
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <unordered_map>
 #include <vector>
 
 namespace trg {
@@ -27,7 +28,7 @@ namespace {
 double unit_double(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
 }  // namespace
 
-BuildResult GraphBuilder::build(Point2 start, const BuildProgress& progress) const {
+BuildResult GraphBuilder::build(Point2 start, const BuildProgress& progress, const Parallel* parallel) const {
   const ElevationMap& map = risk_.map();
   const Params& prm = risk_.params();
   BuildResult res;
@@ -48,7 +49,7 @@ BuildResult GraphBuilder::build(Point2 start, const BuildProgress& progress) con
 
   std::mt19937_64 rng(prm.seed);
   res.root = res.graph.add_node({start.x, start.y, root_eval.z});
-  expand(res.graph, {res.root}, rng, res.stats, nullptr, progress);
+  expand(res.graph, {res.root}, rng, res.stats, nullptr, progress, parallel);
   // eq. 2: valid = stable (every node is) and reachable (at least one edge)
   Graph& g = res.graph;
   for (int i = 0; i < g.node_count(); ++i)
@@ -57,22 +58,203 @@ BuildResult GraphBuilder::build(Point2 start, const BuildProgress& progress) con
   return res;
 }
 
+namespace {
+// What the workers computed ahead for one sample of a reference node (see GraphBuilder). The
+// batch's samples are first sorted by what the wavefront will most likely do with them, in its
+// order, assuming every sample that finds no node near it becomes one ("tentative"); the
+// workers then evaluate what that course needs, in two rounds (nodes, then edges, since an edge
+// to a tentative node needs its height). A wrong guess costs work, never the result: the
+// wavefront takes an evaluation only when its inputs are the ones it needs.
+struct Ahead {
+  enum class Guess : std::uint8_t { Skip, Merge, MergeTentative, New };
+  Guess guess = Guess::Skip;
+  int near = -1;       // Merge: the existing node within r_robot; MergeTentative: the sample index
+  bool has_node = false, has_ref_edge = false, has_merge_edge = false;
+  NodeEval node;
+  EdgeEval ref_edge, merge_edge;
+  // New: edges from nodes within r_exp: (existing node index, or -1 - tentative sample index)
+  std::vector<std::pair<int, EdgeEval>> wires;
+};
+}  // namespace
+
 std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt19937_64& rng, BuildStats& st,
-                                      const Box* bounds, const BuildProgress& progress) const {
+                                      const Box* bounds, const BuildProgress& progress, const Parallel* parallel) const {
   const ElevationMap& map = risk_.map();
   const Params& prm = risk_.params();
+  const int S = prm.samples_per_expansion;
   std::vector<int> added;
   std::size_t head = 0;  // FIFO: queue[head] is the next reference node
   std::vector<int> tried;            // nodes already wired (or refused) from the current ref
   const double two_pi = 2.0 * std::numbers::pi;
+  const bool ahead_mode = parallel && parallel->workers > 1 && parallel->run;
+
+  // evaluating ahead: per batch of reference nodes, their samples' angles (drawn from rng in
+  // the order the wavefront draws them) and what the workers computed for them
+  std::vector<double> theta;        // batch ref b, sample k -> theta[b * S + k]
+  std::vector<Point2> where;        // the sample's position
+  std::vector<Ahead> ahead;         // same index
+  std::vector<int> created;         // sample index -> the node it created (-1: none yet)
+  std::vector<int> tentative;       // sample indices guessed New, in order
+  std::vector<RiskModel> models;    // one per worker (a model keeps scratch memory)
+  std::mt19937_64 batch_rng;        // rng as it was at the start of the batch
+  std::size_t batch_begin = 0, batch_end = 0;  // queue[batch_begin, batch_end) have angles
+  int batch_nodes = 0;              // nodes in the graph when the batch started
+  std::uint64_t drawn_in_batch = 0;  // angles the wavefront has taken from this batch
+  // a grid of the tentative nodes of a batch, buckets of r_exp (sample indices)
+  std::unordered_map<std::int64_t, std::vector<int>> grid;
+  const auto cell_of = [&](double x, double y) {
+    return (static_cast<std::int64_t>(std::floor(x / prm.r_exp)) << 32) ^
+           (static_cast<std::int64_t>(std::floor(y / prm.r_exp)) & 0xffffffff);
+  };
+  const auto for_each_tentative_within = [&](Point2 p, double r, auto&& f) {
+    const int cx0 = static_cast<int>(std::floor((p.x - r) / prm.r_exp)), cx1 = static_cast<int>(std::floor((p.x + r) / prm.r_exp));
+    const int cy0 = static_cast<int>(std::floor((p.y - r) / prm.r_exp)), cy1 = static_cast<int>(std::floor((p.y + r) / prm.r_exp));
+    for (int cx = cx0; cx <= cx1; ++cx)
+      for (int cy = cy0; cy <= cy1; ++cy) {
+        const auto it = grid.find((static_cast<std::int64_t>(cx) << 32) ^ (static_cast<std::int64_t>(cy) & 0xffffffff));
+        if (it == grid.end()) continue;
+        for (const int j : it->second) {
+          const double dx = where[j].x - p.x, dy = where[j].y - p.y;
+          if (dx * dx + dy * dy <= r * r) f(j, std::sqrt(dx * dx + dy * dy));
+        }
+      }
+  };
+  if (ahead_mode) models.assign(static_cast<std::size_t>(parallel->workers), risk_);
+  const auto start_batch = [&] {
+    batch_rng = rng;
+    batch_begin = head;
+    batch_nodes = g.node_count();
+    // a batch: the queue's head, at most 512 refs
+    batch_end = std::min(queue.size(), head + 512);
+    const std::size_t n = batch_end - batch_begin;
+    theta.resize(n * S);
+    where.resize(n * S);
+    for (double& t : theta) t = two_pi * unit_double(rng);
+    ahead.resize(n * S);
+    created.assign(n * S, -1);
+    tentative.clear();
+    grid.clear();
+    drawn_in_batch = 0;
+    // the guesses, in the wavefront's order
+    std::vector<int> guessed;  // this ref's targets so far (node index, or -1 - sample index)
+    for (std::size_t b = 0; b < n; ++b) {
+      const int ref = queue[batch_begin + b];
+      const Point3 pref = g.node(ref).p;
+      guessed.clear();
+      const auto seen = [&](int key) {
+        if (std::find(guessed.begin(), guessed.end(), key) != guessed.end()) return true;
+        guessed.push_back(key);
+        return false;
+      };
+      for (int k = 0; k < S; ++k) {
+        const std::size_t j = b * S + k;
+        Ahead& a = ahead[j];
+        a.guess = Ahead::Guess::Skip;
+        a.has_node = a.has_ref_edge = a.has_merge_edge = false;
+        a.wires.clear();
+        const Point2 s{pref.x + prm.r_exp * std::cos(theta[j]), pref.y + prm.r_exp * std::sin(theta[j])};
+        where[j] = s;
+        if (!map.contains(s) || (bounds && !bounds->contains(s))) continue;
+        int near_t = -1;
+        double near_t_d = 0.0;
+        for_each_tentative_within(s, prm.r_robot, [&](int t, double d) {
+          if (near_t < 0 || d < near_t_d) near_t = t, near_t_d = d;
+        });
+        const int near_g = g.nearest_node_within(s, prm.r_robot);
+        if (near_t >= 0 && (near_g < 0 || near_t_d < std::hypot(g.node(near_g).p.x - s.x, g.node(near_g).p.y - s.y))) {
+          // merges with a node an earlier sample of the batch will likely add: not one of this
+          // ref's own (tried already), not one within r_exp of the ref (wired to it when added),
+          // not one this ref met already
+          const bool wired = std::hypot(where[near_t].x - pref.x, where[near_t].y - pref.y) <= prm.r_exp;
+          if (static_cast<std::size_t>(near_t) / S != b && !wired && !seen(-1 - near_t))
+            a.guess = Ahead::Guess::MergeTentative, a.near = near_t;
+          continue;
+        }
+        if (near_g >= 0) {
+          if (near_g != ref && g.node(near_g).state != NodeState::Invalid && !g.has_edge(ref, near_g) && !seen(near_g))
+            a.guess = Ahead::Guess::Merge, a.near = near_g;
+          continue;
+        }
+        a.guess = Ahead::Guess::New;
+        tentative.push_back(static_cast<int>(j));
+        grid[cell_of(s.x, s.y)].push_back(static_cast<int>(j));
+      }
+    }
+    // round 1: the nodes
+    parallel->run(static_cast<int>(n), [&](int b, int worker) {
+      const RiskModel& risk = models[static_cast<std::size_t>(worker)];
+      for (int k = 0; k < S; ++k) {
+        Ahead& a = ahead[static_cast<std::size_t>(b) * S + k];
+        if (a.guess == Ahead::Guess::Skip) continue;
+        a.node = risk.evaluate_node(where[static_cast<std::size_t>(b) * S + k]);
+        a.has_node = true;
+      }
+    });
+    // round 2: the edges those nodes would get
+    parallel->run(static_cast<int>(n), [&](int b, int worker) {
+      const RiskModel& risk = models[static_cast<std::size_t>(worker)];
+      const int ref = queue[batch_begin + b];
+      const Point3 pref = g.node(ref).p;
+      for (int k = 0; k < S; ++k) {
+        const std::size_t j = static_cast<std::size_t>(b) * S + k;
+        Ahead& a = ahead[j];
+        if (a.guess == Ahead::Guess::Skip || !a.node.stable) continue;
+        if (a.guess == Ahead::Guess::Merge) {
+          a.merge_edge = risk.evaluate_edge(pref, g.node(a.near).p);
+          a.has_merge_edge = true;
+          continue;
+        }
+        if (a.guess == Ahead::Guess::MergeTentative) {
+          const Ahead& t = ahead[static_cast<std::size_t>(a.near)];
+          if (!t.node.stable) continue;
+          a.merge_edge = risk.evaluate_edge(pref, {where[a.near].x, where[a.near].y, t.node.z});
+          a.has_merge_edge = true;
+          continue;
+        }
+        const Point2 s = where[j];
+        const Point3 ps{s.x, s.y, a.node.z};
+        a.ref_edge = risk.evaluate_edge(pref, ps);
+        a.has_ref_edge = true;
+        if (!a.ref_edge.feasible()) continue;
+        g.for_each_node_within(s, prm.r_exp, [&](int other, double) {
+          if (other == ref || g.node(other).state == NodeState::Invalid) return;
+          a.wires.emplace_back(other, risk.evaluate_edge(g.node(other).p, ps));
+        });
+        // tentative nodes of earlier samples (other refs', and this ref's own earlier ones)
+        for_each_tentative_within(s, prm.r_exp, [&](int t, double) {
+          if (static_cast<std::size_t>(t) >= j) return;
+          const Ahead& at = ahead[static_cast<std::size_t>(t)];
+          if (!at.node.stable || !at.has_node) return;
+          a.wires.emplace_back(-1 - t, risk.evaluate_edge({where[t].x, where[t].y, at.node.z}, ps));
+        });
+        std::sort(a.wires.begin(), a.wires.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+      }
+    });
+  };
+  // a node's key in a batch's wire lists: its index if it existed at the batch's start, else
+  // -1 - (the sample that created it)
+  std::vector<int> created_by;  // node batch_nodes + i was created by sample created_by[i]
+  const auto key_of = [&](int node) { return node < batch_nodes ? node : -1 - created_by[node - batch_nodes]; };
 
   while (head < queue.size()) {
+    if (ahead_mode && head >= batch_end) {
+      start_batch();
+      created_by.clear();
+    }
     const int ref = queue[head++];
     const Point3 pref = g.node(ref).p;
+    const std::size_t j0 = ahead_mode ? (head - 1 - batch_begin) * S : 0;  // the ref's first sample
     tried.clear();
-    for (int k = 0; k < prm.samples_per_expansion; ++k) {
-      const double theta = two_pi * unit_double(rng);
-      const Point2 s{pref.x + prm.r_exp * std::cos(theta), pref.y + prm.r_exp * std::sin(theta)};
+    for (int k = 0; k < S; ++k) {
+      Ahead* const a = ahead_mode ? &ahead[j0 + k] : nullptr;
+      double t;
+      if (a) {
+        t = theta[j0 + k];
+        ++drawn_in_batch;
+      } else {
+        t = two_pi * unit_double(rng);
+      }
+      const Point2 s{pref.x + prm.r_exp * std::cos(t), pref.y + prm.r_exp * std::sin(t)};
       ++st.samples;
       if (!map.contains(s) || (bounds && !bounds->contains(s))) {
         ++st.discarded_off_map;
@@ -93,7 +275,7 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
       }
       // case (i): discard a sample the robot cannot stand on (eq. 1)
       ++st.node_checks;
-      const NodeEval ne = risk_.evaluate_node(s);
+      const NodeEval ne = a && a->has_node ? a->node : risk_.evaluate_node(s);
       if (!ne.stable) {
         ++st.discarded_unstable;
         continue;
@@ -103,14 +285,18 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
         ++st.merged;
         tried.push_back(near);
         ++st.edge_checks;
-        const EdgeEval e = risk_.evaluate_edge(pref, g.node(near).p);
+        // computed ahead for this node: an existing one, or the one a tentative sample created
+        const bool same = a && a->has_merge_edge &&
+                          ((a->guess == Ahead::Guess::Merge && a->near == near) ||
+                           (a->guess == Ahead::Guess::MergeTentative && created[static_cast<std::size_t>(a->near)] == near));
+        const EdgeEval e = same ? a->merge_edge : risk_.evaluate_edge(pref, g.node(near).p);
         if (e.feasible()) g.add_edge(ref, near, e.d, e.w);
         continue;
       }
       // case (i), reachability: the motion from ref to the sample must be feasible (eq. 3)
       const Point3 ps{s.x, s.y, ne.z};
       ++st.edge_checks;
-      const EdgeEval eref = risk_.evaluate_edge(pref, ps);
+      const EdgeEval eref = a && a->has_ref_edge ? a->ref_edge : risk_.evaluate_edge(pref, ps);
       if (!eref.feasible()) {
         ++st.discarded_unreachable;
         continue;
@@ -123,6 +309,10 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
       // case (iii): add the node, queue it, wire ref and every node within r_exp
       ++st.added;
       const int id = g.add_node(ps);
+      if (ahead_mode) {
+        created[j0 + k] = id;
+        created_by.push_back(static_cast<int>(j0 + k));
+      }
       added.push_back(id);
       queue.push_back(id);
       g.add_edge(ref, id, eref.d, eref.w);
@@ -130,11 +320,26 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
       g.for_each_node_within(s, prm.r_exp, [&](int other, double) {
         if (other == id || other == ref || g.node(other).state == NodeState::Invalid) return;
         ++st.edge_checks;
-        const EdgeEval e = risk_.evaluate_edge(g.node(other).p, ps);
+        EdgeEval e;
+        bool have = false;
+        if (a && !a->wires.empty()) {
+          const int key = key_of(other);
+          const auto it = std::lower_bound(a->wires.begin(), a->wires.end(), key, [](const auto& x, int o) { return x.first < o; });
+          if (it != a->wires.end() && it->first == key) {
+            e = it->second;
+            have = true;
+          }
+        }
+        if (!have) e = risk_.evaluate_edge(g.node(other).p, ps);
         if (e.feasible()) g.add_edge(other, id, e.d, e.w);
       });
     }
     if (progress && (head & 1023) == 0) progress(g.node_count(), static_cast<int>(queue.size() - head));
+  }
+  // the wavefront took drawn_in_batch angles of the last batch: leave rng where one thread would
+  if (ahead_mode && batch_end > batch_begin) {
+    rng = batch_rng;
+    rng.discard(drawn_in_batch);
   }
   return added;
 }
