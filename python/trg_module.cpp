@@ -14,6 +14,7 @@
 #include <string>
 #include <type_traits>
 
+#include "service/workers.hpp"
 #include "trg/graph_file.hpp"
 #include "trg/io.hpp"
 #include "trg/manager.hpp"
@@ -353,18 +354,24 @@ PYBIND11_MODULE(trg, m) {
 
   m.def(
       "build",
-      [](const ElevationMap& map, const py::sequence& start, std::optional<Params> params) {
+      [](const ElevationMap& map, const py::sequence& start, std::optional<Params> params, int threads) {
         const Params p = params ? *params : Params{};
         const Point2 s = to_point(start, "start");
-        BuildResult r = interruptible([&](const BuildProgress& progress) { return GraphBuilder(map, p).build(s, progress); });
+        if (threads < 0 || threads > 256) throw py::value_error("threads must lie in [0, 256] (0: one per core)");
+        BuildResult r = interruptible([&](const BuildProgress& progress) {
+          service::WorkerPool pool(threads);
+          const Parallel parallel = pool.parallel();
+          return GraphBuilder(map, p).build(s, progress, &parallel);
+        });
         if (r.status != BuildStatus::Ok)
           throw py::value_error("cannot build the graph from (" + std::to_string(s.x) + ", " + std::to_string(s.y) +
                                 "): " + to_string(r.status));
         return std::move(r.graph);
       },
-      py::arg("map"), py::arg("start"), py::arg("params") = py::none(),
-      "Builds the graph by wavefront sampling from start (Sec. III-B). Raises ValueError when it cannot start there;\n"
-      "Ctrl-C raises KeyboardInterrupt within a fraction of a second.");
+      py::arg("map"), py::arg("start"), py::arg("params") = py::none(), py::arg("threads") = 0,
+      "Builds the graph by wavefront sampling from start (Sec. III-B) on `threads` threads (0: one per core; the graph\n"
+      "is the same for any number). Raises ValueError when it cannot start there; Ctrl-C raises KeyboardInterrupt\n"
+      "within a fraction of a second.");
 
   m.def(
       "load_graph",

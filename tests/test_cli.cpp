@@ -464,3 +464,20 @@ TEST(Cli, SimReplacesItsFramesOneByOneAndRemovesOnlyStaleOnes) {
   EXPECT_EQ(slurp(d + "/frames/notes.png"), "mine");
   EXPECT_EQ(names_in(d), (std::vector<std::string>{"figures.png", "final.png", "frames", "run.json", "trajectory.csv"}));
 }
+
+// --threads changes how fast the graph is built, not the graph: the saved graph files of a
+// one-thread and a three-thread build are byte for byte the same.
+TEST(Cli, BuildThreadsGiveTheSameGraphFile) {
+  const CliRun one = trg("build --map " + kMap + " --start 25,25 --threads 1 --save " + tmp("t1.trg"));
+  ASSERT_EQ(one.code, 0) << one.out;
+  const CliRun three = trg("build --map " + kMap + " --start 25,25 --threads 3 --save " + tmp("t3.trg"));
+  ASSERT_EQ(three.code, 0) << three.out;
+  const auto slurp = [](const std::string& f) {
+    std::ifstream in(f, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  const std::string a = slurp(tmp("t1.trg")), b = slurp(tmp("t3.trg"));
+  EXPECT_GT(a.size(), 100000u);
+  EXPECT_TRUE(a == b) << "the graph files differ";
+  EXPECT_EQ(trg("build --map " + kMap + " --start 25,25 --threads 999").code, 2);
+}

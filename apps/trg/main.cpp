@@ -23,6 +23,7 @@
 #include "bench_physics.hpp"
 #include "traverse.hpp"
 #include "serve/server.hpp"
+#include "service/workers.hpp"
 #include "sim/sim.hpp"
 #include "trg/atomic_file.hpp"
 #include "trg/graph_file.hpp"
@@ -58,6 +59,7 @@ struct MapOptions {
   std::string z_range;  // "ZMIN,ZMAX" for PNG heightmaps
   std::string config;
   std::optional<std::uint64_t> seed;
+  int threads = 0;  // for the graph build; 0: one per hardware thread
 };
 
 void add_map_options(CLI::App* app, MapOptions& o) {
@@ -74,6 +76,12 @@ void add_map_options(CLI::App* app, MapOptions& o) {
   app->add_option("--z-range", o.z_range, "ZMIN,ZMAX [m]: map an 8/16-bit heightmap's value range onto these heights");
   app->add_option("--config", o.config, "parameters YAML (field names of trg::Params)")->check(CLI::ExistingFile);
   app->add_option("--seed", o.seed, "seed of the random sampling (overrides the config)");
+}
+
+void add_build_threads(CLI::App* app, MapOptions& o) {
+  app->add_option("--threads", o.threads,
+                  "threads for the graph build (0, the default: one per core); the graph is the same for any number")
+      ->check(CLI::Range(0, 256));
 }
 
 bool is_point_cloud(const std::string& file) {
@@ -199,8 +207,10 @@ trg::Params load_params(const MapOptions& o) {
 }
 
 /// Builds the graph from `start`, with a progress line on a terminal for builds over a second.
-trg::BuildResult build_graph(const trg::ElevationMap& map, const trg::Params& params, trg::Point2 start) {
+trg::BuildResult build_graph(const trg::ElevationMap& map, const trg::Params& params, trg::Point2 start, int threads) {
   const trg::GraphBuilder builder(map, params);
+  trg::service::WorkerPool pool(threads);  // evaluations ahead on every worker; the same graph
+  const trg::Parallel parallel = pool.parallel();
   const auto t0 = Clock::now();
   const bool tty = isatty(fileno(stderr));
   bool shown = false;
@@ -208,7 +218,7 @@ trg::BuildResult build_graph(const trg::ElevationMap& map, const trg::Params& pa
     if (!tty || seconds_since(t0) < 1.0) return;
     fmt::print(stderr, "\rbuilding graph: {:>9} nodes, {:>7} queued, {:6.1f} s", nodes, queued, seconds_since(t0));
     shown = true;
-  });
+  }, &parallel);
   if (shown) fmt::print(stderr, "\n");
   if (r.status != trg::BuildStatus::Ok)
     throw std::runtime_error(fmt::format("cannot build the graph from ({}, {}): {}", start.x, start.y, to_string(r.status)));
@@ -311,7 +321,7 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
     graph = std::move(g.graph);
   } else {
     const auto t0 = Clock::now();
-    trg::BuildResult built = build_graph(map, params, start);
+    trg::BuildResult built = build_graph(map, params, start, mo.threads);
     print_graph(built, seconds_since(t0));
     graph = std::move(built.graph);
   }
@@ -396,7 +406,7 @@ int run_build(const MapOptions& mo, const BuildOptions& bo) {
   const trg::ElevationMap map = load_map(mo);
   print_map(map, mo.map);
   const auto t0 = Clock::now();
-  const trg::BuildResult built = build_graph(map, params, start);
+  const trg::BuildResult built = build_graph(map, params, start, mo.threads);
   print_graph(built, seconds_since(t0));
   const std::string& json = bo.json;
   const std::string& image = bo.image;
@@ -853,6 +863,7 @@ int main(int argc, char** argv) {
   PlanOptions plan_opts;
   CLI::App* plan = app.add_subcommand("plan", "build the graph from the start and plan a path to the goal");
   add_map_options(plan, plan_map);
+  add_build_threads(plan, plan_map);
   plan->add_option("--start", plan_opts.start, "start X,Y in the map's frame (its CRS, metres), or LON,LAT with --lonlat")
       ->required();
   plan->add_option("--goal", plan_opts.goal, "goal X,Y in the map's frame, or LON,LAT with --lonlat")->required();
@@ -875,6 +886,7 @@ int main(int argc, char** argv) {
   BuildOptions build_opts;
   CLI::App* build = app.add_subcommand("build", "build the graph from a start position and report it");
   add_map_options(build, build_map);
+  add_build_threads(build, build_map);
   build->add_option("--start", build_opts.start, "start X,Y [m] in the map frame")->required();
   build->add_option("--save", build_opts.save, "save the graph (binary, versioned, checked) for trg plan --graph");
   build->add_option("--geojson", build_opts.geojson,

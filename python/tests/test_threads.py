@@ -107,3 +107,13 @@ def test_ctrl_c_stops_a_long_build_long_before_it_would_end():
         mgr.build_from((100, 100))
     timer.join()
     assert mgr.graph.node_count == 0
+
+
+def test_the_build_on_several_threads_gives_the_one_thread_graph():
+    m = trg.load_map(OLINDA)
+    one, two = trg.build(m, (25, 25), threads=1), trg.build(m, (25, 25), threads=2)
+    assert one.node_count == two.node_count > 10000
+    assert np.array_equal(one.nodes, two.nodes) and np.array_equal(one.edges, two.edges)
+    assert np.array_equal(one.weights, two.weights)
+    with pytest.raises(ValueError, match="threads"):
+        trg.build(m, (25, 25), threads=-1)
