@@ -481,3 +481,30 @@ TEST(Cli, BuildThreadsGiveTheSameGraphFile) {
   EXPECT_TRUE(a == b) << "the graph files differ";
   EXPECT_EQ(trg("build --map " + kMap + " --start 25,25 --threads 999").code, 2);
 }
+
+// A big map and no prebuilt graph: trg plan builds a corridor round the query, widens it when
+// the way round a wall leaves it, and --full-build / --build-radius say what they build.
+TEST(Cli, BigMapsGetACorridorRoundTheQuery) {
+  // 250 m x 250 m at 0.1 m (6.25 M cells, above the corridor threshold), flat, with a 1 m wall
+  // across x = 40 from y = 100 to y = 150
+  const std::string make = "/usr/bin/python3 -c \"import numpy as np; from osgeo import gdal; "
+                           "z = np.zeros((2500, 2500), np.float32); "
+                           "z[1000:1500, 398:402] = 1.0; "  // rows from the north: y = 250 - 0.1 r
+                           "ds = gdal.GetDriverByName('GTiff').Create('" + tmp("big.tif") + "', 2500, 2500, 1, gdal.GDT_Float32); "
+                           "ds.SetGeoTransform((0, 0.1, 0, 250, 0, -0.1)); ds.GetRasterBand(1).WriteArray(z); ds = None\"";
+  ASSERT_EQ(std::system(make.c_str()), 0);
+  const std::string big = tmp("big.tif");
+  const CliRun open = trg("plan --map " + big + " --start 20,20 --goal 60,20");
+  ASSERT_EQ(open.code, 0) << open.out;
+  EXPECT_TRUE(has(open, "a corridor round the query")) << open.out;
+  EXPECT_FALSE(has(open, "widening")) << open.out;
+  const CliRun walled = trg("plan --map " + big + " --start 20,125 --goal 60,125");
+  ASSERT_EQ(walled.code, 0) << walled.out;
+  EXPECT_TRUE(has(walled, "widening")) << walled.out;
+  EXPECT_TRUE(has(walled, "a corridor round the query")) << walled.out;
+  const CliRun bounded = trg("plan --map " + big + " --start 20,125 --goal 60,125 --build-radius 25");
+  EXPECT_EQ(bounded.code, 3) << bounded.out;  // the way round the wall is more than 25 m from the start
+  EXPECT_TRUE(has(bounded, "--build-radius")) << bounded.out;
+  EXPECT_EQ(trg("plan --map " + big + " --start 20,125 --goal 60,125 --build-radius 25 --full-build").code, 2);
+  std::filesystem::remove(big);
+}

@@ -207,7 +207,8 @@ trg::Params load_params(const MapOptions& o) {
 }
 
 /// Builds the graph from `start`, with a progress line on a terminal for builds over a second.
-trg::BuildResult build_graph(const trg::ElevationMap& map, const trg::Params& params, trg::Point2 start, int threads) {
+trg::BuildResult build_graph(const trg::ElevationMap& map, const trg::Params& params, trg::Point2 start, int threads,
+                             const trg::Box* bounds = nullptr) {
   const trg::GraphBuilder builder(map, params);
   trg::service::WorkerPool pool(threads);  // evaluations ahead on every worker; the same graph
   const trg::Parallel parallel = pool.parallel();
@@ -218,7 +219,7 @@ trg::BuildResult build_graph(const trg::ElevationMap& map, const trg::Params& pa
     if (!tty || seconds_since(t0) < 1.0) return;
     fmt::print(stderr, "\rbuilding graph: {:>9} nodes, {:>7} queued, {:6.1f} s", nodes, queued, seconds_since(t0));
     shown = true;
-  }, &parallel);
+  }, &parallel, bounds);
   if (shown) fmt::print(stderr, "\n");
   if (r.status != trg::BuildStatus::Ok)
     throw std::runtime_error(fmt::format("cannot build the graph from ({}, {}): {}", start.x, start.y, to_string(r.status)));
@@ -248,7 +249,77 @@ struct PlanOptions {
   std::vector<std::string> outs;
   bool compare = false;
   int image_size = 1200;
+  std::optional<double> build_radius;  // build only within this distance of the start [m]
+  bool full_build = false;             // build the whole map even when it is big
 };
+
+/// Maps with more cells than this get a corridor build round the query (trg plan without
+/// --graph): 4e6 cells is 200 m x 200 m at 0.1 m.
+constexpr double kCorridorCells = 4e6;
+
+/// The box round start and goal with `margin` [m] on every side, clipped to the map.
+trg::Box corridor_box(const trg::ElevationMap& map, trg::Point2 a, trg::Point2 b, double margin) {
+  return {std::max(map.x_min(), std::min(a.x, b.x) - margin), std::max(map.y_min(), std::min(a.y, b.y) - margin),
+          std::min(map.x_max(), std::max(a.x, b.x) + margin), std::min(map.y_max(), std::max(a.y, b.y) + margin)};
+}
+
+bool covers_map(const trg::ElevationMap& map, const trg::Box& b) {
+  return b.x0 <= map.x_min() && b.y0 <= map.y_min() && b.x1 >= map.x_max() && b.y1 >= map.y_max();
+}
+
+/// The graph for one query on the map: the whole map's, or on a big map (or with --build-radius)
+/// one built only in a corridor round the query, widened (margin doubled) while the path runs
+/// along a side of the corridor that is not the map's edge or no path is found in it. Prints
+/// which it built. The corridor's path is optimal on the corridor's graph; the whole map's
+/// graph (another sampling) may hold a slightly different one.
+trg::BuildResult build_for_query(const trg::ElevationMap& map, const trg::Params& params, trg::Point2 start, trg::Point2 goal,
+                                 const MapOptions& mo, const PlanOptions& po) {
+  const double cells = static_cast<double>(map.rows()) * map.cols();
+  const auto t0 = Clock::now();
+  if (po.build_radius) {
+    const trg::Box b = corridor_box(map, start, start, *po.build_radius);
+    trg::BuildResult built = build_graph(map, params, start, mo.threads, &b);
+    print_graph(built, seconds_since(t0));
+    fmt::print("build     within {:.1f} m of the start (--build-radius): x [{:.1f}, {:.1f}] y [{:.1f}, {:.1f}]; paths are optimal on this graph only\n",
+               *po.build_radius, b.x0, b.x1, b.y0, b.y1);
+    return built;
+  }
+  if (po.full_build || cells <= kCorridorCells) {
+    trg::BuildResult built = build_graph(map, params, start, mo.threads);
+    print_graph(built, seconds_since(t0));
+    return built;
+  }
+  double margin = std::max(10.0, 0.5 * std::hypot(goal.x - start.x, goal.y - start.y));
+  for (int round = 1;; ++round) {
+    const trg::Box b = corridor_box(map, start, goal, margin);
+    const bool whole = covers_map(map, b);
+    trg::BuildResult built = build_graph(map, params, start, mo.threads, whole ? nullptr : &b);
+    if (whole) {
+      print_graph(built, seconds_since(t0));
+      fmt::print("build     the whole map (a corridor round the query would have been as big)\n");
+      return built;
+    }
+    const trg::Planner probe(built.graph, map, params);
+    const trg::PlanResult r = probe.plan(start, goal, po.safety ? *po.safety : params.safety_factor);
+    // a side of the corridor the path comes near (within 2 r_exp), where the map goes on
+    const double near = 2.0 * params.r_exp;
+    bool on_side = !r.found();
+    for (const trg::Point3& p : r.path.points)
+      on_side |= (p.x - b.x0 < near && b.x0 > map.x_min()) || (b.x1 - p.x < near && b.x1 < map.x_max()) ||
+                 (p.y - b.y0 < near && b.y0 > map.y_min()) || (b.y1 - p.y < near && b.y1 < map.y_max());
+    if (!on_side) {
+      print_graph(built, seconds_since(t0));
+      const double share = 100.0 * (b.x1 - b.x0) * (b.y1 - b.y0) / ((map.x_max() - map.x_min()) * (map.y_max() - map.y_min()));
+      fmt::print("build     a corridor round the query, x [{:.1f}, {:.1f}] y [{:.1f}, {:.1f}] ({:.1f} % of the map, {} round{}): "
+                 "the path is optimal on the corridor's graph (--full-build builds the whole map)\n",
+                 b.x0, b.x1, b.y0, b.y1, share, round, round == 1 ? "" : "s");
+      return built;
+    }
+    fmt::print("build     corridor x [{:.1f}, {:.1f}] y [{:.1f}, {:.1f}]: {}; widening\n", b.x0, b.x1, b.y0, b.y1,
+               r.found() ? "the path runs along its side" : std::string("no path in it (") + trg::to_string(r.status) + ")");
+    margin *= 2.0;
+  }
+}
 
 void print_path(const trg::PlanResult& plan, double safety, double secs) {
   fmt::print("path      Gamma = {:<4} {:.2f} m ({} waypoints, straight line {:.2f} m), W = {:.4f}, planned in {:.3f} ms ({} nodes expanded)\n",
@@ -320,9 +391,7 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
     params = g.params;
     graph = std::move(g.graph);
   } else {
-    const auto t0 = Clock::now();
-    trg::BuildResult built = build_graph(map, params, start, mo.threads);
-    print_graph(built, seconds_since(t0));
+    trg::BuildResult built = build_for_query(map, params, start, goal, mo, po);
     graph = std::move(built.graph);
   }
   if (po.safety) params.safety_factor = *po.safety;
@@ -881,6 +950,12 @@ int main(int argc, char** argv) {
   plan->add_option("--image-size", plan_opts.image_size, "longest side of the PNG in pixels, 16 to 8192")->check(CLI::Range(16, 8192));
   plan->add_flag("--compare", plan_opts.compare,
                  "also plan with Gamma = 1, 3 and 10 (optimistic, balanced, conservative) and draw all three");
+  auto* radius_opt = plan->add_option("--build-radius", plan_opts.build_radius,
+                                      "build the graph only within R m of the start (paths are then optimal on that graph)")
+                         ->check(CLI::Range(1.0, 1e6));
+  plan->add_flag("--full-build", plan_opts.full_build,
+                 "build the whole map even when it is big (by default maps over 4e6 cells get a corridor round the query)")
+      ->excludes(radius_opt);
 
   MapOptions build_map;
   BuildOptions build_opts;

@@ -75,8 +75,10 @@ class GraphBuilder {
   GraphBuilder(ElevationMap&&, const Params&) = delete;
 
   /// Grows a graph from `start` [m] until the expansion queue is empty. Deterministic for
-  /// Params::seed.
-  BuildResult build(Point2 start, const BuildProgress& progress = {}, const Parallel* parallel = nullptr) const;
+  /// Params::seed. With `bounds`, samples outside it are discarded, so the graph covers only
+  /// that box (a box that holds the whole map gives the whole-map graph).
+  BuildResult build(Point2 start, const BuildProgress& progress = {}, const Parallel* parallel = nullptr,
+                    const Box* bounds = nullptr) const;
 
   /// Grows `graph` from the reference nodes in `queue` (the wavefront of Sec. III-B) until the
   /// queue is empty. Samples outside `bounds` (when given) are discarded, so the work stays in

@@ -28,7 +28,7 @@ namespace {
 double unit_double(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
 }  // namespace
 
-BuildResult GraphBuilder::build(Point2 start, const BuildProgress& progress, const Parallel* parallel) const {
+BuildResult GraphBuilder::build(Point2 start, const BuildProgress& progress, const Parallel* parallel, const Box* bounds) const {
   const ElevationMap& map = risk_.map();
   const Params& prm = risk_.params();
   BuildResult res;
@@ -49,7 +49,7 @@ BuildResult GraphBuilder::build(Point2 start, const BuildProgress& progress, con
 
   std::mt19937_64 rng(prm.seed);
   res.root = res.graph.add_node({start.x, start.y, root_eval.z});
-  expand(res.graph, {res.root}, rng, res.stats, nullptr, progress, parallel);
+  expand(res.graph, {res.root}, rng, res.stats, bounds, progress, parallel);
   // eq. 2: valid = stable (every node is) and reachable (at least one edge)
   Graph& g = res.graph;
   for (int i = 0; i < g.node_count(); ++i)
