@@ -85,28 +85,47 @@ TEST(THybrid, GoesRoundAWallThroughItsGap) {
   EXPECT_LT(length2d(r.path), 1.75 * (2 * std::hypot(3.0, 3.3)));
 }
 
-TEST(THybrid, PoseCheckRejectsASideSlopeButNotClimbingIt) {
-  // 27 deg: between the roll (25) and pitch (30) limits; the plane rises towards the east
-  const double theta = 27 * std::numbers::pi / 180;
-  const ElevationMap m = test::tilted_plane(theta, 0.0);
+TEST(THybrid, PoseCheckUsesTheAuthorsAttitudeLimits) {
+  // the authors' limits (T-Hybrid-planner constants.h / terrain_analysis.cpp): climb 0.30 rad
+  // (17.2 deg), descent 0.25 rad (14.3 deg), roll 0.18 rad (10.3 deg), a plane steeper than
+  // 0.30 rad is a 2D obstacle. None of them is a traversal evaluator's limit.
+  const auto plane = [](double deg, double azimuth) { return test::tilted_plane(deg * std::numbers::pi / 180, azimuth); };
   const Params p;
-  EXPECT_EQ(thybrid_detail::check_pose(m, p, 5, 5, 0.0), "");                      // climbing
-  EXPECT_EQ(thybrid_detail::check_pose(m, p, 5, 5, std::numbers::pi), "");         // descending
-  EXPECT_EQ(thybrid_detail::check_pose(m, p, 5, 5, std::numbers::pi / 2), "roll");  // across
-  EXPECT_EQ(thybrid_detail::check_pose(m, p, 5, 5, -std::numbers::pi / 2), "roll");
-  // 45 deg off the fall line: pitch 19.8 deg, roll 18.7 deg on the plane: both within limits
-  EXPECT_EQ(thybrid_detail::check_pose(m, p, 5, 5, std::numbers::pi / 4), "");
-  // steeper than the pitch limit: an obstacle of the 2D grid whatever the heading
-  const ElevationMap steep = test::tilted_plane(35 * std::numbers::pi / 180, 0.0);
-  EXPECT_EQ(thybrid_detail::check_pose(steep, p, 5, 5, 0.0), "obstacle");
-  // 20 deg rising to the north: facing north is a 20 deg pitch (fine), facing east a 20 deg roll
-  // (fine); 28 deg rising to the north: facing east is refused, facing north is not
-  const ElevationMap north20 = test::tilted_plane(20 * std::numbers::pi / 180, std::numbers::pi / 2);
-  EXPECT_EQ(thybrid_detail::check_pose(north20, p, 5, 5, 0.0), "");
-  EXPECT_EQ(thybrid_detail::check_pose(north20, p, 5, 5, std::numbers::pi / 2), "");
-  const ElevationMap north28 = test::tilted_plane(28 * std::numbers::pi / 180, std::numbers::pi / 2);
-  EXPECT_EQ(thybrid_detail::check_pose(north28, p, 5, 5, 0.0), "roll");
-  EXPECT_EQ(thybrid_detail::check_pose(north28, p, 5, 5, std::numbers::pi / 2), "");
+  const double pi = std::numbers::pi;
+  // 12 deg rising to the east: climbing and descending pass, across it is a 12 deg roll
+  const ElevationMap m12 = plane(12, 0.0);
+  EXPECT_EQ(thybrid_detail::check_pose(m12, p, 5, 5, 0.0), "");       // climbing
+  EXPECT_EQ(thybrid_detail::check_pose(m12, p, 5, 5, pi), "");        // descending
+  EXPECT_EQ(thybrid_detail::check_pose(m12, p, 5, 5, pi / 2), "roll");  // across
+  EXPECT_EQ(thybrid_detail::check_pose(m12, p, 5, 5, -pi / 2), "roll");
+  // 45 deg off the fall line: pitch 8.5 deg, roll 8.5 deg on the plane: both within limits
+  EXPECT_EQ(thybrid_detail::check_pose(m12, p, 5, 5, pi / 4), "");
+  EXPECT_EQ(thybrid_detail::check_pose(m12, p, 5, 5, 3 * pi / 4), "");
+  // 16 deg: between the descent (14.3) and the climb (17.2) limits: up passes, down does not
+  const ElevationMap m16 = plane(16, 0.0);
+  EXPECT_EQ(thybrid_detail::check_pose(m16, p, 5, 5, 0.0), "");
+  EXPECT_EQ(thybrid_detail::check_pose(m16, p, 5, 5, pi), "pitch");
+  EXPECT_EQ(thybrid_detail::check_pose(m16, p, 5, 5, pi / 2), "roll");
+  // 30 deg off the downward fall line on 16 deg: pitch -13.9 deg, roll 8.1 deg: passes
+  EXPECT_EQ(thybrid_detail::check_pose(m16, p, 5, 5, pi - pi / 6), "");
+  // steeper than 0.30 rad: an obstacle of the 2D grid whatever the heading
+  for (double yaw : {0.0, pi / 2, pi}) EXPECT_EQ(thybrid_detail::check_pose(plane(18, 0.0), p, 5, 5, yaw), "obstacle");
+  // 16 deg rising to the north: facing north climbs, facing south descends too steeply, facing
+  // east is a roll; 9 deg rising to the north passes at every heading
+  const ElevationMap north16 = plane(16, pi / 2);
+  EXPECT_EQ(thybrid_detail::check_pose(north16, p, 5, 5, pi / 2), "");
+  EXPECT_EQ(thybrid_detail::check_pose(north16, p, 5, 5, -pi / 2), "pitch");
+  EXPECT_EQ(thybrid_detail::check_pose(north16, p, 5, 5, 0.0), "roll");
+  const ElevationMap north9 = plane(9, pi / 2);
+  for (double yaw : {0.0, 0.8, pi / 2, 2.0, pi, -pi / 2}) EXPECT_EQ(thybrid_detail::check_pose(north9, p, 5, 5, yaw), "") << yaw;
+  // the limits are the method's own: a robot profile changes only the lengths (footprint, h_max)
+  Params rover = p;
+  rover.r_robot = 0.25;
+  rover.r_exp = 0.5;
+  rover.h_max = 0.08;
+  EXPECT_EQ(thybrid_detail::check_pose(m16, rover, 5, 5, 0.0), "");
+  EXPECT_EQ(thybrid_detail::check_pose(m16, rover, 5, 5, pi), "pitch");
+  EXPECT_EQ(thybrid_detail::check_pose(m12, rover, 5, 5, pi / 2), "roll");
   // flat ground far from anything: accepted at any heading
   const ElevationMap flat = test::flat(10.0);
   for (double yaw : {0.0, 0.7, 2.0}) EXPECT_EQ(thybrid_detail::check_pose(flat, p, 5, 5, yaw), "");
@@ -133,7 +152,8 @@ TEST(THybrid, PoseCheckRefusesRoughCellsAndCellsWithOutliers) {
 }
 
 TEST(THybrid, PlansUpASlopeStraightButCrossesItOnlyWithAReversal) {
-  const double theta = 27 * std::numbers::pi / 180;
+  // 16 deg: climbable straight up (limit 17.2 deg), not straight down (14.3 deg), not across (roll 10.3 deg)
+  const double theta = 16 * std::numbers::pi / 180;
   const ElevationMap m = test::tilted_plane(theta, 0.0);
   auto method = make_thybrid(Params{});
   method->init(m, {2, 5});
@@ -141,9 +161,9 @@ TEST(THybrid, PlansUpASlopeStraightButCrossesItOnlyWithAReversal) {
   ASSERT_TRUE(up.found) << up.note;
   EXPECT_LT(length2d(up.path), 1.08 * 6.0);
   EXPECT_EQ(cusps(up.path), 0);
-  // along the contour (north) the robot may face at most about 66 deg off the fall line (roll
-  // limit) and turning from north-east to north-west passes through facing north, so it drives
-  // up the slope facing north-east and backs across it: one reversal, well east of the line
+  // along the contour (north) the robot may face at most about 40 deg off the upward fall line
+  // (roll limit) and turning from there to a heading with a northward component downhill passes
+  // through facing along the contour, so it needs a reversal; it first climbs east of the line
   const MethodResult across = method->plan({5, 2}, {5, 8});
   ASSERT_TRUE(across.found) << across.note;
   EXPECT_GE(cusps(across.path), 1);
@@ -154,11 +174,11 @@ TEST(THybrid, PlansUpASlopeStraightButCrossesItOnlyWithAReversal) {
 }
 
 TEST(THybrid, GoesRoundAHillItCouldClimb) {
-  // a 1 m Gaussian hill (sigma 1.3 m, slopes up to 25 deg) in the middle of flat ground: every
-  // pose on the straight line over it, facing the goal, passes the check, but the traversability
-  // cost (pitch, roll) makes the search go round it
+  // a 0.5 m Gaussian hill (sigma 1.3 m, slopes up to 13 deg, under the descent limit of 14.3)
+  // in the middle of flat ground: every pose on the straight line over it, facing the goal,
+  // passes the check, but the traversability cost (pitch, roll) makes the search go round it
   const ElevationMap m = test::make_map(10, 10, 0.05, [](double x, double y) {
-    return std::exp(-((x - 5) * (x - 5) + (y - 5) * (y - 5)) / (2 * 1.3 * 1.3));
+    return 0.5 * std::exp(-((x - 5) * (x - 5) + (y - 5) * (y - 5)) / (2 * 1.3 * 1.3));
   });
   const Params p;
   for (double x = 1.5; x <= 8.5; x += 0.25) EXPECT_EQ(thybrid_detail::check_pose(m, p, x, 5, 0.0), "") << x;
@@ -173,7 +193,7 @@ TEST(THybrid, GoesRoundAHillItCouldClimb) {
 }
 
 TEST(THybrid, SameInputSamePath) {
-  const ElevationMap m = test::sine_hills(0.4, 4.0, 12.0);
+  const ElevationMap m = test::sine_hills(0.15, 4.0, 12.0);  // slopes up to 13 deg
   std::vector<Point3> paths[2];
   for (auto& path : paths) {
     auto method = make_thybrid(Params{});

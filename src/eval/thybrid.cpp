@@ -29,17 +29,21 @@ using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 /// Every knob of the baseline. Values marked "theirs" are the authors' (constants.h,
-/// node3d.cpp, terrain_analysis.cpp); the robot limits are ours (see docs/thybrid.md).
+/// node3d.cpp, algorithm.cpp, terrain_analysis.cpp). The attitude limits are theirs and belong
+/// to the method, not to any evaluator: nothing here reads the traversal simulators' limits.
+/// The two length limits (outlier, roughness) are scaled to the robot through its planner
+/// profile's h_max (see docs/thybrid.md).
 struct Options {
   double cell = 0.3;               ///< hybrid-map and search cell [m] (theirs: gridSize 0.3)
   int window = 1;                  ///< plane-fit window half-width in cells: 3 x 3 cells (theirs)
-  double max_roll = 25 * kDeg;     ///< roll limit (ours: TraverseOptions; theirs 0.18 rad)
-  double max_pitch = 30 * kDeg;    ///< pitch limit, up and down, and the obstacle slope (ours;
-                                   ///< theirs 0.30 rad up, 0.25 rad down, 0.30 rad obstacle)
+  double max_climb = 0.30;         ///< pitch limit nose up, driving uphill [rad] (theirs: thetaYmin -0.3)
+  double max_descent = 0.25;       ///< pitch limit nose down, driving downhill [rad] (theirs: thetaYmax 0.25)
+  double max_roll = 0.18;          ///< roll limit [rad] (theirs: thetaXmax 0.18)
+  double max_slope = 0.30;         ///< a cell whose plane is steeper is a 2D obstacle [rad] (theirs:
+                                   ///< Plane_angle > 0.3 in terrain_analysis)
   double w_pitch = 0.4, w_roll = 0.4, w_rough = 0.3;  ///< traversability weights (theirs)
   double w_trav = 4.0;             ///< traversability cost factor (theirs: traverPenality)
   double pen_turn = 1.05;          ///< primitive changed (theirs: penaltyTurning)
@@ -76,7 +80,7 @@ class THybrid final : public Method {
 
   /// The pose check: nullptr when the robot can stand at (x, y) with heading yaw, else why
   /// not; `risk` gets the pose's traversability cost (0.4 pitch + 0.4 roll + 0.3 roughness,
-  /// each as a fraction of its limit).
+  /// each as a fraction of its limit; pitch against the climb or the descent limit).
   const char* check_pose(double x, double y, double yaw, double* risk = nullptr) const {
     const ElevationMap& m = *map_;
     const Cell mc = m.cell_of({x, y});
@@ -91,7 +95,8 @@ class THybrid final : public Method {
     const double gx = gx_[ci], gy = gy_[ci];
     const double b = gx * ch + gy * sh;   // slope along the heading
     const double c = -gx * sh + gy * ch;  // slope to the left
-    const double pf = std::abs(std::atan(b)) / o_.max_pitch;
+    const double pitch = std::atan(b);  // > 0 nose up (climbing)
+    const double pf = pitch >= 0 ? pitch / o_.max_climb : -pitch / o_.max_descent;
     const double rf = std::abs(std::atan(c / std::sqrt(1 + b * b))) / o_.max_roll;
     const double df = rough_[ci];
     if (pf >= 1) return "pitch";
@@ -368,7 +373,7 @@ class THybrid final : public Method {
         const double a = solve(0), gx = solve(1), gy = solve(2);
         const std::size_t ci = cell_index(I, J);
         cls_[ci] = kObstacle;
-        if (std::atan(std::hypot(gx, gy)) > o_.max_pitch) continue;  // too steep at any heading
+        if (std::atan(std::hypot(gx, gy)) > o_.max_slope) continue;  // too steep at any heading
         // distances from the plane: the cell's own heights (extremes trimmed) decide obstacle,
         // the window's mean is the roughness
         const double norm = std::sqrt(1 + gx * gx + gy * gy);
