@@ -101,3 +101,37 @@ TEST(PhysicsCli, BadInputIsRefusedWithOneLine) {
   refused("bench paper --map " + kMap + " --scenarios 1 --traversal physics --out " + tmp("bp"), 2, "--robot");
   refused("bench paper --map " + kMap + " --scenarios 1 --traversal wobbly --out " + tmp("bp"), 2, "--traversal");
 }
+
+TEST(PhysicsCli, BenchFailedTravelsReplayExactlyWithTraverse) {
+  // bench paper writes the path of every travel that did not reach (failed_paths.json, full
+  // precision, with the run's seed); trg traverse on that path with that seed gives the same run
+  const std::string out = tmp("bench_q");
+  const CliRun b = trg("bench paper --map " + kMap + " --scenarios 1 --traversal physics --robot quadruped --threads 2 --out " + out);
+  ASSERT_EQ(b.code, 0) << b.out;
+  std::ifstream in(out + "/failed_paths.json");
+  const nlohmann::json failed = nlohmann::json::parse(in);
+  ASSERT_TRUE(failed.is_array());
+  // as many entries as physics_runs.csv has travels that neither reached nor lacked a path
+  std::ifstream csv(out + "/physics_runs.csv");
+  std::string line;
+  std::getline(csv, line);
+  std::size_t not_reached = 0;
+  while (std::getline(csv, line))
+    if (line.find(",reached,") == std::string::npos && line.find(",no path,") == std::string::npos) ++not_reached;
+  EXPECT_EQ(failed.size(), not_reached);
+  // olinda's Long scenario of this bench starts on a rough 23 deg slope outside the quadruped's
+  // envelope (docs/physics.md): its travels fail, so there is one to replay
+  ASSERT_GE(failed.size(), 1u) << b.out;
+  const nlohmann::json& f = failed[0];
+  EXPECT_NE(f["outcome"], "reached");
+  EXPECT_GE(f["smoothed"].size(), 2u);
+  const std::string path = write("failed0.json", nlohmann::json{{"smoothed", f["smoothed"]}}.dump());
+  const CliRun r = trg("traverse --map " + kMap + " --path " + path + " --robot quadruped --seed " +
+                       std::to_string(f["seed"].get<std::uint64_t>()) + " --out " + tmp("replay"));
+  EXPECT_EQ(r.code, 3) << r.out;  // not reached
+  std::ifstream rj(tmp("replay") + "/run.json");
+  const nlohmann::json run = nlohmann::json::parse(rj);
+  EXPECT_EQ(run["outcome"], f["outcome"]) << r.out;
+  EXPECT_DOUBLE_EQ(run["friction"].get<double>(), f["friction"].get<double>());
+  EXPECT_NEAR(run["time_s"].get<double>(), f["time_s"].get<double>(), 1e-9) << r.out;
+}

@@ -122,7 +122,10 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
     csv_file.commit();
   }
 
-  if (pb) write_physics_runs((fs::path(o.out) / "physics_runs.csv").string(), records, *pb);
+  if (pb) {
+    write_physics_runs((fs::path(o.out) / "physics_runs.csv").string(), records, *pb);
+    write_failed_paths((fs::path(o.out) / "failed_paths.json").string(), records, *pb, params.seed);
+  }
 
   // aggregate per (sequence, method)
   struct Agg {
@@ -248,6 +251,7 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
                pb->cpu_s > 0 ? pb->sim_s / pb->cpu_s : 0.0);
   fmt::print("wrote     {0}/scenarios.csv, runs.csv, report.md, paths_long.csv ({1} Long scenarios), terrain.npy; "
              "figures: scripts/plot_bench.py {0}\n", o.out, shown);
+  if (pb) fmt::print("wrote     {}/physics_runs.csv, failed_paths.json (the paths of the travels that did not reach, to replay with trg traverse)\n", o.out);
   return 0;
 }
 

@@ -61,7 +61,7 @@ PhysicsBench travel_physics(const ElevationMap& map, std::vector<eval::RunRecord
     run.kinematic_success = rec.metrics.trav_success;
     run.kinematic_failure = rec.metrics.trav_failure;
     physics::TraverseOptions o;
-    o.seed = seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(rec.scenario.id);
+    o.seed = travel_seed(seed, rec.scenario.id);
     o.sample_period = 0;
     const double c0 = physics::thread_cpu_seconds();
     try {
@@ -92,6 +92,34 @@ PhysicsBench travel_physics(const ElevationMap& map, std::vector<eval::RunRecord
     m.trav_failure = m.trav_success ? "" : run.travelled ? physics::to_string(run.r.outcome) : "not travelled";
   }
   return b;
+}
+
+std::uint64_t travel_seed(std::uint64_t seed, int scenario_id) {
+  return seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(scenario_id);
+}
+
+int write_failed_paths(const std::string& file, const std::vector<eval::RunRecord>& records, const PhysicsBench& b,
+                       std::uint64_t seed) {
+  nlohmann::json all = nlohmann::json::array();
+  for (std::size_t i = 0; i < records.size(); ++i) {
+    const auto& rec = records[i];
+    const PhysicsRun& run = b.runs[i];
+    if (!run.travelled || run.r.outcome == physics::Outcome::Reached) continue;
+    nlohmann::json pts = nlohmann::json::array();
+    for (const Point3& p : rec.smoothed) pts.push_back({p.x, p.y, p.z});  // full precision: an exact replay
+    all.push_back({{"scenario", rec.scenario.id},
+                   {"sequence", rec.scenario.sequence},
+                   {"method", rec.method},
+                   {"robot", b.robot},
+                   {"outcome", physics::to_string(run.r.outcome)},
+                   {"detail", run.r.detail},
+                   {"seed", travel_seed(seed, rec.scenario.id)},
+                   {"friction", run.r.friction},
+                   {"time_s", run.r.time},
+                   {"smoothed", std::move(pts)}});
+  }
+  io::write_file_atomically(file, [&](std::ostream& f) { f << all.dump() << "\n"; });
+  return static_cast<int>(all.size());
 }
 
 void write_physics_runs(const std::string& file, const std::vector<eval::RunRecord>& records, const PhysicsBench& b) {

@@ -47,6 +47,16 @@ void apply_bench_robot(std::string& config, const std::string& traversal, const 
 /// physics_runs.csv: every record with its physics metrics.
 void write_physics_runs(const std::string& file, const std::vector<eval::RunRecord>& records, const PhysicsBench& bench);
 
+/// Every travel that did not reach its goal, for replaying it: `dir`/failed_paths.json, an array of
+/// {scenario, sequence, method, outcome, detail, seed, friction, smoothed: [[x, y, z], ...]} with the
+/// smoothed path at full precision, so that `trg traverse --path P.json --seed SEED` (one entry
+/// saved as its own file) travels exactly the bench's run again. Returns the number of entries.
+int write_failed_paths(const std::string& file, const std::vector<eval::RunRecord>& records, const PhysicsBench& bench,
+                       std::uint64_t seed);
+
+/// The seed of a scenario's physics travels in the bench (the friction is drawn from it).
+std::uint64_t travel_seed(std::uint64_t seed, int scenario_id);
+
 /// The paragraph that says where the travel numbers come from (physics or the kinematic screen).
 std::string traversal_note(const PhysicsBench* bench);
 /// One line naming the robot and its validated envelope, for under every table.
