@@ -22,6 +22,7 @@
 #include "bench_scale.hpp"
 #include "bench_physics.hpp"
 #include "traverse.hpp"
+#include "serve/http_rules.hpp"
 #include "serve/server.hpp"
 #include "service/workers.hpp"
 #include "sim/sim.hpp"
@@ -1020,11 +1021,14 @@ int main(int argc, char** argv) {
                      "also accept requests whose Host header names NAME (repeatable; localhost, 127.0.0.1, [::1] and --host "
                      "always are): for a name this machine is reached by, or a reverse proxy")
       ->type_name("NAME")
-      ->allow_extra_args(false);
+      ->allow_extra_args(false)
+      ->check(CLI::Validator(
+          [](std::string& h) { return trg::serve::rules::host_of(h) ? std::string() : "'" + h + "' is not a host name"; }, "NAME"));
   servec->add_option("--token", serve_opts.token,
                      "access token every /api request must carry (Authorization: Bearer T, or ?token=T in the page URL); "
                      "default: none on a loopback --host, a random one printed at start otherwise")
-      ->type_name("T");
+      ->type_name("T")
+      ->check(CLI::Validator([](std::string& t) { return trg::serve::rules::token_problem(t); }, "T"));
 
   MapOptions trav_map;
   trg::cli::TraverseCliOptions trav_opts;
