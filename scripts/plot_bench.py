@@ -1,18 +1,27 @@
 #!/usr/bin/python3
-"""Figures of `trg bench paper` from its runs.csv, drawn with Debian's python3-matplotlib.
+"""Figures and summary tables of `trg bench paper`, drawn with Debian's python3-matplotlib.
 
     scripts/plot_bench.py OUT_DIR
+    scripts/plot_bench.py --summary OUT_DIR [OUT_DIR ...]
 
-Reads OUT_DIR/runs.csv, paths_long.csv, terrain.npy and terrain.json and writes
-OUT_DIR/fig8_success.png and OUT_DIR/fig9_paths.png.
+The first form reads OUT_DIR/runs.csv, paths_long.csv, terrain.npy and terrain.json (and, for a
+physics bench, physics_runs.csv and report.md) and writes OUT_DIR/fig8_success.png,
+OUT_DIR/fig9_paths.png and, for a physics bench, OUT_DIR/fig_outcomes.png.
 
-Fig. 8 of the paper: path-planning success S_path and travel success S_trav per method and
-sequence, as grouped bars. Fig. 9: every method's (smoothed) path on five Long scenarios, on a
-hillshade of the terrain.
+Fig. 8 of the paper: path-planning success S_path, travel success S_trav and the mean T of the
+successful travels per method and sequence, as grouped bars; the title says where S_trav and T
+come from (physics and its robot, or the kinematic screen). Fig. 9: every method's (smoothed)
+path on five Long scenarios, on a hillshade of the terrain. fig_outcomes: how every run of a
+method ended in physics (reached, fell, stuck, left the map, timeout, unstable, no path).
+
+--summary prints Markdown tables over one or more bench directories (for docs/results): S_trav
+and the travel outcomes per method, T and T_stop, and the claims' numbers.
 """
 import csv
 import json
+import math
 import os
+import re
 import sys
 
 import matplotlib
@@ -104,31 +113,171 @@ def fig9(out_dir):
     print(f"wrote     {target}")
 
 
+OUTCOMES = ["reached", "fell", "stuck", "left map", "timeout", "unstable", "not travelled", "no path"]
+
+
+def traversal_label(out_dir):
+    """'physics, robot X' for a physics bench (from its report.md), else 'kinematic screen'."""
+    report = os.path.join(out_dir, "report.md")
+    if os.path.exists(os.path.join(out_dir, "physics_runs.csv")) and os.path.exists(report):
+        with open(report) as f:
+            m = re.search(r"Physics traversal: robot `([^`]+)`", f.read())
+        if m:
+            return f"physics, robot {m.group(1)}"
+    return "kinematic screen"
+
+
+def mean_T(rows):
+    """Mean trav_T over the successful travels per (method, sequence); NaN where none."""
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    out = {}
+    for m in methods:
+        for s in SEQUENCES:
+            ts = [float(r["trav_T"]) for r in rows
+                  if r["method"] == m and r["sequence"] == s and r.get("trav_success") == "1"]
+            out[(m, s)] = sum(ts) / len(ts) if ts else math.nan
+    return methods, out
+
+
+def mean_T_stop(prow):
+    """Mean T_stop of physics_runs.csv over the reached travels per (method, sequence)."""
+    methods = list(dict.fromkeys(r["method"] for r in prow))
+    out = {}
+    for m in methods:
+        for s in SEQUENCES:
+            ts = [float(r["T_stop"]) for r in prow
+                  if r["method"] == m and r["sequence"] == s and r["outcome"] == "reached"]
+            out[(m, s)] = sum(ts) / len(ts) if ts else math.nan
+    return methods, out
+
+
+def fig8(out_dir, rows, prow=None):
+    label = traversal_label(out_dir)
+    panels = [("found", "path-planning success S_path [%]", lambda: rates(rows, "found"), True)]
+    if "trav_success" in rows[0]:
+        panels.append(("trav_success", f"travel success S_trav [%]\n({label})", lambda: rates(rows, "trav_success"), True))
+        panels.append(("trav_T", f"T of the successful travels\n({label})", lambda: mean_T(rows), False))
+    if prow:
+        panels.append(("T_stop", f"T_stop of the successful travels\n({label})", lambda: mean_T_stop(prow), False))
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.0 * len(panels), 4.4), squeeze=False)
+    for ax, (column, title, fn, percent) in zip(axes[0], panels):
+        methods, r = fn()
+        width = 0.8 / len(methods)
+        for k, m in enumerate(methods):
+            xs = [i + (k - (len(methods) - 1) / 2) * width for i in range(len(SEQUENCES))]
+            ax.bar(xs, [0.0 if math.isnan(r[(m, s)]) else r[(m, s)] for s in SEQUENCES], width, label=m)
+        ax.set_xticks(range(len(SEQUENCES)), SEQUENCES)
+        if percent:
+            ax.set_ylim(0, 105)
+        else:
+            top = max([v for v in r.values() if not math.isnan(v)] + [0.0])
+            ax.set_ylim(0, max(0.01, 1.25 * top))
+        ax.set_title(title, fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    target = os.path.join(out_dir, "fig8_success.png")
+    fig.savefig(target, dpi=110)
+    plt.close(fig)
+    print(f"wrote     {target}")
+
+
+def load_physics(out_dir):
+    path = os.path.join(out_dir, "physics_runs.csv")
+    if not os.path.exists(path):
+        return None
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def fig_outcomes(out_dir, prow):
+    """Stacked bars: how each method's runs ended in physics (all sequences)."""
+    methods = list(dict.fromkeys(r["method"] for r in prow))
+    colours = {"reached": "#2c7fb8", "fell": "#d7301f", "stuck": "#fc8d59", "left map": "#762a83",
+               "timeout": "#fee08b", "unstable": "#000000", "not travelled": "#999999", "no path": "#d9d9d9"}
+    fig, ax = plt.subplots(figsize=(8.5, 4.2))
+    bottom = [0] * len(methods)
+    for o in OUTCOMES:
+        counts = [sum(1 for r in prow if r["method"] == m and r["outcome"] == o) for m in methods]
+        if not any(counts):
+            continue
+        ax.bar(range(len(methods)), counts, 0.6, bottom=bottom, label=o, color=colours[o])
+        bottom = [b + c for b, c in zip(bottom, counts)]
+    ax.set_xticks(range(len(methods)), methods, fontsize=8)
+    ax.set_ylabel("runs")
+    ax.set_title(f"how the runs ended ({traversal_label(out_dir)}), all sequences", fontsize=10)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
+    fig.tight_layout()
+    target = os.path.join(out_dir, "fig_outcomes.png")
+    fig.savefig(target, dpi=110)
+    plt.close(fig)
+    print(f"wrote     {target}")
+
+
+def fmt(v, digits=1):
+    return "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
+
+
+def summary(dirs):
+    """Markdown tables over bench directories: outcomes, S_trav, T, T_stop per method."""
+    for d in dirs:
+        prow = load_physics(d)
+        rows = load(os.path.join(d, "runs.csv"))
+        print(f"\n#### {d} ({traversal_label(d)})\n")
+        methods = list(dict.fromkeys(r["method"] for r in rows))
+        n_runs = {m: sum(1 for r in rows if r["method"] == m) for m in methods}
+        if prow is None:
+            print("| method | runs | S_path [%] | S_trav [%] | failures |")
+            print("|---|---|---|---|---|")
+            for m in methods:
+                sel = [r for r in rows if r["method"] == m]
+                kinds = {}
+                for r in sel:
+                    if r["found"] == "1" and r["trav_success"] != "1":
+                        kinds[r["trav_failure"]] = kinds.get(r["trav_failure"], 0) + 1
+                fails = ", ".join(f"{k} {v}" for k, v in sorted(kinds.items())) or "none"
+                print(f"| {m} | {len(sel)} | {fmt(100 * sum(r['found'] == '1' for r in sel) / len(sel))} | "
+                      f"{fmt(100 * sum(r['trav_success'] == '1' for r in sel) / len(sel))} | {fails} |")
+            continue
+        kinds = [o for o in OUTCOMES if any(r["outcome"] == o for r in prow)]
+        print("| method | runs | " + " | ".join(kinds) + " | S_trav [%] | T (reached) | T_stop (reached) | T > 0 [%] |")
+        print("|---|---|" + "---|" * len(kinds) + "---|---|---|---|")
+        for m in methods:
+            sel = [r for r in prow if r["method"] == m]
+            ok = [r for r in sel if r["outcome"] == "reached"]
+            ts = [float(r["T"]) for r in ok]
+            tst = [float(r["T_stop"]) for r in ok]
+            cells = [str(sum(1 for r in sel if r["outcome"] == o)) for o in kinds]
+            print(f"| {m} | {n_runs[m]} | " + " | ".join(cells) +
+                  f" | {fmt(100 * len(ok) / n_runs[m])} | {fmt(sum(ts) / len(ts) if ts else math.nan, 4)} | "
+                  f"{fmt(sum(tst) / len(tst) if tst else math.nan, 4)} | "
+                  f"{fmt(100 * sum(t > 0 for t in ts) / len(ts) if ts else math.nan)} |")
+        # what made them fall: the fall detail's first words (body contact or tilt)
+        falls = {}
+        for r in prow:
+            if r["outcome"] == "fell":
+                key = (r["method"], re.sub(r"[0-9.]+", "#", r["detail"])[:60])
+                falls[key] = falls.get(key, 0) + 1
+        if falls:
+            print("\n| method | fell: detail (numbers as #) | runs |\n|---|---|---|")
+            for (m, det), n in sorted(falls.items(), key=lambda kv: (methods.index(kv[0][0]), -kv[1])):
+                print(f"| {m} | {det} | {n} |")
+
+
 def main():
+    if len(sys.argv) >= 3 and sys.argv[1] == "--summary":
+        summary(sys.argv[2:])
+        return
     if len(sys.argv) != 2:
         raise SystemExit(__doc__)
     out_dir = sys.argv[1]
     fig9(out_dir)
     rows = load(os.path.join(out_dir, "runs.csv"))
-    columns = [("found", "path-planning success S_path [%]")]
-    if "trav_success" in rows[0]:
-        columns.append(("trav_success", "travel success S_trav [%]"))
-    fig, axes = plt.subplots(1, len(columns), figsize=(6.5 * len(columns), 4.2), squeeze=False)
-    for ax, (column, title) in zip(axes[0], columns):
-        methods, r = rates(rows, column)
-        width = 0.8 / len(methods)
-        for k, m in enumerate(methods):
-            xs = [i + (k - (len(methods) - 1) / 2) * width for i in range(len(SEQUENCES))]
-            ax.bar(xs, [r[(m, s)] for s in SEQUENCES], width, label=m)
-        ax.set_xticks(range(len(SEQUENCES)), SEQUENCES)
-        ax.set_ylim(0, 105)
-        ax.set_title(title)
-        ax.grid(axis="y", alpha=0.3)
-    axes[0][0].legend(loc="lower left", fontsize=8)
-    fig.tight_layout()
-    target = os.path.join(out_dir, "fig8_success.png")
-    fig.savefig(target, dpi=110)
-    print(f"wrote     {target}")
+    prow = load_physics(out_dir)
+    fig8(out_dir, rows, prow)
+    if prow:
+        fig_outcomes(out_dir, prow)
 
 
 if __name__ == "__main__":
