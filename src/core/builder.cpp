@@ -3,9 +3,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
-#include <unordered_map>
 #include <vector>
 
 namespace trg {
@@ -100,24 +100,32 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
   std::size_t batch_begin = 0, batch_end = 0;  // queue[batch_begin, batch_end) have angles
   int batch_nodes = 0;              // nodes in the graph when the batch started
   std::uint64_t drawn_in_batch = 0;  // angles the wavefront has taken from this batch
-  // a grid of the tentative nodes of a batch, buckets of r_exp (sample indices)
-  std::unordered_map<std::int64_t, std::vector<int>> grid;
-  const auto cell_of = [&](double x, double y) {
-    return (static_cast<std::int64_t>(std::floor(x / prm.r_exp)) << 32) ^
-           (static_cast<std::int64_t>(std::floor(y / prm.r_exp)) & 0xffffffff);
+  // the tentative nodes of a batch in a small hash grid, cells of r_exp: per occupied cell the
+  // head of a list of sample indices through grid_next (open addressing; a batch occupies at
+  // most its sample count of cells, so the table stays under half full)
+  constexpr std::size_t kGridSlots = 1u << 15;
+  struct GridSlot {
+    std::int64_t key;
+    int head;
+  };
+  std::vector<GridSlot> grid(ahead_mode ? kGridSlots : 0, GridSlot{0, -1});
+  std::vector<std::size_t> grid_used;  // slots in use, to clear them
+  std::vector<int> grid_next;
+  const auto cell_key = [&](long cx, long cy) { return (static_cast<std::int64_t>(cx) << 32) ^ (cy & 0xffffffffL); };
+  const auto grid_find = [&](std::int64_t key) -> GridSlot& {
+    std::size_t h = static_cast<std::size_t>((static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ull) >> 49);
+    for (;; h = (h + 1) & (kGridSlots - 1))
+      if (grid[h].head < 0 || grid[h].key == key) return grid[h];
   };
   const auto for_each_tentative_within = [&](Point2 p, double r, auto&& f) {
-    const int cx0 = static_cast<int>(std::floor((p.x - r) / prm.r_exp)), cx1 = static_cast<int>(std::floor((p.x + r) / prm.r_exp));
-    const int cy0 = static_cast<int>(std::floor((p.y - r) / prm.r_exp)), cy1 = static_cast<int>(std::floor((p.y + r) / prm.r_exp));
-    for (int cx = cx0; cx <= cx1; ++cx)
-      for (int cy = cy0; cy <= cy1; ++cy) {
-        const auto it = grid.find((static_cast<std::int64_t>(cx) << 32) ^ (static_cast<std::int64_t>(cy) & 0xffffffff));
-        if (it == grid.end()) continue;
-        for (const int j : it->second) {
+    const long cx0 = std::lround(std::floor((p.x - r) / prm.r_exp)), cx1 = std::lround(std::floor((p.x + r) / prm.r_exp));
+    const long cy0 = std::lround(std::floor((p.y - r) / prm.r_exp)), cy1 = std::lround(std::floor((p.y + r) / prm.r_exp));
+    for (long cy = cy0; cy <= cy1; ++cy)
+      for (long cx = cx0; cx <= cx1; ++cx)
+        for (int j = grid_find(cell_key(cx, cy)).head; j >= 0; j = grid_next[j]) {
           const double dx = where[j].x - p.x, dy = where[j].y - p.y;
           if (dx * dx + dy * dy <= r * r) f(j, std::sqrt(dx * dx + dy * dy));
         }
-      }
   };
   if (ahead_mode) models.assign(static_cast<std::size_t>(parallel->workers), risk_);
   const auto start_batch = [&] {
@@ -133,8 +141,10 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
     ahead.resize(n * S);
     created.assign(n * S, -1);
     tentative.clear();
-    grid.clear();
     drawn_in_batch = 0;
+    for (const std::size_t h : grid_used) grid[h] = GridSlot{0, -1};
+    grid_used.clear();
+    grid_next.assign(n * S, -1);
     // the guesses, in the wavefront's order
     std::vector<int> guessed;  // this ref's targets so far (node index, or -1 - sample index)
     for (std::size_t b = 0; b < n; ++b) {
@@ -177,7 +187,13 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
         }
         a.guess = Ahead::Guess::New;
         tentative.push_back(static_cast<int>(j));
-        grid[cell_of(s.x, s.y)].push_back(static_cast<int>(j));
+        GridSlot& cell = grid_find(cell_key(std::lround(std::floor(s.x / prm.r_exp)), std::lround(std::floor(s.y / prm.r_exp))));
+        if (cell.head < 0) {
+          cell.key = cell_key(std::lround(std::floor(s.x / prm.r_exp)), std::lround(std::floor(s.y / prm.r_exp)));
+          grid_used.push_back(static_cast<std::size_t>(&cell - grid.data()));
+        }
+        grid_next[j] = cell.head;
+        cell.head = static_cast<int>(j);
       }
     }
     // round 1: the nodes
@@ -247,14 +263,14 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
     tried.clear();
     for (int k = 0; k < S; ++k) {
       Ahead* const a = ahead_mode ? &ahead[j0 + k] : nullptr;
-      double t;
+      Point2 s;
       if (a) {
-        t = theta[j0 + k];
+        s = where[j0 + k];  // the same position, computed when the batch was guessed
         ++drawn_in_batch;
       } else {
-        t = two_pi * unit_double(rng);
+        const double t = two_pi * unit_double(rng);
+        s = {pref.x + prm.r_exp * std::cos(t), pref.y + prm.r_exp * std::sin(t)};
       }
-      const Point2 s{pref.x + prm.r_exp * std::cos(t), pref.y + prm.r_exp * std::sin(t)};
       ++st.samples;
       if (!map.contains(s) || (bounds && !bounds->contains(s))) {
         ++st.discarded_off_map;

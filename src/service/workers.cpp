@@ -20,24 +20,31 @@ WorkerPool::~WorkerPool() {
 }
 
 void WorkerPool::drain(int worker) {
-  // indices in small chunks, so that uneven items spread over the workers
+  // indices in small chunks, so that uneven items spread over the workers; a worker that wakes
+  // late finds nothing left and goes back to sleep: the caller never waits for idle workers,
+  // only for chunks in progress (a loaded machine may not run a woken thread for milliseconds)
   for (;;) {
     int begin, end;
+    const std::function<void(int, int)>* body;
     {
       std::lock_guard lock(mutex_);
-      if (next_ >= n_ || error_) return;
+      if (!body_ || next_ >= n_ || error_) return;
       const int chunk = std::max(1, (n_ - next_) / (4 * workers_));
       begin = next_;
       end = std::min(n_, next_ + std::min(chunk, 16));
       next_ = end;
+      ++in_progress_;
+      body = body_;
     }
+    std::exception_ptr error;
     try {
-      for (int i = begin; i < end; ++i) (*body_)(i, worker);
+      for (int i = begin; i < end; ++i) (*body)(i, worker);
     } catch (...) {
-      std::lock_guard lock(mutex_);
-      if (!error_) error_ = std::current_exception();
-      return;
+      error = std::current_exception();
     }
+    std::lock_guard lock(mutex_);
+    if (error && !error_) error_ = error;
+    if (--in_progress_ == 0) done_.notify_all();
   }
 }
 
@@ -51,10 +58,6 @@ void WorkerPool::work(int worker) {
       seen = job_;
     }
     drain(worker);
-    {
-      std::lock_guard lock(mutex_);
-      if (--busy_ == 0) done_.notify_all();
-    }
   }
 }
 
@@ -70,7 +73,6 @@ void WorkerPool::run(int n, const std::function<void(int, int)>& body) {
     n_ = n;
     next_ = 0;
     error_ = nullptr;
-    busy_ = static_cast<int>(threads_.size());
     ++job_;
   }
   wake_.notify_all();
@@ -78,8 +80,8 @@ void WorkerPool::run(int n, const std::function<void(int, int)>& body) {
   std::exception_ptr error;
   {
     std::unique_lock lock(mutex_);
-    done_.wait(lock, [&] { return busy_ == 0; });
-    body_ = nullptr;
+    done_.wait(lock, [&] { return in_progress_ == 0 && (next_ >= n_ || error_); });
+    body_ = nullptr;  // late workers find nothing
     error = error_;
   }
   if (error) std::rethrow_exception(error);

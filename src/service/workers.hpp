@@ -39,8 +39,8 @@ class WorkerPool {
   bool stop_ = false;
   const std::function<void(int, int)>* body_ = nullptr;
   int n_ = 0;
-  int next_ = 0;     // next index to hand out (under mutex_)
-  int busy_ = 0;     // threads still working on the current run
+  int next_ = 0;         // next index to hand out (under mutex_)
+  int in_progress_ = 0;  // chunks handed out and not finished
   std::exception_ptr error_;
 };
 
