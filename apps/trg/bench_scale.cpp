@@ -5,6 +5,8 @@
 // App layer: single-threaded like the core, so that the figures are the core's.
 #include "bench_scale.hpp"
 
+#include "service/workers.hpp"
+
 #include <fmt/core.h>
 #include <unistd.h>
 
@@ -354,6 +356,7 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
   Point2 start;
   BuildResult built;
   double build_s = 0.0;
+  int build_threads = 1;
   for (int attempt = 0;; ++attempt) {
     const double in = std::min(10.0, 0.2 * S);  // the start's target, in from the south-west corner
     if (!standable_near(risk, {map.x_min() + in, map.y_min() + in}, margin, draw, &start, 64 * attempt * attempt))
@@ -362,11 +365,14 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
     const GraphBuilder builder(map, params);
     const bool tty = isatty(fileno(stderr));
     bool shown = false;
+    service::WorkerPool pool(o.threads);
+    const Parallel parallel = pool.parallel();
+    build_threads = pool.workers();
     built = builder.build(start, [&](int nodes, int queued) {
       if (!tty || seconds_since(t0) < 1.0) return;
       fmt::print(stderr, "\rbuilding graph: {:>9} nodes, {:>8} queued, {:6.1f} s", nodes, queued, seconds_since(t0));
       shown = true;
-    });
+    }, &parallel);
     if (shown) fmt::print(stderr, "\n");
     build_s = seconds_since(t0);
     if (built.status != BuildStatus::Ok)
@@ -384,6 +390,16 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
              "({:.2f} us per node, {} samples, {} node / {} edge checks); {}\n",
              start.x, start.y, nodes, valid, edges, built.graph.memory_bytes() / 1048576.0, build_s, 1e6 * build_s / nodes,
              built.stats.samples, built.stats.node_checks, built.stats.edge_checks, rss_note());
+  const double rss_build = peak_rss_mb();
+  double build_one_s = std::nan("");
+  if (o.one_thread_too && build_threads > 1) {
+    t0 = Clock::now();
+    const BuildResult one = GraphBuilder(map, params).build(start);
+    build_one_s = seconds_since(t0);
+    const bool same = one.graph.node_count() == nodes && one.graph.edge_count() == built.graph.edge_count();
+    fmt::print("graph     on one thread: {:.2f} s, {} ({:.2f}x faster on {} threads)\n", build_one_s,
+               same ? "the same graph" : "A DIFFERENT GRAPH", build_one_s / build_s, build_threads);
+  }
   if (truncated) {
     const std::string warn = fmt::format(
         "!!! GRAPH TRUNCATED: the build stopped at max_nodes = {}; the graph does NOT cover the terrain. "
@@ -398,8 +414,9 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
 
   // --- 3. plan
   t0 = Clock::now();
-  Planner planner(graph, map, params);  // builds its compact copy of the graph
+  Planner planner(graph, map, params);  // builds its search graph
   const double compact_ms = 1e3 * seconds_since(t0);
+  const double rss_planner = peak_rss_mb();
   const double dist = std::min(300.0, 0.75 * S);
   const Point2 target{start.x + dist / std::sqrt(2.0), start.y + dist / std::sqrt(2.0)};
   Point2 goal;
@@ -424,6 +441,33 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
     fmt::print("plan      NOT FOUND after {} goal(s): {}; {}\n", attempts, to_string(plan.status), rss_note());
   std::fflush(stdout);
 
+  // --- 3b. ALT landmarks: the same query again with them (the same cost, fewer expansions)
+  double alt_prepare_s = std::nan(""), plan_alt_ms = std::nan(""), plan_plain_warm_ms = std::nan("");
+  int alt_expanded = 0;
+  double rss_alt = rss_planner;
+  if (plan.found()) {
+    t0 = Clock::now();
+    planner.plan(start, goal);  // the search again, warm, without landmarks
+    plan_plain_warm_ms = 1e3 * seconds_since(t0);
+  }
+  if (o.landmarks > 0 && plan.found()) {
+    t0 = Clock::now();
+    planner.prepare_landmarks(o.landmarks);
+    alt_prepare_s = seconds_since(t0);
+    rss_alt = peak_rss_mb();
+    t0 = Clock::now();
+    const PlanResult alt = planner.plan(start, goal);
+    plan_alt_ms = 1e3 * seconds_since(t0);
+    alt_expanded = alt.expanded;
+    const PlannerInfo pi = planner.info();
+    fmt::print("landmarks {} made in {:.2f} s ({:.0f} MB); the plan again: {:.2f} ms against {:.2f} ms without ({:.1f}x), {} nodes "
+               "expanded against {}, cost {} ({:.6f} / {:.6f}); {}\n",
+               o.landmarks, alt_prepare_s, pi.landmark_bytes / 1048576.0, plan_alt_ms, plan_plain_warm_ms, plan_plain_warm_ms / plan_alt_ms,
+               alt.expanded, plan.expanded, std::abs(alt.cost - plan.cost) <= 1e-9 * plan.cost ? "the same" : "DIFFERENT",
+               alt.cost, plan.cost, rss_note());
+  }
+  std::fflush(stdout);
+
   // --- 4. local updates along the path (or along the straight line when there is none)
   std::vector<Point3> line = plan.found() ? plan.path.points
                                           : std::vector<Point3>{{start.x, start.y, 0.0}, {target.x, target.y, 0.0}};
@@ -441,7 +485,7 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
     walls.push_back({c, tan});
   }
   std::vector<CellRange> done;
-  std::vector<double> update_ms, replan_ms;
+  std::vector<double> update_ms, replan_ms, update_replan_ms;
   double replan_warm_ms = std::nan("");
   int replans_found = 0;
   UpdateStats total;
@@ -474,8 +518,9 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
     total.edges_added += st.edges_added;
     total.nodes_added += st.nodes_added;
     t0 = Clock::now();
-    const PlanResult rp = planner.plan(robot, goal);  // refreshes the compact copy first
+    const PlanResult rp = planner.plan(robot, goal);  // patches the search graph first
     replan_ms.push_back(1e3 * seconds_since(t0));
+    update_replan_ms.push_back(update_ms.back() + replan_ms.back());
     replans_found += rp.found();
     if (k == 0) {
       t0 = Clock::now();
@@ -489,9 +534,13 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
              "{} nodes added in all): median {:.2f} ms, max {:.2f} ms; {}\n",
              o.updates, L, total.local_nodes, total.invalidated, total.edges_removed, total.edges_added, total.nodes_added,
              upd_med, upd_max, rss_note());
-  fmt::print("replan    first after an update {:.1f} ms (the same search again without the compact-copy refresh: {:.1f} ms), "
-             "median over {} updates {:.1f} ms, {} of {} found; {}\n",
-             replan_first, replan_warm_ms, o.updates, median(replan_ms), replans_found, o.updates, rss_note());
+  const double ur_med = median(update_replan_ms), ur_max = *std::max_element(update_replan_ms.begin(), update_replan_ms.end());
+  const PlannerInfo pinfo = planner.info();
+  fmt::print("replan    first after an update {:.1f} ms (the same search again, the search graph patched already: {:.1f} ms), "
+             "median over {} updates {:.1f} ms, {} of {} found; update + replan: median {:.1f} ms, max {:.1f} ms; "
+             "search graph: {} patches, {} slots appended, landmarks {} ({} changed regions); {}\n",
+             replan_first, replan_warm_ms, o.updates, median(replan_ms), replans_found, o.updates, ur_med, ur_max,
+             pinfo.patches, pinfo.appended_slots, pinfo.landmarks, pinfo.changed_regions, rss_note());
 
   if (!o.image.empty()) {
     render::RenderOptions ro;
@@ -520,11 +569,15 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
   std::ostream& out = out_file.stream();
   if (fresh)
     out << "size_m,resolution,cells,nodes,edges,gen_s,build_s,plan_ms,plan_status,path_m,update_median_ms,"
-           "update_max_ms,replan_after_update_ms,peak_rss_mb,truncated\n";
-  out << fmt::format("{},{},{:.0f},{},{},{:.3f},{:.3f},{:.3f},{},{:.2f},{:.3f},{:.3f},{:.3f},{:.1f},{}\n", o.size,
-                     o.resolution, cells, nodes, edges, gen_s, build_s, plan_ms,
+           "update_max_ms,replan_after_update_ms,peak_rss_mb,truncated,build_threads,build_one_thread_s,planner_ready_ms,"
+           "landmarks_s,plan_warm_ms,plan_alt_ms,alt_expanded,plan_expanded,update_replan_median_ms,update_replan_max_ms,"
+           "rss_after_build_mb,rss_after_planner_mb,rss_after_landmarks_mb\n";
+  out << fmt::format("{},{},{:.0f},{},{},{:.3f},{:.3f},{:.3f},{},{:.2f},{:.3f},{:.3f},{:.3f},{:.1f},{},{},{:.3f},{:.1f},{:.3f},{:.3f},{:.3f},{},{},"
+                     "{:.3f},{:.3f},{:.1f},{:.1f},{:.1f}\n",
+                     o.size, o.resolution, cells, nodes, edges, gen_s, build_s, plan_ms,
                      plan.found() ? std::string("found") : csv_safe(to_string(plan.status)), path_m, upd_med, upd_max, replan_first,
-                     peak_rss_mb(), truncated ? 1 : 0);
+                     peak_rss_mb(), truncated ? 1 : 0, build_threads, build_one_s, compact_ms, alt_prepare_s, plan_plain_warm_ms,
+                     plan_alt_ms, alt_expanded, plan.expanded, ur_med, ur_max, rss_build, rss_planner, rss_alt);
   out_file.commit();
   fmt::print("wrote     {} (peak RSS of the process {:.0f} MB)\n", csv.string(), peak_rss_mb());
   return plan.found() ? 0 : 3;
