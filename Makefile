@@ -43,12 +43,36 @@ test: build
 bench: build
 	$(BUILD)/bench/trg_bench $(BENCH_ARGS)
 
-# the paper's experiments on the bundled terrains, with the matplotlib figures (docs/results)
+# the paper's experiments on the bundled terrains (docs/results, see docs/results/README.md): per map
+# the kinematic screen (docs/results/MAP), then physics with each robot (MuJoCo on JOBS threads,
+# docs/results/MAP/physics_ROBOT; hours on 2 cores), each with its matplotlib figures; the wall
+# times in docs/results/timing.txt, the summary tables in docs/results/summary.md, and three failed
+# physics travels replayed with trg traverse in docs/results/failed (traverse.png each)
+PAPER_MAPS ?= olinda_50m luxembourg_50m
+PAPER_ROBOTS ?= quadruped rover
+PAPER_SCENARIOS ?= 100
+PAPER_PHYSICS = $(foreach m,$(PAPER_MAPS),$(foreach r,$(PAPER_ROBOTS),docs/results/$(m)/physics_$(r)))
 paper: build
-	for m in olinda_50m luxembourg_50m; do \
-	  $(BUILD)/trg bench paper --map data/$$m.tif --scenarios 100 --out docs/results/$$m && \
+	rm -f docs/results/timing.txt
+	for m in $(PAPER_MAPS); do \
+	  $(BUILD)/trg bench paper --map data/$$m.tif --scenarios $(PAPER_SCENARIOS) --out docs/results/$$m && \
 	  /usr/bin/python3 scripts/plot_bench.py docs/results/$$m || exit 1; \
+	  for r in $(PAPER_ROBOTS); do \
+	    d=docs/results/$$m/physics_$$r; t0=$$(date +%s); l0=$$(cut -d' ' -f1-3 /proc/loadavg); \
+	    $(BUILD)/trg bench paper --map data/$$m.tif --scenarios $(PAPER_SCENARIOS) --traversal physics --robot $$r \
+	      --threads $(JOBS) --out $$d && /usr/bin/python3 scripts/plot_bench.py $$d || exit 1; \
+	    echo "$$m $$r: $$(( $$(date +%s) - t0 )) s wall on $(JOBS) threads, load average $$l0 before, $$(cut -d' ' -f1-3 /proc/loadavg) after" \
+	      >> docs/results/timing.txt; \
+	  done; \
 	done
+	/usr/bin/python3 scripts/plot_bench.py --summary $(foreach m,$(PAPER_MAPS),docs/results/$(m)) $(PAPER_PHYSICS) \
+	  > docs/results/summary.md
+	rm -rf docs/results/failed
+	/usr/bin/python3 scripts/plot_bench.py --failed 3 docs/results/failed $(PAPER_PHYSICS) | \
+	  while read map robot seed path; do \
+	    $(BUILD)/trg traverse --map $$map --path $$path --robot $$robot --seed $$seed --out $${path%.json} > $${path%.json}.txt; \
+	    test $$? -eq 3 || exit 1; \
+	  done
 
 # the concurrent parts (planning service) under ThreadSanitizer: core + service tests only
 tsan: deps

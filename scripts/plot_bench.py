@@ -3,6 +3,7 @@
 
     scripts/plot_bench.py OUT_DIR
     scripts/plot_bench.py --summary OUT_DIR [OUT_DIR ...]
+    scripts/plot_bench.py --failed N PICK_DIR OUT_DIR [OUT_DIR ...]
 
 The first form reads OUT_DIR/runs.csv, paths_long.csv, terrain.npy and terrain.json (and, for a
 physics bench, physics_runs.csv and report.md) and writes OUT_DIR/fig8_success.png,
@@ -15,7 +16,9 @@ path on five Long scenarios, on a hillshade of the terrain. fig_outcomes: how ev
 method ended in physics (reached, fell, stuck, left the map, timeout, unstable, no path).
 
 --summary prints Markdown tables over one or more bench directories (for docs/results): S_trav
-and the travel outcomes per method, T and T_stop, and the claims' numbers.
+and the travel outcomes per method, T and T_stop, and the claims' numbers. --failed picks N failed physics travels of the benches
+(failed_paths.json), writes each path to PICK_DIR for `trg traverse --path` and prints one line
+per pick: MAP ROBOT SEED PATH.
 """
 import csv
 import json
@@ -265,9 +268,51 @@ def summary(dirs):
                 print(f"| {m} | {det} | {n} |")
 
 
+def slug(text):
+    return re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_").lower()
+
+
+def pick_failed(n, out_dir, dirs):
+    """Chooses n failed physics travels from the benches' failed_paths.json, each of an outcome
+    not chosen yet if there is one, else of a method not chosen yet (in the order of the
+    directories, then of the scenarios); writes each path as OUT_DIR/NAME.json for trg traverse
+    and prints 'MAP ROBOT SEED PATH' per line."""
+    entries = []
+    for d in dirs:
+        with open(os.path.join(d, "report.md")) as f:
+            m = re.search(r"^# Paper experiments on (\S+)", f.read(), re.M)
+        if not m:
+            raise SystemExit(f"plot_bench: {d}/report.md names no map")
+        with open(os.path.join(d, "failed_paths.json")) as f:
+            for e in json.load(f):
+                entries.append((m.group(1), e))
+    chosen, outcomes, methods = [], set(), set()
+    for rule in ("outcome", "method", "any"):
+        for map_name, e in entries:
+            if len(chosen) >= n:
+                break
+            if any(c[1] is e for c in chosen):
+                continue
+            if (rule == "outcome" and e["outcome"] in outcomes) or (rule == "method" and e["method"] in methods):
+                continue
+            chosen.append((map_name, e))
+            outcomes.add(e["outcome"])
+            methods.add(e["method"])
+    os.makedirs(out_dir, exist_ok=True)
+    for map_name, e in chosen:
+        name = slug(f"{os.path.splitext(os.path.basename(map_name))[0]}_{e['robot']}_s{e['scenario']}_{e['method']}")
+        path = os.path.join(out_dir, name + ".json")
+        with open(path, "w") as f:
+            json.dump(e, f)
+        print(map_name, e["robot"], e["seed"], path)
+
+
 def main():
     if len(sys.argv) >= 3 and sys.argv[1] == "--summary":
         summary(sys.argv[2:])
+        return
+    if len(sys.argv) >= 5 and sys.argv[1] == "--failed":
+        pick_failed(int(sys.argv[2]), sys.argv[3], sys.argv[4:])
         return
     if len(sys.argv) != 2:
         raise SystemExit(__doc__)
