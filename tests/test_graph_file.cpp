@@ -1,8 +1,10 @@
 // Graph files: exact round trips, and refusal of anything that is not an intact graph file.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -316,4 +318,152 @@ TEST(GraphData, FromDataRejectsInconsistentArrays) {
   d = g.data();
   d.bucket_cols = 0;
   EXPECT_TRUE(rejects(d, "spatial index"));
+}
+
+// ---- load_graph reads the file itself, in chunks, with the CRC checked as it goes ------------
+
+namespace {
+/// The message of the IoError that loading the file `f` throws ("" when it does not throw).
+std::string load_error(const std::string& f) {
+  try {
+    io::load_graph(f);
+  } catch (const io::IoError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+/// olinda's graph saved: about 3 MB, so the reader crosses several of its 1 MB chunks.
+const std::string& olinda_file_bytes() {
+  static const std::string bytes = [] {
+    const BuildResult b = GraphBuilder(olinda(), Params{}).build({25, 25});
+    const std::string f = tmp_path("olinda_chunks.trg");
+    io::save_graph(f, b.graph, Params{}, olinda());
+    return slurp(f);
+  }();
+  return bytes;
+}
+}  // namespace
+
+TEST(GraphFile, LoadingAFileGivesWhatParsingItsBytesGives) {
+  const std::string& bytes = olinda_file_bytes();
+  ASSERT_GT(bytes.size(), 2u << 20) << "the file should span several read chunks";
+  const std::string f = tmp_path("same.trg");
+  spit(f, bytes);
+  std::vector<double> seen;
+  const io::GraphFile loaded = io::load_graph(f, [&](double x) { seen.push_back(x); });
+  const io::GraphFile parsed = io::parse_graph(bytes, "bytes");
+  expect_same_graph(parsed.graph, loaded.graph);
+  EXPECT_EQ(loaded.map, parsed.map);
+  EXPECT_EQ(loaded.writer, parsed.writer);
+  EXPECT_EQ(loaded.params.seed, parsed.params.seed);
+  // progress: rises, ends at 1
+  ASSERT_GE(seen.size(), 3u);
+  EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
+  EXPECT_GE(seen.front(), 0.0);
+  EXPECT_EQ(seen.back(), 1.0);
+
+  // and saving what was loaded writes the same bytes
+  std::vector<double> saved;
+  const std::string again = tmp_path("again.trg");
+  io::save_graph(again, loaded.graph, loaded.params, olinda(), [&](double x) { saved.push_back(x); });
+  EXPECT_TRUE(slurp(again) == bytes);
+  ASSERT_GE(saved.size(), 3u);
+  EXPECT_TRUE(std::is_sorted(saved.begin(), saved.end()));
+  EXPECT_EQ(saved.back(), 1.0);
+}
+
+TEST(GraphFile, LoadingRefusesTruncatedAndFlippedFilesAtChunkBoundariesToo) {
+  const std::string& bytes = olinda_file_bytes();
+  const std::string f = tmp_path("damaged.trg");
+  // offsets in the header, the prefix, and around the reader's 1 MB chunk boundaries
+  std::vector<std::size_t> at = {0, 7, 8, 12, 16, 24, 28, 31, 32, 33, 40, 100, 1000};
+  for (std::size_t k = 1; (k << 20) + 40 < bytes.size(); ++k)
+    for (std::size_t d : {0, 1, 2, 24, 25, 26, 32, 33}) {
+      at.push_back((k << 20) + d);
+      at.push_back((k << 20) - d - 1);
+    }
+  for (std::size_t i = 0; i < bytes.size(); i += 104729) at.push_back(i);  // and a prime stride through it all
+  at.push_back(bytes.size() - 1);
+  for (std::size_t i : at) {
+    std::string bad = bytes;
+    bad[i] ^= 0x04;
+    spit(f, bad);
+    const std::string msg = load_error(f);
+    ASSERT_FALSE(msg.empty()) << "a flipped byte at offset " << i << " was accepted";
+    if (i >= 32) EXPECT_NE(msg.find("corrupt"), std::string::npos) << i << ": " << msg;
+    spit(f, bytes.substr(0, i));
+    const std::string cut = load_error(f);
+    ASSERT_FALSE(cut.empty()) << "a file cut to " << i << " bytes was accepted";
+    if (i == 0) EXPECT_NE(cut.find("empty"), std::string::npos) << cut;
+    else if (i >= 32) EXPECT_NE(cut.find("truncated"), std::string::npos) << i << ": " << cut;
+  }
+  spit(f, bytes + "x");
+  EXPECT_NE(load_error(f).find("unexpected bytes"), std::string::npos);
+  spit(f, bytes);
+  EXPECT_EQ(load_error(f), "");
+}
+
+TEST(GraphFile, EveryFlippedByteOfASmallFileIsRefusedByLoadToo) {
+  const std::string& bytes = small_file_bytes();
+  const std::string f = tmp_path("flip.trg");
+  spit(f, bytes);
+  // each byte flipped in place and back (rewriting the file through a truncation makes ext4
+  // flush it every time: minutes for this loop)
+  std::fstream io(f, std::ios::binary | std::ios::in | std::ios::out);
+  const auto put = [&](std::size_t i, char c) {
+    io.seekp(static_cast<std::streamoff>(i));
+    io.put(c);
+    io.flush();
+  };
+  for (std::size_t i = 0; i < bytes.size(); ++i) {
+    put(i, static_cast<char>(bytes[i] ^ 0x10));
+    const std::string msg = load_error(f);
+    put(i, bytes[i]);
+    ASSERT_FALSE(msg.empty()) << "a flipped byte at offset " << i << " was accepted";
+  }
+  EXPECT_EQ(load_error(f), "");
+}
+
+TEST(GraphFile, DamageThatAlsoBreaksARecordIsReportedAsTheChecksumMismatch) {
+  // an edge's alive flag set to 7: nonsense the decoder meets before the CRC is known; the
+  // message must still be the checksum's, and with the checksums resealed the record's
+  const io::GraphFile good = io::parse_graph(small_file_bytes());
+  const std::string& bytes = small_file_bytes();
+  const std::size_t tail = good.graph.edge_count() * (25 + 8) + 4 * good.graph.data().free_edges.size();
+  const std::size_t first_alive = bytes.size() - tail + 24;
+  std::string bad = bytes;
+  bad[first_alive] = 7;
+  const std::string f = tmp_path("alive.trg");
+  spit(f, bad);
+  std::string msg = load_error(f);
+  EXPECT_NE(msg.find("corrupt: the contents do not match their checksum"), std::string::npos) << msg;
+  reseal(bad);
+  spit(f, bad);
+  msg = load_error(f);
+  EXPECT_NE(msg.find("alive flag"), std::string::npos) << msg;
+  EXPECT_EQ(parse_error(bad), msg.replace(msg.find(f), f.size(), "test"));
+}
+
+TEST(GraphFile, AFifoOrAnotherNonRegularFileIsRefusedWithoutWaiting) {
+  const std::string fifo = tmp_path("fifo.trg");
+  fs::remove(fifo);
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_NE(load_error(fifo).find("not a regular file"), std::string::npos);
+  EXPECT_NE(load_error("/dev/null").find("not a regular file"), std::string::npos);
+  fs::remove(fifo);
+}
+
+TEST(GraphFile, AProgressCallbackThatThrowsAbandonsTheSaveAndLeavesTheOldFile) {
+  const std::string f = tmp_path("abandon.trg");
+  spit(f, small_file_bytes());
+  const BuildResult b = GraphBuilder(olinda(), Params{}).build({25, 25});
+  struct Stop {};
+  EXPECT_THROW(io::save_graph(f, b.graph, Params{}, olinda(), [](double x) {
+                 if (x > 0.5) throw Stop{};
+               }),
+               Stop);
+  EXPECT_TRUE(slurp(f) == small_file_bytes());
+  for (const auto& e : fs::directory_iterator(fs::path(f).parent_path()))
+    EXPECT_EQ(e.path().filename().string().find(".abandon.trg.tmp-"), std::string::npos) << "temporary left: " << e.path();
 }

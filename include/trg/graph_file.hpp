@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -40,15 +41,23 @@ struct GraphFile {
   std::vector<std::string> warnings;  ///< parameters the file lacks or this build does not know
 };
 
+/// Called now and then (about every MB) during save_graph and load_graph with the share of the
+/// work done, in [0, 1]; for a progress display. It may throw to abandon the work (a save then
+/// leaves the earlier file as it was).
+using FileProgress = std::function<void(double fraction)>;
+
 /// Writes `graph` with the parameters and the signature of `map` to `path` (binary, see
-/// docs/graph-file.md). Throws IoError.
-void save_graph(const std::string& path, const Graph& graph, const Params& params, const ElevationMap& map);
+/// docs/graph-file.md), atomically (AtomicFile). Throws IoError.
+void save_graph(const std::string& path, const Graph& graph, const Params& params, const ElevationMap& map,
+                const FileProgress& progress = {});
 
 /// Reads a graph file. Refuses, with an IoError naming the file and the problem, anything that
 /// is not exactly a graph file this build can read: another program's file, a file from a newer
 /// format version, a truncated file, one with a changed byte (CRC-32 of header and payload), or
-/// one whose contents do not make a consistent graph. Never returns a partial graph.
-GraphFile load_graph(const std::string& path);
+/// one whose contents do not make a consistent graph. Never returns a partial graph. Reads the
+/// file once, in chunks, checking the CRC as it goes; anything wrong inside a payload whose
+/// checksum does not match is reported as the checksum mismatch.
+GraphFile load_graph(const std::string& path, const FileProgress& progress = {});
 
 /// The same from the file's bytes (`source` names it in messages); for tests and fuzzing.
 GraphFile parse_graph(const std::string& bytes, const std::string& source = "graph");
