@@ -314,6 +314,189 @@ TEST(RenderPng, InvalidArgumentsThrow) {
   EXPECT_THROW(render_png(temp_file("big.png"), map, nullptr, {}, o), std::invalid_argument);
 }
 
+// ---- graphs drawn per pixel (GraphDrawing::Pixels) -------------------------------------------
+
+using trg::render::GraphDrawing;
+using trg::render::RenderInfo;
+
+/// How far apart two pictures of the same size are: the mean absolute difference per channel
+/// [0, 255] and the share of pixels where some channel differs by more than 48.
+struct Difference {
+  double mean = 0.0, share_far = 0.0;
+};
+Difference difference(const Image& a, const Image& b) {
+  Difference d;
+  long far = 0;
+  for (int v = 0; v < a.height(); ++v)
+    for (int u = 0; u < a.width(); ++u) {
+      const Rgb x = a.at(u, v), y = b.at(u, v);
+      const int dr = std::abs(x.r - y.r), dg = std::abs(x.g - y.g), db = std::abs(x.b - y.b);
+      d.mean += dr + dg + db;
+      far += std::max({dr, dg, db}) > 48;
+    }
+  const double n = static_cast<double>(a.width()) * a.height();
+  d.mean /= 3.0 * n;
+  d.share_far = far / n;
+  return d;
+}
+
+TEST(RenderPng, PixelsDrawTheReferenceSceneAsLinesDo) {
+  const ElevationMap map = reference_map();
+  const Graph graph = reference_graph();
+  RenderOptions o = reference_options();
+  o.graph_drawing = GraphDrawing::Lines;
+  const RenderInfo lines = render_png(temp_file("ref_lines.png"), map, &graph, reference_paths(), o);
+  o.graph_drawing = GraphDrawing::Pixels;
+  const RenderInfo pixels = render_png(temp_file("ref_pixels.png"), map, &graph, reference_paths(), o);
+  EXPECT_FALSE(lines.graph_as_pixels);
+  EXPECT_TRUE(pixels.graph_as_pixels);
+  EXPECT_EQ(lines.edges_drawn, 3);
+  EXPECT_EQ(pixels.edges_drawn, 3);
+  const Image img(temp_file("ref_pixels.png")), ref(temp_file("ref_lines.png"));
+  ASSERT_TRUE(img.ok() && ref.ok());
+  // the same colours where Lines' tests look
+  const Rgb red = img.at(140, 70), white = img.at(200, 85), half = img.at(140, 100), crossing = img.at(200, 70);
+  EXPECT_GT(red.r, 230);
+  EXPECT_LT(red.g, 30);
+  EXPECT_LT(red.b, 30);
+  EXPECT_GT(white.r, 245);
+  EXPECT_GT(white.g, 245);
+  EXPECT_GT(white.b, 245);
+  EXPECT_GT(half.r, 245);
+  EXPECT_NEAR(half.g, 128, 4);
+  EXPECT_NEAR(half.b, 128, 4);
+  EXPECT_GT(crossing.r, 230) << "the red edge must be drawn over the white one";
+  EXPECT_LT(crossing.g, 30);
+  // and next to the lines (their antialiased sides) about what cairo gives
+  for (int v : {68, 69, 71, 72})
+    for (int u : {60, 140, 230}) {
+      const Rgb a = img.at(u, v), b = ref.at(u, v);
+      EXPECT_LE(std::abs(a.r - b.r) + std::abs(a.g - b.g) + std::abs(a.b - b.b), 3 * 40) << u << "," << v;
+    }
+  const Difference d = difference(img, ref);
+  EXPECT_LT(d.mean, 1.0);
+  EXPECT_LT(d.share_far, 0.002);
+}
+
+TEST(RenderPng, PixelsDrawNodesByState) {
+  const ElevationMap map = reference_map();
+  Graph g(kXMin, 20.0, 20.0, kYMax, 0.5);
+  g.add_node({px_x(100), px_y(150), 0.0}, NodeState::Valid);
+  g.add_node({px_x(150), px_y(150), 0.0}, NodeState::Frontier);
+  g.add_node({px_x(200), px_y(150), 0.0}, NodeState::Invalid);
+  RenderOptions o;
+  o.max_side_px = kSide;
+  o.draw_nodes = true;
+  o.graph_drawing = GraphDrawing::Pixels;
+  const std::string file = temp_file("nodes_pixels.png");
+  EXPECT_TRUE(render_png(file, map, &g, {}, o).graph_as_pixels);
+  const Image img(file);
+  ASSERT_TRUE(img.ok());
+  const Rgb valid = img.at(100, 150), frontier = img.at(150, 150), invalid = img.at(200, 150);
+  EXPECT_GT(valid.b, valid.r + 60);
+  EXPECT_LT(valid.r, 60);
+  EXPECT_GT(frontier.r, 220);
+  EXPECT_GT(frontier.g, 100);
+  EXPECT_LT(frontier.g, 180);
+  EXPECT_LT(frontier.b, 50);
+  EXPECT_LT(invalid.r + invalid.g + invalid.b, 40);
+  // a disc of radius 1.5 px (at 400 px): in at 1 px from the centre, out at 4 px
+  EXPECT_LT(img.at(201, 150).r + img.at(201, 150).g + img.at(201, 150).b, 40);
+  EXPECT_GT(spread(img.at(204, 150)), 25) << "terrain 4 px from the node";
+}
+
+/// A big graph on a 75 m map at 0.25 m: a lattice of 245 x 245 nodes 0.3 m apart with edges to
+/// the east, north, north-east and north-west neighbours (about 239,000 edges); the edges in the
+/// band 20 m < x < 30 m have w = 0.9 (red), the others w = 0.02 (nearly white).
+struct BigScene {
+  ElevationMap map = ElevationMap(300, 300, 0.25, 0.0, 75.0, std::vector<float>(90000, 0.0f));
+  Graph graph = Graph(0.0, 0.0, 75.0, 75.0, 1.0);
+  BigScene() {
+    for (int r = 0; r < 300; ++r)
+      for (int c = 0; c < 300; ++c) map.at(r, c) = static_cast<float>(0.5 * std::sin(0.05 * c) + 0.01 * r);
+    const int n = 245;
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) graph.add_node({0.5 + 0.3 * i, 0.5 + 0.3 * j, 0.0});
+    const auto id = [&](int i, int j) { return j * n + i; };
+    const auto link = [&](int a, int b) {
+      const trg::Point3 &p = graph.node(a).p, &q = graph.node(b).p;
+      const double mid = 0.5 * (p.x + q.x);
+      graph.add_edge(a, b, std::hypot(p.x - q.x, p.y - q.y), mid > 20.0 && mid < 30.0 ? 0.9 : 0.02);
+    };
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        if (i + 1 < n) link(id(i, j), id(i + 1, j));
+        if (j + 1 < n) link(id(i, j), id(i, j + 1));
+        if (i + 1 < n && j + 1 < n) link(id(i, j), id(i + 1, j + 1));
+        if (i > 0 && j + 1 < n) link(id(i, j), id(i - 1, j + 1));
+      }
+  }
+  /// A path from (5, 70) to (70, 5) [m].
+  std::vector<PathLayer> path() const {
+    PathLayer p;
+    for (int k = 0; k <= 20; ++k) p.points.push_back({5.0 + 3.25 * k, 70.0 - 3.25 * k, 0.0});
+    p.label = "path";
+    return {p};
+  }
+};
+
+TEST(RenderPng, ABigGraphIsDrawnPerPixelLikeItsLinesAndStillShowsThePath) {
+  const BigScene scene;
+  ASSERT_GT(scene.graph.live_edge_count(), 200000);
+  RenderOptions o;
+  o.max_side_px = 600;  // 8 px per metre: edges of 2.4 and 3.4 px
+  std::vector<double> progress;
+  o.progress = [&](double x) { progress.push_back(x); };
+  const std::string auto_file = temp_file("big_auto.png");
+  const RenderInfo info = render_png(auto_file, scene.map, &scene.graph, scene.path(), o);
+  EXPECT_TRUE(info.graph_as_pixels) << "over 200,000 edges are drawn per pixel";
+  EXPECT_EQ(info.edges_drawn, scene.graph.live_edge_count());
+  EXPECT_NEAR(info.median_edge_px, 2.4, 0.01);
+  ASSERT_FALSE(progress.empty());
+  EXPECT_TRUE(std::is_sorted(progress.begin(), progress.end()));
+  EXPECT_EQ(progress.back(), 1.0);
+
+  const Image img(auto_file);
+  ASSERT_TRUE(img.ok());
+  ASSERT_EQ(img.width(), 600);
+  // the path, green, where it crosses the white part and the red band
+  for (const double s : {0.15, 0.5, 0.8}) {
+    const double x = 5.0 + 65.0 * s, y = 70.0 - 65.0 * s;
+    const Rgb c = img.at(static_cast<int>(x * 8.0), static_cast<int>((75.0 - y) * 8.0));
+    EXPECT_GT(c.g, 150) << s;
+    EXPECT_LT(c.r, 60) << s;
+  }
+  // the carpet of edges: red in the band, nearly white beside it, terrain beyond the lattice
+  const Rgb band = img.at(25 * 8, 100), plain = img.at(50 * 8, 100), beyond = img.at(596, 100);
+  EXPECT_GT(band.r, 230);
+  EXPECT_LT(band.g, 40);
+  EXPECT_GT(plain.r + plain.g + plain.b, 3 * 235);
+  EXPECT_GT(spread(beyond), 25) << "terrain outside the graph";
+
+  // cairo's lines give the same picture
+  o.graph_drawing = GraphDrawing::Lines;
+  const std::string lines_file = temp_file("big_lines.png");
+  EXPECT_FALSE(render_png(lines_file, scene.map, &scene.graph, scene.path(), o).graph_as_pixels);
+  const Difference d = difference(img, Image(lines_file));
+  EXPECT_LT(d.mean, 2.0);
+  EXPECT_LT(d.share_far, 0.01);
+}
+
+TEST(RenderPng, AGraphFineOnThePictureIsDrawnPerPixelAndACoarseOneAsLines) {
+  const ElevationMap map = reference_map();
+  const Graph graph = reference_graph();  // edges of 1 to 5 m: 40 to 200 px at 400 px
+  RenderOptions o = reference_options();
+  EXPECT_FALSE(render_png(temp_file("coarse.png"), map, &graph, {}, o).graph_as_pixels);
+  // a lattice 0.04 m apart (under 2 px at 40 px per metre)
+  Graph fine(kXMin, 20.0, 20.0, kYMax, 0.5);
+  for (int i = 0; i < 50; ++i) fine.add_node({11.0 + 0.04 * i, 22.0, 0.0});
+  for (int i = 0; i + 1 < 50; ++i) fine.add_edge(i, i + 1, 0.04, 0.3);
+  const RenderInfo info = render_png(temp_file("fine.png"), map, &fine, {}, o);
+  EXPECT_TRUE(info.graph_as_pixels);
+  EXPECT_NEAR(info.median_edge_px, 1.6, 1e-6);
+  EXPECT_EQ(info.edges_drawn, 49);
+}
+
 // ---- charts ----------------------------------------------------------------------------------
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();

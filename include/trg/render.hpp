@@ -1,6 +1,7 @@
 // trg: pictures of terrain, graph and paths, and charts (cairo). Not part of the core.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -23,6 +24,21 @@ struct PathLayer {
   std::string label;  ///< drawn in the legend when not empty
 };
 
+/// How render_png draws the graph's edges and nodes.
+enum class GraphDrawing {
+  /// Pixels when the graph is fine on the picture (its median edge shorter than 2 px) or big
+  /// (over 200,000 live edges), else Lines.
+  Automatic,
+  /// Each edge a cairo stroke and each node a cairo disc: exact antialiased shapes; about 10 us
+  /// per edge, so minutes for millions of edges.
+  Lines,
+  /// Straight into the picture's pixels: per pixel, the coverage of the edges of each risk level
+  /// (a 1 px line, round caps, as cairo draws it), then the levels composited white to red as
+  /// Lines composites them, riskiest on top; nodes likewise. The same look, per pixel rather
+  /// than per shape: a 400 m graph (5.2 M edges) in well under a second.
+  Pixels,
+};
+
 /// What to draw and how big.
 struct RenderOptions {
   /// Longest side of the picture in pixels (the map is scaled to fit, keeping its aspect).
@@ -33,14 +49,26 @@ struct RenderOptions {
   double w_full_red = 0.5;
   std::optional<Point2> start, goal;
   std::string title;
+  GraphDrawing graph_drawing = GraphDrawing::Automatic;
+  /// Called now and then with the share of the picture done, in [0, 1] (a progress display).
+  /// It may throw to abandon the picture (an earlier file stays as it was).
+  std::function<void(double fraction)> progress;
+};
+
+/// What render_png drew.
+struct RenderInfo {
+  int width = 0, height = 0;   ///< of the picture [px]
+  bool graph_as_pixels = false;  ///< the graph was drawn per pixel (GraphDrawing::Pixels)
+  double median_edge_px = 0.0;   ///< median length of the live edges on the picture [px]
+  int edges_drawn = 0;           ///< live edges with finite ends
 };
 
 /// Draws a hillshade of the map (unknown cells hatched grey), the graph's edges coloured
 /// white-to-red by w, the paths, start and goal, a scale bar and a colour legend, and writes a
 /// PNG. `graph` may be null. Throws std::runtime_error (trg::io::IoError) naming the file if it
 /// cannot be written. Pictures are written atomically (trg/atomic_file.hpp): on any error a good
-/// earlier file under the name stays as it was.
-void render_png(const std::string& file, const ElevationMap& map, const Graph* graph,
+/// earlier file under the name stays as it was. Big graphs are drawn per pixel (GraphDrawing).
+RenderInfo render_png(const std::string& file, const ElevationMap& map, const Graph* graph,
                 const std::vector<PathLayer>& paths, const RenderOptions& options = {});
 
 // ---- charts ----------------------------------------------------------------------------------

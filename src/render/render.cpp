@@ -2,7 +2,9 @@
 //
 // Layers, bottom to top: the hillshaded terrain (unknown cells hatched grey), the graph's edges
 // coloured white -> red by risk w (riskiest on top), its nodes, the paths, the start and goal
-// markers, and the overlays (title, path legend, scale bar, edge-risk legend).
+// markers, and the overlays (title, path legend, scale bar, edge-risk legend). Edges and nodes
+// are cairo shapes, or, for graphs that are big or fine on the picture, coverage computed per
+// pixel with the same look (GraphDrawing::Pixels; described above Coverage).
 //
 // Picture geometry: the longest side of the map is options.max_side_px pixels, `scale` px per
 // metre. Pixel (u, v) has its centre at world x = x_min + (u + 0.5) / scale,
@@ -17,6 +19,7 @@
 
 #include "trg/atomic_file.hpp"
 
+#include <functional>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -115,7 +118,8 @@ Colour height_tint(double t) {
 }
 
 /// Writes the terrain straight into the pixels of an ARGB32 surface.
-void draw_terrain(cairo_surface_t* surface, const ElevationMap& map, const View& view) {
+void draw_terrain(cairo_surface_t* surface, const ElevationMap& map, const View& view,
+                  const std::function<void(double)>& progress) {
   // the cell under each pixel centre; rows and columns map independently
   std::vector<int> col_of(view.width), row_of(view.height);
   for (int u = 0; u < view.width; ++u) {
@@ -134,6 +138,7 @@ void draw_terrain(cairo_surface_t* surface, const ElevationMap& map, const View&
   const int stride = cairo_image_surface_get_stride(surface);
   const std::uint32_t hatch_light = argb(0.84, 0.84, 0.84), hatch_dark = argb(0.64, 0.64, 0.64);
   for (int v = 0; v < view.height; ++v) {
+    if (progress && (v & 63) == 0) progress(static_cast<double>(v) / view.height);
     auto* px = reinterpret_cast<std::uint32_t*>(data + static_cast<std::size_t>(v) * stride);
     const int r = row_of[v];
     for (int u = 0; u < view.width; ++u) {
@@ -165,7 +170,8 @@ Colour risk_colour(double t) { return {1.0, 1.0 - t, 1.0 - t}; }
 
 bool finite_xy(const Point3& p) { return std::isfinite(p.x) && std::isfinite(p.y); }
 
-void draw_edges(cairo_t* cr, const Graph& graph, const View& view, double w_full_red) {
+/// Each edge a stroke; returns the live edges with finite ends drawn.
+int draw_edges(cairo_t* cr, const Graph& graph, const View& view, double w_full_red) {
   // order by risk (ties by index), so the red edges end up on top
   std::vector<double> t(graph.edge_count());
   for (int e = 0; e < graph.edge_count(); ++e) t[e] = risk_fraction(graph.edge(e).w, w_full_red);
@@ -178,6 +184,7 @@ void draw_edges(cairo_t* cr, const Graph& graph, const View& view, double w_full
   cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
   // edges whose colours round to the same 8-bit value go into one path and one stroke
   std::size_t i = 0;
+  int drawn = 0;
   while (i < order.size()) {
     const long level = std::lround(t[order[i]] * 255.0);
     for (; i < order.size() && std::lround(t[order[i]] * 255.0) == level; ++i) {
@@ -187,21 +194,25 @@ void draw_edges(cairo_t* cr, const Graph& graph, const View& view, double w_full
       if (!finite_xy(a) || !finite_xy(b)) continue;
       cairo_move_to(cr, view.u(a.x), view.v(a.y));
       cairo_line_to(cr, view.u(b.x), view.v(b.y));
+      ++drawn;
     }
     set_colour(cr, risk_colour(static_cast<double>(level) / 255.0));
     cairo_stroke(cr);
   }
+  return drawn;
 }
+
+/// Node colours by state, in drawing order.
+constexpr struct {
+  NodeState state;
+  Colour colour;
+} kNodeStyles[] = {{NodeState::Valid, {0.05, 0.15, 0.55}},
+                   {NodeState::Frontier, {1.0, 0.55, 0.0}},
+                   {NodeState::Invalid, {0.0, 0.0, 0.0}}};
 
 void draw_nodes(cairo_t* cr, const Graph& graph, const View& view) {
   const double radius = std::max(1.5, 2.0 * view.ui);
-  const struct {
-    NodeState state;
-    Colour colour;
-  } styles[] = {{NodeState::Valid, {0.05, 0.15, 0.55}},
-                {NodeState::Frontier, {1.0, 0.55, 0.0}},
-                {NodeState::Invalid, {0.0, 0.0, 0.0}}};
-  for (const auto& style : styles) {
+  for (const auto& style : kNodeStyles) {
     for (const Node& n : graph.nodes()) {
       if (n.state != style.state || !finite_xy(n.p)) continue;
       cairo_new_sub_path(cr);
@@ -210,6 +221,243 @@ void draw_nodes(cairo_t* cr, const Graph& graph, const View& view) {
     set_colour(cr, style.colour);
     cairo_fill(cr);
   }
+}
+
+// ---- the graph per pixel (GraphDrawing::Pixels) ----------------------------------------------
+//
+// What Lines does, done in the pixels: cairo strokes the edges of one 8-bit risk level as one
+// path (a 1 px line at 1200 px, round caps) and composites that path's coverage in the level's
+// colour over the picture, level after level from white to red. Here the coverage of each
+// level's path is gathered per pixel, then composited the same way. An edge covers a pixel by
+// clamp(half width + 0.5 - distance from the pixel centre to the segment, 0, 1), the usual
+// antialiasing ramp; the path's coverage (cairo: the area of the union of its edges) is the
+// sum of its edges' coverages, at most 1. (The largest coverage instead leaves holes in dense
+// lattices where cairo's union is solid: 17.7 against 0.3 of 255 mean difference to cairo on
+// a lattice of 248,000 edges, 0.97 against 1.19 on the 400 m graph.) Nodes: discs of the same
+// radius, one path per state, as in draw_nodes.
+
+/// The coverage of one path (one colour) over an area of the picture, pixel by pixel, and the
+/// pixels it touches.
+class Coverage {
+ public:
+  /// For areas of at most max_w x max_h pixels.
+  Coverage(int max_w, int max_h) : cover_(static_cast<std::size_t>(max_w) * max_h, 0) {}
+
+  /// Works on the pixels [x0, x0 + w) x [y0, y0 + h) of the picture from now on (nothing may be
+  /// gathered and not composited).
+  void set_area(int x0, int y0, int w, int h) {
+    x0_ = x0;
+    y0_ = y0;
+    w_ = w;
+    h_ = h;
+  }
+
+  /// Adds a capsule: the segment (ax, ay)-(bx, by) [px, picture coordinates] widened by `half`
+  /// on each side, where it lies in the area.
+  void capsule(double ax, double ay, double bx, double by, double half) {
+    ax -= x0_, bx -= x0_, ay -= y0_, by -= y0_;
+    const double reach = half + 0.5, reach2 = reach * reach;
+    const double full = std::max(0.0, reach - 1.0), full2 = full * full;  // coverage 1 within `full`
+    // the pixels whose centres (u + 0.5, v + 0.5) can lie within `reach` of the segment
+    const int u0 = std::max(0, static_cast<int>(std::ceil(std::min(ax, bx) - reach - 0.5)));
+    const int u1 = std::min(w_ - 1, static_cast<int>(std::floor(std::max(ax, bx) + reach - 0.5)));
+    const int v0 = std::max(0, static_cast<int>(std::ceil(std::min(ay, by) - reach - 0.5)));
+    const int v1 = std::min(h_ - 1, static_cast<int>(std::floor(std::max(ay, by) + reach - 0.5)));
+    const double dx = bx - ax, dy = by - ay, len2 = dx * dx + dy * dy;
+    const double inv = len2 > 0.0 ? 1.0 / len2 : 0.0;
+    for (int v = v0; v <= v1; ++v) {
+      const double py = v + 0.5 - ay;
+      std::uint8_t* row = cover_.data() + static_cast<std::size_t>(v) * w_;
+      for (int u = u0; u <= u1; ++u) {
+        const double px = u + 0.5 - ax;
+        const double t = std::clamp((px * dx + py * dy) * inv, 0.0, 1.0);
+        const double ex = px - t * dx, ey = py - t * dy, d2 = ex * ex + ey * ey;
+        if (d2 >= reach2) continue;
+        const auto q = d2 <= full2 ? std::uint8_t{255}
+                                   : static_cast<std::uint8_t>((reach - std::sqrt(d2)) * 255.0 + 0.5);
+        if (q == 0) continue;
+        if (row[u] == 0) touched_.push_back(static_cast<std::uint32_t>(v) << 16 | static_cast<std::uint32_t>(u));
+        row[u] = static_cast<std::uint8_t>(std::min(255, row[u] + q));
+      }
+    }
+  }
+
+  /// Composites the gathered coverage in `colour` over the picture (ARGB32 rows of `stride`
+  /// bytes) and starts again.
+  void composite(unsigned char* data, int stride, const Colour& colour) {
+    const std::uint32_t sr = to_byte(colour.r), sg = to_byte(colour.g), sb = to_byte(colour.b);
+    for (const std::uint32_t uv : touched_) {
+      const std::uint32_t u = uv & 0xFFFF, v = uv >> 16;
+      std::uint8_t& cov = cover_[static_cast<std::size_t>(v) * w_ + u];
+      const std::uint32_t a = cov;
+      cov = 0;
+      auto* px = reinterpret_cast<std::uint32_t*>(data + static_cast<std::size_t>(y0_ + v) * stride) + (x0_ + u);
+      const std::uint32_t d = *px;
+      const auto mix = [a](std::uint32_t dst, std::uint32_t src) { return (dst * (255 - a) + src * a + 127) / 255; };
+      *px = 0xFF000000u | (mix((d >> 16) & 0xFF, sr) << 16) | (mix((d >> 8) & 0xFF, sg) << 8) | mix(d & 0xFF, sb);
+    }
+    touched_.clear();
+  }
+
+ private:
+  int x0_ = 0, y0_ = 0, w_ = 0, h_ = 0;
+  std::vector<std::uint8_t> cover_;
+  std::vector<std::uint32_t> touched_;  // (v << 16) | u in the area (pictures are at most 8192 px a side)
+};
+
+/// Length on the picture of the median live edge [px] (of at most 4097 edges spread evenly over
+/// the array, so the same graph always gives the same answer); 0 without live edges.
+double median_edge_px(const Graph& graph, const View& view) {
+  std::vector<double> len;
+  const int n = graph.edge_count(), step = std::max(1, n / 4097);
+  for (int e = 0; e < n; e += step) {
+    const Edge& ed = graph.edge(e);
+    if (!ed.alive) continue;
+    const Point3 &a = graph.node(ed.a).p, &b = graph.node(ed.b).p;
+    if (finite_xy(a) && finite_xy(b)) len.push_back(std::hypot(a.x - b.x, a.y - b.y) * view.scale);
+  }
+  if (len.empty()) return 0.0;
+  std::nth_element(len.begin(), len.begin() + len.size() / 2, len.end());
+  return len[len.size() / 2];
+}
+
+/// Edges per pixel; returns the live edges with finite ends drawn. progress(share of the edges).
+///
+/// Memory is the limit at this scale, so the order of work follows it. The picture is cut in
+/// tiles (64 px, or more for pictures over 4096 px, at most 4096 tiles) whose pixels and
+/// coverage stay in the cache while every level is drawn on them, one tile after the other:
+/// compositing level by level over the whole picture would sweep it once per level (256 times).
+/// The edges are never visited by jumping around the edge array (at 5 M edges each jump is a
+/// cache and TLB miss): a scan in index order gathers the segments of a group of consecutive
+/// levels (at most kGroup edges, so the extra memory stays bounded), which are then filed by
+/// tile and level.
+int draw_edges_as_pixels(cairo_surface_t* surface, const Graph& graph, const View& view, double w_full_red,
+                         const std::function<void(double)>& progress) {
+  constexpr std::size_t kGroup = std::size_t{1} << 20;
+  struct Segment {
+    float ax, ay, bx, by;
+  };
+  const int n = graph.edge_count();
+  std::vector<std::uint8_t> level(n);
+  std::vector<std::size_t> count(256, 0);
+  for (int e = 0; e < n; ++e) {
+    const Edge& ed = graph.edge(e);
+    level[e] = static_cast<std::uint8_t>(std::lround(risk_fraction(ed.w, w_full_red) * 255.0));
+    if (ed.alive) ++count[level[e]];
+  }
+
+  int shift = 6;
+  const auto tiles_along = [&](int px) { return ((px - 1) >> shift) + 1; };
+  while (tiles_along(view.width) * tiles_along(view.height) > 4096) ++shift;
+  const int tile = 1 << shift, tiles_u = tiles_along(view.width), tiles_v = tiles_along(view.height);
+  const std::size_t tiles = static_cast<std::size_t>(tiles_u) * tiles_v;
+
+  cairo_surface_flush(surface);
+  unsigned char* data = cairo_image_surface_get_data(surface);
+  const int stride = cairo_image_surface_get_stride(surface);
+  Coverage cover(tile, tile);
+  const double half = 0.5 * std::max(1.0, view.ui), reach = half + 0.5;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<Segment> segs;
+  std::vector<std::uint8_t> seg_level;
+  std::vector<Segment> filed;       // copies of the segments by (tile, level), read in order
+  std::vector<std::uint32_t> slot;  // where each (tile, level) starts in `filed`
+  std::vector<std::size_t> at(257);
+  int drawn = 0;
+  std::size_t done = 0;
+  const std::size_t live = std::max<std::size_t>(1, graph.live_edge_count());
+  for (int l0 = 0; l0 < 256;) {
+    int l1 = l0 + 1;  // the group: levels [l0, l1)
+    std::size_t total = count[l0];
+    while (l1 < 256 && total + count[l1] <= kGroup) total += count[l1++];
+    if (total == 0) {
+      l0 = l1;
+      continue;
+    }
+    // the group's segments in level order, from a scan in index order
+    at[l0] = 0;
+    for (int l = l0; l < l1; ++l) at[l + 1] = at[l] + count[l];
+    std::vector<std::size_t> fill(at.begin() + l0, at.begin() + l1);
+    segs.resize(total);
+    seg_level.resize(total);
+    for (int e = 0; e < n; ++e) {
+      const int l = level[e];
+      if (l < l0 || l >= l1) continue;
+      const Edge& ed = graph.edge(e);
+      if (!ed.alive) continue;
+      const Point3 &a = graph.node(ed.a).p, &b = graph.node(ed.b).p;
+      const std::size_t k = fill[l - l0]++;
+      seg_level[k] = static_cast<std::uint8_t>(l - l0);
+      if (finite_xy(a) && finite_xy(b))
+        segs[k] = {static_cast<float>(view.u(a.x)), static_cast<float>(view.v(a.y)), static_cast<float>(view.u(b.x)),
+                   static_cast<float>(view.v(b.y))};
+      else
+        segs[k] = {nan, nan, nan, nan};
+    }
+    // filed by (tile, level) for every tile the segment's box reaches (a counting sort)
+    const std::size_t levels = static_cast<std::size_t>(l1 - l0);
+    slot.assign(tiles * levels + 1, 0);
+    const auto for_tiles = [&](const Segment& sg, auto&& f) {
+      const int tu0 = std::clamp(static_cast<int>(std::floor(std::min(sg.ax, sg.bx) - reach)) >> shift, 0, tiles_u - 1);
+      const int tu1 = std::clamp(static_cast<int>(std::ceil(std::max(sg.ax, sg.bx) + reach)) >> shift, 0, tiles_u - 1);
+      const int tv0 = std::clamp(static_cast<int>(std::floor(std::min(sg.ay, sg.by) - reach)) >> shift, 0, tiles_v - 1);
+      const int tv1 = std::clamp(static_cast<int>(std::ceil(std::max(sg.ay, sg.by) + reach)) >> shift, 0, tiles_v - 1);
+      for (int tv = tv0; tv <= tv1; ++tv)
+        for (int tu = tu0; tu <= tu1; ++tu) f(static_cast<std::size_t>(tv) * tiles_u + tu);
+    };
+    const auto usable = [&](const Segment& sg) {  // on the picture, or near enough to touch it
+      return !std::isnan(sg.ax) && std::max(sg.ax, sg.bx) > -reach && std::min(sg.ax, sg.bx) < view.width + reach &&
+             std::max(sg.ay, sg.by) > -reach && std::min(sg.ay, sg.by) < view.height + reach;
+    };
+    for (std::size_t k = 0; k < total; ++k) {
+      if (std::isnan(segs[k].ax)) continue;
+      ++drawn;
+      if (!usable(segs[k])) continue;
+      for_tiles(segs[k], [&](std::size_t t) { ++slot[t * levels + seg_level[k] + 1]; });
+    }
+    for (std::size_t i = 1; i < slot.size(); ++i) slot[i] += slot[i - 1];
+    filed.resize(slot.back());
+    {
+      std::vector<std::uint32_t> next(slot.begin(), slot.end() - 1);
+      for (std::size_t k = 0; k < total; ++k)
+        if (usable(segs[k]))
+          for_tiles(segs[k], [&](std::size_t t) { filed[next[t * levels + seg_level[k]]++] = segs[k]; });
+    }
+    // tile by tile, level by level
+    for (std::size_t t = 0; t < tiles; ++t) {
+      const int x0 = static_cast<int>(t % tiles_u) * tile, y0 = static_cast<int>(t / tiles_u) * tile;
+      cover.set_area(x0, y0, std::min(tile, view.width - x0), std::min(tile, view.height - y0));
+      for (std::size_t g = 0; g < levels; ++g) {
+        const std::uint32_t b = slot[t * levels + g], e = slot[t * levels + g + 1];
+        if (b == e) continue;
+        for (std::uint32_t i = b; i < e; ++i) cover.capsule(filed[i].ax, filed[i].ay, filed[i].bx, filed[i].by, half);
+        cover.composite(data, stride, risk_colour(static_cast<double>(l0 + static_cast<int>(g)) / 255.0));
+      }
+    }
+    done += total;
+    if (progress) progress(static_cast<double>(done) / static_cast<double>(live));
+    l0 = l1;
+  }
+  cairo_surface_mark_dirty(surface);
+  return drawn;
+}
+
+void draw_nodes_as_pixels(cairo_surface_t* surface, const Graph& graph, const View& view) {
+  cairo_surface_flush(surface);
+  unsigned char* data = cairo_image_surface_get_data(surface);
+  const int stride = cairo_image_surface_get_stride(surface);
+  Coverage cover(view.width, view.height);
+  cover.set_area(0, 0, view.width, view.height);
+  const double radius = std::max(1.5, 2.0 * view.ui);
+  for (const auto& style : kNodeStyles) {
+    for (const Node& n : graph.nodes()) {
+      if (n.state != style.state || !finite_xy(n.p)) continue;
+      const double u = view.u(n.p.x), v = view.v(n.p.y);
+      cover.capsule(u, v, u, v, radius);  // a disc
+    }
+    cover.composite(data, stride, style.colour);
+  }
+  cairo_surface_mark_dirty(surface);
 }
 
 /// A position in pixels.
@@ -685,8 +933,8 @@ void draw_chart_panel(cairo_t* cr, const Panel& spec, const Axis& xa, const Axis
 }
 }  // namespace
 
-void render_png(const std::string& file, const ElevationMap& map, const Graph* graph,
-                const std::vector<PathLayer>& paths, const RenderOptions& options) {
+RenderInfo render_png(const std::string& file, const ElevationMap& map, const Graph* graph,
+                      const std::vector<PathLayer>& paths, const RenderOptions& options) {
   if (map.empty()) throw std::invalid_argument("render_png: the elevation map is empty");
   if (options.max_side_px < 16 || options.max_side_px > 8192)
     throw std::invalid_argument("render_png: max_side_px must be in [16, 8192], got " +
@@ -705,14 +953,40 @@ void render_png(const std::string& file, const ElevationMap& map, const Graph* g
   view.height = map.rows() >= map.cols() ? side : fit(map.rows());
   view.ui = std::max(0.75, side / 1200.0);
 
-  SurfacePtr surface = make_surface(view.width, view.height, "render_png");
-  draw_terrain(surface.get(), map, view);
+  RenderInfo info;
+  info.width = view.width;
+  info.height = view.height;
+  // progress: terrain 0-30 %, graph 30-80 %, the rest and the PNG 80-100 %
+  const auto report = [&](double x) {
+    if (options.progress) options.progress(x);
+  };
+  const bool edges = graph != nullptr && options.draw_edges;
+  if (graph != nullptr) {
+    info.median_edge_px = median_edge_px(*graph, view);
+    info.graph_as_pixels = options.graph_drawing == GraphDrawing::Pixels ||
+                           (options.graph_drawing == GraphDrawing::Automatic &&
+                            ((graph->live_edge_count() > 0 && info.median_edge_px < 2.0) || graph->live_edge_count() > 200000));
+  }
 
+  SurfacePtr surface = make_surface(view.width, view.height, "render_png");
+  std::function<void(double)> terrain_progress;
+  if (options.progress) terrain_progress = [&](double x) { report(0.3 * x); };
+  draw_terrain(surface.get(), map, view, terrain_progress);
+  report(0.3);
+
+  if (info.graph_as_pixels) {
+    if (edges)
+      info.edges_drawn = draw_edges_as_pixels(surface.get(), *graph, view, options.w_full_red,
+                                              [&](double x) { report(0.3 + 0.4 * x); });
+    if (options.draw_nodes) draw_nodes_as_pixels(surface.get(), *graph, view);
+  }
   ContextPtr context(cairo_create(surface.get()));
   cairo_t* cr = context.get();
-  const bool edges = graph != nullptr && options.draw_edges;
-  if (edges) draw_edges(cr, *graph, view, options.w_full_red);
-  if (graph != nullptr && options.draw_nodes) draw_nodes(cr, *graph, view);
+  if (!info.graph_as_pixels) {
+    if (edges) info.edges_drawn = draw_edges(cr, *graph, view, options.w_full_red);
+    if (graph != nullptr && options.draw_nodes) draw_nodes(cr, *graph, view);
+  }
+  report(0.8);
   for (const PathLayer& layer : paths) draw_path(cr, layer, view);
   if (options.start) draw_marker(cr, *options.start, {0.1, 0.35, 0.95}, view);
   if (options.goal) draw_marker(cr, *options.goal, {0.9, 0.05, 0.05}, view);
@@ -723,6 +997,8 @@ void render_png(const std::string& file, const ElevationMap& map, const Graph* g
   if (edges) draw_risk_legend(cr, options.w_full_red, view);
 
   write_png(surface.get(), cr, file, "render_png");
+  report(1.0);
+  return info;
 }
 
 void render_chart_png(const std::string& file, const std::vector<Panel>& panels, const std::string& x_label,
