@@ -74,6 +74,12 @@ echo physics-bench-ok")
   target_link_libraries(trg_physics_quadruped_tests PRIVATE trg trg_physics Eigen3::Eigen GTest::gtest GTest::gtest_main)
   gtest_discover_tests(trg_physics_quadruped_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
+  # the progress display of the trg command (apps/trg/progress.cpp)
+  add_executable(trg_progress_tests test_progress.cpp ${PROJECT_SOURCE_DIR}/apps/trg/progress.cpp)
+  target_include_directories(trg_progress_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps/trg)
+  target_link_libraries(trg_progress_tests PRIVATE trg fmt::fmt GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(trg_progress_tests DISCOVERY_TIMEOUT 60)
+
   add_executable(trg_cli_tests test_cli.cpp)
   target_link_libraries(trg_cli_tests PRIVATE GTest::gtest GTest::gtest_main)
   target_compile_definitions(trg_cli_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data"

@@ -2,6 +2,7 @@
 // same Short / Medium / Long scenarios, CSV of every run, a Markdown report in the layout of the
 // paper's tables, and pictures of the paths.
 #include "bench_paper.hpp"
+#include "progress.hpp"
 #include "bench_physics.hpp"
 
 #include <fmt/core.h>
@@ -83,14 +84,12 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
   if (auto prm = eval::make_prm_star(params, trg_graph.graph.node_count(), params.seed)) methods.push_back(std::move(prm));
   else fmt::print(stderr, "warning: this build has no OMPL: PRM* left out\n");
 
-  const bool tty = isatty(fileno(stderr));
   std::vector<double> init_ms;
+  Progress progress("bench paper");
   auto records = eval::run_all(map, params, methods, scenarios, &init_ms, [&](int done, int total) {
-    if (!tty) return;
-    const int width = 40, filled = width * done / total;
-    fmt::print(stderr, "\r[{}{}] {}/{} runs", std::string(filled, '#'), std::string(width - filled, ' '), done, total);
-    if (done == total) fmt::print(stderr, "\n");
+    progress.update(static_cast<double>(done) / total, fmt::format("{}/{} runs", done, total));
   });
+  progress.finish();
   // physics: every found path travelled by the robot in MuJoCo (replaces the kinematic verdicts)
   std::optional<PhysicsBench> physics;
   if (o.traversal == "physics") physics = travel_physics(map, records, o.robot, params.seed, o.threads);

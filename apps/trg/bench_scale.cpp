@@ -4,6 +4,7 @@
 // (the truth there has walls the prior map lacks) and reports time and peak memory per phase.
 // App layer: single-threaded like the core, so that the figures are the core's.
 #include "bench_scale.hpp"
+#include "progress.hpp"
 
 #include "service/workers.hpp"
 
@@ -363,17 +364,15 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
       throw std::runtime_error("no standable start near the south-west corner");
     t0 = Clock::now();
     const GraphBuilder builder(map, params);
-    const bool tty = isatty(fileno(stderr));
-    bool shown = false;
     service::WorkerPool pool(o.threads);
     const Parallel parallel = pool.parallel();
     build_threads = pool.workers();
+    Progress progress("building graph");
+    const double expected = expected_build_nodes(map, params);
     built = builder.build(start, [&](int nodes, int queued) {
-      if (!tty || seconds_since(t0) < 1.0) return;
-      fmt::print(stderr, "\rbuilding graph: {:>9} nodes, {:>8} queued, {:6.1f} s", nodes, queued, seconds_since(t0));
-      shown = true;
+      progress.update(std::min(0.99, nodes / expected), fmt::format("{} nodes, {} queued", nodes, queued), true);
     }, &parallel);
-    if (shown) fmt::print(stderr, "\n");
+    progress.finish();
     build_s = seconds_since(t0);
     if (built.status != BuildStatus::Ok)
       throw std::runtime_error(fmt::format("cannot build from ({:.2f}, {:.2f}): {}", start.x, start.y, to_string(built.status)));

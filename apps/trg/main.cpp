@@ -21,6 +21,7 @@
 #include "bench_paper.hpp"
 #include "bench_scale.hpp"
 #include "bench_physics.hpp"
+#include "progress.hpp"
 #include "traverse.hpp"
 #include "serve/http_rules.hpp"
 #include "serve/server.hpp"
@@ -207,24 +208,31 @@ trg::Params load_params(const MapOptions& o) {
   return p;
 }
 
-/// Builds the graph from `start`, with a progress line on a terminal for builds over a second.
+/// Builds the graph from `start`, with progress for builds over 2 s (progress.hpp; the share is
+/// estimated from the map's known area).
 trg::BuildResult build_graph(const trg::ElevationMap& map, const trg::Params& params, trg::Point2 start, int threads,
                              const trg::Box* bounds = nullptr) {
   const trg::GraphBuilder builder(map, params);
   trg::service::WorkerPool pool(threads);  // evaluations ahead on every worker; the same graph
   const trg::Parallel parallel = pool.parallel();
-  const auto t0 = Clock::now();
-  const bool tty = isatty(fileno(stderr));
-  bool shown = false;
+  trg::cli::Progress progress("building graph");
+  const double expected = trg::cli::expected_build_nodes(map, params);
   trg::BuildResult r = builder.build(start, [&](int nodes, int queued) {
-    if (!tty || seconds_since(t0) < 1.0) return;
-    fmt::print(stderr, "\rbuilding graph: {:>9} nodes, {:>7} queued, {:6.1f} s", nodes, queued, seconds_since(t0));
-    shown = true;
+    progress.update(std::min(0.99, nodes / expected), fmt::format("{} nodes, {} queued", nodes, queued), true);
   }, &parallel, bounds);
-  if (shown) fmt::print(stderr, "\n");
+  progress.finish();
   if (r.status != trg::BuildStatus::Ok)
     throw std::runtime_error(fmt::format("cannot build the graph from ({}, {}): {}", start.x, start.y, to_string(r.status)));
   return r;
+}
+
+/// render_png with progress for pictures that take over 2 s.
+void draw_picture(const std::string& file, const trg::ElevationMap& map, const trg::Graph* graph,
+                  const std::vector<trg::render::PathLayer>& layers, trg::render::RenderOptions ro) {
+  trg::cli::Progress progress("drawing " + file);
+  ro.progress = progress.callback();
+  trg::render::render_png(file, map, graph, layers, ro);
+  progress.finish();
 }
 
 void print_map(const trg::ElevationMap& map, const std::string& file) {
@@ -344,7 +352,9 @@ trg::io::OutputFrame output_frame(const MapOptions& mo, bool lonlat) {
 /// fails there is dropped (trg::io::fit_graph_to_map).
 trg::io::GraphFile load_graph_file(const std::string& file, const trg::ElevationMap& map, bool allow_mismatch = false) {
   const auto t0 = Clock::now();
-  trg::io::GraphFile g = trg::io::load_graph(file);
+  trg::cli::Progress progress("loading graph");
+  trg::io::GraphFile g = trg::io::load_graph(file, progress.callback());
+  progress.finish();
   for (const auto& w : g.warnings) fmt::print(stderr, "warning: graph '{}': {}\n", file, w);
   fmt::print("graph     {}: {} nodes, {} edges, loaded in {:.3f} s (written by {}, format {})\n", file, g.graph.node_count(),
              g.graph.live_edge_count(), seconds_since(t0), g.writer, g.version);
@@ -414,7 +424,7 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
     }
     if (!po.image.empty()) {
       ro.title = "no path: " + plan.message;
-      trg::render::render_png(po.image, map, &graph, {}, ro);
+      draw_picture(po.image, map, &graph, {}, ro);
       fmt::print("wrote     {} (no path)\n", po.image);
     }
     std::fflush(stdout);  // the summary first, also when both go to one pipe
@@ -453,7 +463,7 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
     layers.push_back(layer(plan, params.safety_factor, "TRG path, ", {0.0, 0.75, 0.15}));
   }
   if (!po.image.empty()) {
-    trg::render::render_png(po.image, map, &graph, layers, ro);
+    draw_picture(po.image, map, &graph, layers, ro);
     fmt::print("wrote     {}\n", po.image);
   }
   return kOk;
@@ -482,7 +492,9 @@ int run_build(const MapOptions& mo, const BuildOptions& bo) {
   const std::string& image = bo.image;
   if (!bo.save.empty()) {
     const auto t1 = Clock::now();
-    trg::io::save_graph(bo.save, built.graph, params, map);
+    trg::cli::Progress progress("saving graph");
+    trg::io::save_graph(bo.save, built.graph, params, map, progress.callback());
+    progress.finish();
     fmt::print("wrote     {} ({:.1f} MB in {:.3f} s)\n", bo.save, std::filesystem::file_size(bo.save) / 1e6, seconds_since(t1));
   }
   if (!bo.geojson.empty()) {
@@ -496,7 +508,7 @@ int run_build(const MapOptions& mo, const BuildOptions& bo) {
   if (!image.empty()) {
     trg::render::RenderOptions ro;
     ro.start = start;
-    trg::render::render_png(image, map, &built.graph, {}, ro);
+    draw_picture(image, map, &built.graph, {}, ro);
     fmt::print("wrote     {}\n", image);
   }
   return kOk;
@@ -925,6 +937,7 @@ int run_serve(const MapOptions& mo, const ServeOptions& so) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  trg::cli::line_buffer_stdout();  // a pipe or a file gets each line as it is printed
   CLI::App app{"trg: safe paths for ground robots on rough terrain (TRG-planner, RA-L 2025)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "trg 0.1.0");
