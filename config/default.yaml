@@ -12,6 +12,7 @@ safety_factor: 3.0  # Gamma of eq. 7, >= 0 (1 optimistic, 3 balanced, 10 conserv
 samples_per_expansion: 12  # samples on the r_exp circle around each reference node
 seed: 42                   # fixes every random choice
 min_known_fraction: 0.8    # share of a node circle / edge ellipse that must be known
+footprint_on_map: true     # node circles and edge ellipses lie wholly on the map (its edge is not ground)
 step_check: true           # refuse edges over a neighbouring-cell step >= h_max (see docs)
 max_nodes: 5000000         # bound on the graph size
 

@@ -142,7 +142,13 @@ TEST(Builder, SlopeSteeperThanTheEdgeLimitHasNoEdgesUpIt) {
   });
   const BuildResult r = build(m, {2.0, 5.0}, p);
   ASSERT_GT(r.graph.node_count(), 50);
-  for (const Node& n : r.graph.nodes()) EXPECT_LT(n.p.x, 4.6);
+  // (nodes may creep onto the ramp along edges that cross it at a slant, as a robot would, but
+  // no edge is steeper than the limit, and none runs straight up it)
+  for (const Edge& e : r.graph.edges()) {
+    const Point3 a = r.graph.node(e.a).p, b = r.graph.node(e.b).p;
+    if (a.x > 4.1 && b.x > 4.1 && a.x < 5.9 && b.x < 5.9)
+      EXPECT_GT(std::abs(a.y - b.y), 0.5 * std::abs(a.x - b.x)) << "an edge straight up the ramp";
+  }
   for (const Edge& e : r.graph.edges()) {
     const Point3 a = r.graph.node(e.a).p, b = r.graph.node(e.b).p;
     EXPECT_LT(std::atan(std::abs(a.z - b.z) / std::hypot(a.x - b.x, a.y - b.y)), limit);

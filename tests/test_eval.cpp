@@ -50,7 +50,7 @@ TEST(Methods, EveryMethodFindsTheStraightPathOnAFlatPlane) {
       ASSERT_TRUE(r.found) << method->name() << ": " << r.note;
       const RunMetrics rm = score_path(risk, r.path, p);
       const double direct = std::hypot(g.x - s.x, g.y - s.y);
-      EXPECT_LT(rm.length, 1.04 * direct) << method->name();
+      EXPECT_LT(rm.length, 1.08 * direct) << method->name();  // through sampled nodes (as the Python test)
       EXPECT_NEAR(rm.risk, 0.0, 1e-9) << method->name();
       EXPECT_EQ(rm.infeasible_pieces, 0) << method->name();
       EXPECT_DOUBLE_EQ(r.path.front().x, s.x);

@@ -228,5 +228,5 @@ TEST(ParamsYaml, EveryFieldRoundTripsThroughYaml) {
     same += match;
   });
   EXPECT_EQ(same, fields);
-  EXPECT_EQ(fields, 14);
+  EXPECT_EQ(fields, 15);
 }

@@ -94,7 +94,10 @@ TEST(Manager, AnUpdateFarAwayLeavesTheRestOfTheGraphUnchanged) {
   };
   const ElevationMap prior_window = test::window_of(prior, {3, 3}, 2.5);
   const Box window{prior_window.x_min(), prior_window.y_min(), prior_window.x_max(), prior_window.y_max()};
-  const auto before = snapshot(window);
+  // the window and the ring just outside it, where circles and ellipses reach into the window
+  const double reach = Params{}.r_exp + Params{}.r_robot;
+  const Box touched{window.x0 - reach, window.y0 - reach, window.x1 + reach, window.y1 + reach};
+  const auto before = snapshot(touched);
   // the truth differs inside the window: a mound the prior did not have
   ElevationMap truth = prior;
   for (int r = 0; r < truth.rows(); ++r)
@@ -107,7 +110,7 @@ TEST(Manager, AnUpdateFarAwayLeavesTheRestOfTheGraphUnchanged) {
   const UpdateStats st = mgr.update({3, 3}, seen);
   EXPECT_GT(st.local_nodes, 30);
   EXPECT_GT(st.invalidated + st.edges_removed, 0);
-  const auto after = snapshot(window);
+  const auto after = snapshot(touched);
   EXPECT_EQ(before.first.size(), after.first.size());
   for (const auto& [i, v] : before.first)
     EXPECT_TRUE(after.first.count(i) && after.first.at(i) == v)
@@ -222,4 +225,32 @@ TEST(Manager, APlannerMadeBeforeTheGraphIsReplacedPlansOnTheNewGraph) {
   for (int id : r.path.node_ids) ASSERT_LT(id, mgr.graph().node_count());
   ASSERT_EQ(mgr.build_from({2, 2}), BuildStatus::Ok);  // the same build again: same revision count
   EXPECT_TRUE(planner.plan({2, 2}, {8, 8}).found());
+}
+
+// An edge with both ends just outside the window whose ellipse reaches into it sees the wall
+// the window has just measured: it is re-checked and removed (the paper re-checks edges between
+// local nodes only, which left such an edge across the wall).
+TEST(Manager, AnEdgeReachingIntoTheWindowIsRecheckedToo) {
+  const ElevationMap prior = test::flat(12.0, 0.05);
+  const ElevationMap truth = test::wall(1.0, 6.0, 0.3, 12.0, 0.05);
+  Params params;
+  GraphManager mgr(prior, params);
+  ASSERT_EQ(mgr.build_from({2, 6}), BuildStatus::Ok);
+  // a window whose top edge is at y = 6, across the wall: edges crossing x = 6 just above it
+  // have both ends outside the window but their ellipses inside it
+  const ElevationMap local = test::window_of(truth, {6, 4}, 2.0);
+  mgr.update(local, {6, 4});
+  // every live edge is feasible on the terrain as the manager knows it now
+  const Graph& g = mgr.graph();
+  const RiskModel known(mgr.map(), params);
+  int near_window = 0;
+  for (const Edge& e : g.edges()) {
+    if (!e.alive) continue;
+    const Point3 a = g.node(e.a).p, b = g.node(e.b).p;
+    if (std::max(a.y, b.y) < local.y_max() || std::min(a.y, b.y) > local.y_max() + 1.0) continue;
+    ++near_window;
+    EXPECT_TRUE(known.evaluate_edge(a, b).feasible())
+        << "edge (" << a.x << ", " << a.y << ") - (" << b.x << ", " << b.y << ") crosses what the window saw";
+  }
+  EXPECT_GT(near_window, 20);
 }

@@ -4,6 +4,8 @@
 #include <numbers>
 
 #include "terrains.hpp"
+#include "trg/builder.hpp"
+#include "trg/planner.hpp"
 #include "trg/risk.hpp"
 
 using namespace trg;
@@ -212,4 +214,36 @@ TEST(EdgeRisk, ScoreModeRatesAMotionThatBreaksTheConditions) {
                                           EdgeMode::Score);
   EXPECT_EQ(score.reject, EdgeReject::TooSteep);
   EXPECT_NEAR(score.w, p.gamma * std::sin(theta), 1e-3);
+}
+
+// The map's edge is not known ground: a node circle or edge ellipse must lie wholly on the map
+// (Params::footprint_on_map, the default); off, off-map cells count as unknown as before.
+TEST(MapEdge, FootprintsMustLieWhollyOnTheMap) {
+  const ElevationMap m = test::flat(10.0, 0.05);
+  Params p;
+  const RiskModel risk(m, p);
+  const NodeEval inside = risk.evaluate_node({5.0, 5.0}), edge = risk.evaluate_node({0.2, 5.0});
+  EXPECT_TRUE(inside.stable);
+  EXPECT_FALSE(inside.off_map);
+  EXPECT_TRUE(edge.off_map);
+  EXPECT_FALSE(edge.stable) << "a circle 0.1 m past the edge";
+  EXPECT_TRUE(risk.evaluate_node({0.31, 5.0}).stable);  // just inside
+  EXPECT_EQ(risk.evaluate_edge({0.25, 2.0, 0.0}, {0.25, 2.5, 0.0}).reject, EdgeReject::OffMap);  // semi-minor 0.3 past x = 0
+  EXPECT_EQ(risk.evaluate_edge({1.0, 0.1, 0.0}, {1.0, 0.5, 0.0}).reject, EdgeReject::OffMap);  // 0.16 past the focus, past y = 0
+  EXPECT_TRUE(risk.evaluate_edge({1.0, 2.0, 0.0}, {1.0, 2.5, 0.0}).feasible());
+  Params old = p;
+  old.footprint_on_map = false;  // off-map cells are unknown: 0.2 m in, 85 % of the circle is known
+  const RiskModel loose(m, old);
+  EXPECT_TRUE(loose.evaluate_node({0.25, 5.0}).stable);
+  // built graphs keep every circle and ellipse on the map; the planner says why it refuses
+  const BuildResult b = GraphBuilder(m, p).build({5, 5});
+  ASSERT_EQ(b.status, BuildStatus::Ok);
+  for (const Node& n : b.graph.nodes()) {
+    EXPECT_GE(n.p.x - p.r_robot, -1e-9);
+    EXPECT_LE(n.p.y + p.r_robot, 10.0 + 1e-9);
+  }
+  const Planner pl(b.graph, m, p);
+  const PlanResult r = pl.plan({5, 5}, {9.9, 5});
+  EXPECT_EQ(r.status, PlanStatus::GoalOffMap);
+  EXPECT_NE(r.message.find("map's edge"), std::string::npos) << r.message;
 }

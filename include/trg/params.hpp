@@ -37,6 +37,10 @@ struct Params {
   /// A node circle (and an edge ellipse) needs at least this fraction of its cells known;
   /// cells off the map count as unknown. In (0, 1].
   double min_known_fraction = 0.8;
+  /// The map's edge: a node circle and an edge ellipse must lie wholly on the map (a DEM's edge is
+  /// not known ground; off-map is not "unknown but mapped"). false: off-map cells count as
+  /// unknown cells, which min_known_fraction governs (the behaviour before December 2026).
+  bool footprint_on_map = true;
   /// Also refuse an edge when two neighbouring known cells in its ellipse differ by h_max or
   /// more (a step the robot cannot overcome). The paper's condition (ii) compares heights with
   /// the PCA plane, which a step tilts, so alone it lets steps of up to about 2 h_max through;
@@ -74,6 +78,7 @@ void for_each_param(P& p, F&& f) {
   f("samples_per_expansion", p.samples_per_expansion);
   f("seed", p.seed);
   f("min_known_fraction", p.min_known_fraction);
+  f("footprint_on_map", p.footprint_on_map);
   f("step_check", p.step_check);
   f("max_nodes", p.max_nodes);
   f("goal_tolerance", p.goal_tolerance);

@@ -133,6 +133,7 @@ class Planner {
     Point3 p;
     int node = -1;  ///< graph node index
     double d = 0, w = 0;
+    bool footprint_off_map = false;  ///< off map because the robot's circle leaves the map
   };
   Attach attach(Search& q, Point2 p, bool is_start) const;
   /// The compact graph of the graph's current revision, built if needed.

@@ -14,6 +14,7 @@ struct NodeEval {
   bool stable = false;        ///< g: every known height in the circle is within h_max of the median
   double z = 0.0;             ///< median height of the circle [m] (NaN when nothing is known)
   double known_fraction = 0;  ///< known cells / cells in the circle (off-map cells are unknown)
+  bool off_map = false;       ///< part of the circle lies off the map (then not stable, Params::footprint_on_map)
 };
 
 /// Why an edge cannot be wired (or None when it can).
@@ -24,6 +25,7 @@ enum class EdgeReject {
   TooRough,      ///< (ii) a height point deviates h_max or more from the PCA plane
   StepTooHigh,   ///< neighbouring cells differ by h_max or more (Params::step_check)
   TooSteep,      ///< (iii) eq. 3: the slope between the nodes reaches atan(h_max / r_robot)
+  OffMap,        ///< part of the ellipse lies off the map (Params::footprint_on_map)
 };
 
 /// Feasibility and risk of an edge between two positions (eq. 3-4).

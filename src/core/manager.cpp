@@ -2,6 +2,7 @@
 #include "trg/manager.hpp"
 
 #include <algorithm>
+#include <initializer_list>
 #include <cmath>
 #include <stdexcept>
 
@@ -203,6 +204,64 @@ UpdateStats GraphManager::update(Point2 robot, const Box& window) {
     }
   }
 
+  // Ours: the ring just outside the window. A node whose circle reaches into the window, and an
+  // edge whose ellipse does, see newly measured cells too: re-checked as well (removed or
+  // re-weighted, never wired anew), so that no edge with both ends outside crosses a wall the
+  // window has just seen at its corner (the paper re-checks edges between local nodes only).
+  {
+    const double reach = params_.r_exp + params_.r_robot;
+    std::vector<int> ring;
+    graph_.for_each_node_in_box(window.x0 - reach, window.y0 - reach, window.x1 + reach, window.y1 + reach, [&](int n) {
+      if (!window.contains({graph_.node(n).p.x, graph_.node(n).p.y})) ring.push_back(n);
+    });
+    std::sort(ring.begin(), ring.end());
+    const auto box_distance = [&](double x, double y) {
+      const double dx = std::max({window.x0 - x, 0.0, x - window.x1}), dy = std::max({window.y0 - y, 0.0, y - window.y1});
+      return std::hypot(dx, dy);
+    };
+    for (int i : ring) {
+      const Node& n = graph_.node(i);
+      if (box_distance(n.p.x, n.p.y) > params_.r_robot) continue;  // its circle stays outside
+      const NodeEval ne = risk.evaluate_node({n.p.x, n.p.y});
+      if (ne.stable) {
+        if (ne.z != n.p.z && n.state != NodeState::Invalid) graph_.set_height(i, ne.z);
+      } else if (n.state != NodeState::Invalid) {
+        graph_.set_state(i, NodeState::Invalid);
+        ++st.invalidated;
+        while (graph_.node(i).first_half >= 0) {
+          graph_.remove_edge(graph_.node(i).first_half >> 1);
+          ++st.edges_removed;
+        }
+      }
+    }
+    for (int u : ring) {
+      if (graph_.node(u).state == NodeState::Invalid) continue;
+      edges_of.clear();
+      graph_.for_each_edge(u, [&](int e, int v) {
+        // edges between two local nodes were re-checked above; between two ring nodes, once
+        const bool v_local = window.contains({graph_.node(v).p.x, graph_.node(v).p.y});
+        if (v_local || v > u) edges_of.push_back(e);
+      });
+      std::sort(edges_of.begin(), edges_of.end());
+      for (int e : edges_of) {
+        const Edge ed = graph_.edge(e);
+        const Point3 &pa = graph_.node(ed.a).p, &pb = graph_.node(ed.b).p;
+        // the ellipse lies within r_robot of the segment: skip edges that stay clear of the window
+        const double mx = 0.5 * (pa.x + pb.x), my = 0.5 * (pa.y + pb.y), half = 0.5 * std::hypot(pb.x - pa.x, pb.y - pa.y);
+        if (box_distance(mx, my) > half + params_.r_robot) continue;
+        ++st.edges_checked;
+        const EdgeEval ev = risk.evaluate_edge(pa, pb);
+        if (!ev.feasible()) {
+          graph_.remove_edge(e);
+          ++st.edges_removed;
+        } else if (ev.w != ed.w || ev.d != ed.d) {
+          graph_.set_edge(e, ev.d, ev.w);
+        }
+      }
+      if (graph_.node(u).degree == 0) graph_.set_state(u, NodeState::Invalid);
+    }
+  }
+
   // expansion from the frontier nodes, inside the window (Sec. III-C), then eq. 6: the new
   // nodes and edges are part of the global graph already
   if (!seeds.empty()) {
@@ -231,7 +290,8 @@ UpdateStats GraphManager::update(Point2 robot, const Box& window) {
       } else {
         const NodeEval ue = risk.evaluate_node(u);
         const bool known = ue.known_fraction >= params_.min_known_fraction;
-        if (known && (!ue.stable || expand_box.contains(u))) frontier = false;
+        if (ue.off_map && params_.footprint_on_map) frontier = false;  // the map's edge: no ground beyond
+        else if (known && (!ue.stable || expand_box.contains(u))) frontier = false;
       }
     }
     const NodeState s = frontier ? NodeState::Frontier : NodeState::Valid;

@@ -57,6 +57,11 @@ std::string at(Point2 p) {
   return buf;
 }
 
+/// Why a point on the map counts as off it.
+std::string edge_note(bool footprint_off_map) {
+  return footprint_off_map ? ": the robot's circle (r_robot) reaches past the map's edge, which is not known ground" : "";
+}
+
 double dist3(const Point3& a, const Point3& b) {
   const double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
   return std::sqrt(dx * dx + dy * dy + dz * dz);
@@ -593,6 +598,11 @@ Planner::Attach Planner::attach(Search& search, Point2 q, bool is_start) const {
     return out;
   }
   const NodeEval ne = risk.evaluate_node(q);
+  if (ne.off_map && params_.footprint_on_map) {  // on the map, but the robot's circle is not
+    out.status = is_start ? PlanStatus::StartOffMap : PlanStatus::GoalOffMap;
+    out.footprint_off_map = true;
+    return out;
+  }
   if (ne.known_fraction < params_.min_known_fraction) {
     out.status = is_start ? PlanStatus::StartUnknown : PlanStatus::GoalUnknown;
     return out;
@@ -647,13 +657,13 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
   const Attach s = attach(q, start, true);
   if (s.status != PlanStatus::Found) {
     res.status = s.status;
-    res.message = std::string(describe(s.status)) + at(start);
+    res.message = std::string(describe(s.status)) + at(start) + edge_note(s.footprint_off_map);
     return res;
   }
   const Attach t = attach(q, goal, false);
   if (t.status != PlanStatus::Found) {
     res.status = t.status;
-    res.message = std::string(describe(t.status)) + at(goal);
+    res.message = std::string(describe(t.status)) + at(goal) + edge_note(t.footprint_off_map);
     return res;
   }
   const Graph& g = *graph_;

@@ -16,6 +16,7 @@ const char* to_string(EdgeReject r) {
     case EdgeReject::TooRough: return "a height point deviates h_max or more from the plane";
     case EdgeReject::TooSteep: return "steeper than atan(h_max / r_robot)";
     case EdgeReject::StepTooHigh: return "a step of h_max or more between neighbouring cells";
+    case EdgeReject::OffMap: return "the ellipse leaves the map";
   }
   return "?";
 }
@@ -53,6 +54,8 @@ NodeEval RiskModel::evaluate_node(Point2 p) const {
   const int r1 = static_cast<int>(std::floor((m.y_max() - (p.y - r)) / res));
   scratch_.clear();
   int total = 0;
+  // the circle reaches past the map's edge
+  const bool outside = p.x - r < m.x_min() || p.x + r > m.x_max() || p.y - r < m.y_min() || p.y + r > m.y_max();
   for (int row = r0; row <= r1; ++row) {
     const double cy = m.y_max() - (row + 0.5) * res - p.y;
     const double half2 = r2 - cy * cy;
@@ -70,6 +73,7 @@ NodeEval RiskModel::evaluate_node(Point2 p) const {
   }
   NodeEval out;
   out.z = std::numeric_limits<double>::quiet_NaN();
+  out.off_map = outside;
   if (total == 0) return out;
   out.known_fraction = static_cast<double>(scratch_.size()) / total;
   if (scratch_.empty()) return out;
@@ -81,6 +85,7 @@ NodeEval RiskModel::evaluate_node(Point2 p) const {
   const double median = scratch_[mid];
   out.z = median;
   if (out.known_fraction < params_.min_known_fraction) return out;
+  if (outside && params_.footprint_on_map) return out;  // the map's edge is not ground
   const double hmax = params_.h_max;
   out.stable = std::all_of(scratch_.begin(), scratch_.end(),
                            [&](float h) { return std::abs(h - median) < hmax; });
@@ -112,6 +117,16 @@ EdgeEval RiskModel::evaluate_edge(const Point3& a, const Point3& b, EdgeMode mod
   const double qa = cphi * cphi * ia2 + sphi * sphi * ib2;
   const double qb_per_y = 2.0 * cphi * sphi * (ia2 - ib2);
   const double qc_per_y2 = sphi * sphi * ia2 + cphi * cphi * ib2;
+  // the map's edge: the ellipse's bounding box (half-widths from its axes) must lie on the map
+  if (params_.footprint_on_map) {
+    const double B = params_.r_robot;
+    const double hx = std::sqrt(semi_major * semi_major * cphi * cphi + B * B * sphi * sphi);
+    const double hy = std::sqrt(semi_major * semi_major * sphi * sphi + B * B * cphi * cphi);
+    if (mx - hx < m.x_min() || mx + hx > m.x_max() || my - hy < m.y_min() || my + hy > m.y_max()) {
+      if (out.reject == EdgeReject::None) out.reject = EdgeReject::OffMap;
+      if (!score) return out;
+    }
+  }
   // points relative to a, for numerical stability, as three float arrays (x | y | z) so that
   // the deviation test below vectorises; sums for the PCA covariance
   const std::size_t cap = static_cast<std::size_t>(r1 - r0 + 1) *

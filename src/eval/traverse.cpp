@@ -128,14 +128,19 @@ TraverseResult traverse(const ElevationMap& map, const Params& params, const std
     const double cy = std::cos(yaw), sy = std::sin(yaw);
     const auto world = [&](Point2 b) { return Point2{x + b.x * cy - b.y * sy, y + b.x * sy + b.y * cy}; };
 
+    // the map's edge, by the planners' rule (Params::footprint_on_map): the robot's circle of
+    // radius r_robot must lie on the map; a foot beyond the edge stands on the edge's heights
+    if (x - params.r_robot < map.x_min() || x + params.r_robot > map.x_max() || y - params.r_robot < map.y_min() ||
+        y + params.r_robot > map.y_max()) {
+      res.failure = "off map";
+      break;
+    }
     // feet
     std::array<double, 4> fz{};
     for (int f = 0; f < 4; ++f) {
-      const Point2 w = world(fp.feet[f]);
-      if (!map.contains(w)) {
-        res.failure = "off map";
-        break;
-      }
+      Point2 w = world(fp.feet[f]);
+      const double e = 0.5 * map.resolution();
+      w = {std::clamp(w.x, map.x_min() + e, map.x_max() - e), std::clamp(w.y, map.y_min() + e, map.y_max() - e)};
       const double h = map.height_at(w);
       if (!std::isfinite(h)) {
         res.failure = "unknown terrain";
