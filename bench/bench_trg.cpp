@@ -1,15 +1,18 @@
 // Benchmarks: graph build on the bundled olinda_50m terrain (1000 x 1000 cells) and planning for
 // 100 start/goal pairs at each of the paper's Short (10 m), Medium (20 m) and Long (30 m)
-// straight-line distances. Prints figures; asserts nothing.
+// straight-line distances; graph files and pictures at scale. Prints figures; asserts nothing.
 //
-//   build/bench/trg_bench [--map FILE] [google-benchmark flags]
+//   build/bench/trg_bench [--map FILE] [--scale-size METRES] [google-benchmark flags]
 #include <benchmark/benchmark.h>
+#include <unistd.h>
 
 #include <filesystem>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <numbers>
@@ -20,6 +23,7 @@
 #include "trg/io.hpp"
 #include "trg/manager.hpp"
 #include "trg/navigator.hpp"
+#include "trg/render.hpp"
 #include "trg/trg.hpp"
 
 namespace {
@@ -208,8 +212,88 @@ void BM_LocalUpdate(benchmark::State& state) {
   state.counters["terrain_m"] = size;
 }
 
+// ---- files and pictures at scale (issue 14, item 5) --------------------------------------------
+//
+// A graph over a tiled olinda terrain of --scale-size metres (default 200 m: 1.3 M edges; 400 m
+// gives the 0.94 M nodes and 5.2 M edges of docs/scale.md), built once per process (with the
+// default parameters, one thread) and saved to a scratch file of this process.
+
+double g_scale_size = 200.0;
+
+struct ScaleGraph {
+  trg::ElevationMap map;
+  trg::Graph graph;
+  std::string file;
+  double build_s = 0.0;
+};
+
+/// The scratch file of this process (removed at exit).
+std::string scale_file() {
+  return (std::filesystem::temp_directory_path() / ("trg_bench_scale_" + std::to_string(::getpid()) + ".trg")).string();
+}
+
+const ScaleGraph& scale_graph() {
+  static const ScaleGraph g = [] {
+    ScaleGraph s;
+    s.map = tiled_terrain(g_scale_size);
+    const auto t0 = std::chrono::steady_clock::now();
+    s.graph = trg::GraphBuilder(s.map, trg::Params{}).build({0.5 * g_scale_size, 0.5 * g_scale_size}).graph;
+    s.build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    s.file = scale_file();
+    trg::io::save_graph(s.file, s.graph, trg::Params{}, s.map);
+    return s;
+  }();
+  return g;
+}
+
+void scale_counters(benchmark::State& state, const ScaleGraph& g) {
+  state.counters["terrain_m"] = g_scale_size;
+  state.counters["nodes"] = g.graph.node_count();
+  state.counters["edges"] = g.graph.live_edge_count();
+  state.counters["file_MB"] = std::filesystem::file_size(g.file) / 1e6;
+}
+
+/// trg::io::load_graph of the scale graph: one read, CRC as it goes, Graph::from_data's checks.
+void BM_LoadGraphAtScale(benchmark::State& state) {
+  const ScaleGraph& g = scale_graph();
+  for (auto _ : state) {
+    const trg::io::GraphFile f = trg::io::load_graph(g.file);
+    benchmark::DoNotOptimize(f.graph.node_count());
+  }
+  scale_counters(state, g);
+  state.counters["build_s"] = g.build_s;
+}
+
+/// trg::io::save_graph of the scale graph (atomic: temporary, fsync, rename).
+void BM_SaveGraphAtScale(benchmark::State& state) {
+  const ScaleGraph& g = scale_graph();
+  const std::string out = g.file + ".saved.trg";
+  for (auto _ : state) trg::io::save_graph(out, g.graph, trg::Params{}, g.map);
+  scale_counters(state, g);
+  std::filesystem::remove(out);
+}
+
+/// trg::render::render_png of the scale map and graph at state.range(0) px (what `trg plan
+/// --image` draws, without a path).
+void BM_ImageAtScale(benchmark::State& state) {
+  const ScaleGraph& g = scale_graph();
+  const std::string out = g.file + ".png";
+  trg::render::RenderOptions o;
+  o.max_side_px = static_cast<int>(state.range(0));
+  trg::render::RenderInfo info;
+  for (auto _ : state) info = trg::render::render_png(out, g.map, &g.graph, {}, o);
+  scale_counters(state, g);
+  state.counters["per_pixel"] = info.graph_as_pixels;
+  state.counters["median_edge_px"] = info.median_edge_px;
+  state.counters["png_MB"] = std::filesystem::file_size(out) / 1e6;
+  std::filesystem::remove(out);
+}
+
 }  // namespace
 
+BENCHMARK(BM_LoadGraphAtScale)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_SaveGraphAtScale)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_ImageAtScale)->Arg(1200)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_LocalUpdate)->Arg(50)->Arg(400)->Unit(benchmark::kMillisecond)->Iterations(40);
 BENCHMARK(BM_BuildGraph)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_LoadGraph)->Unit(benchmark::kMillisecond);
@@ -224,6 +308,14 @@ int main(int argc, char** argv) {
       g_map = argv[++i];
       continue;
     }
+    if (std::strcmp(argv[i], "--scale-size") == 0 && i + 1 < argc) {
+      g_scale_size = std::atof(argv[++i]);
+      if (!(g_scale_size >= 20.0 && g_scale_size <= 1000.0)) {
+        std::fprintf(stderr, "--scale-size: metres in [20, 1000]\n");
+        return 2;
+      }
+      continue;
+    }
     rest.push_back(argv[i]);
   }
   int n = static_cast<int>(rest.size());
@@ -231,5 +323,7 @@ int main(int argc, char** argv) {
   if (benchmark::ReportUnrecognizedArguments(n, rest.data())) return 1;
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
+  std::error_code ec;
+  std::filesystem::remove(scale_file(), ec);
   return 0;
 }
