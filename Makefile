@@ -46,7 +46,7 @@ bench: build
 # the paper's experiments on the bundled terrains (docs/results, see docs/results/README.md): per map
 # the kinematic screen (docs/results/MAP), then physics with each robot (MuJoCo on JOBS threads,
 # docs/results/MAP/physics_ROBOT; hours on 2 cores), each with its matplotlib figures; the wall
-# times in docs/results/timing.txt, the summary tables in docs/results/summary.md, and three failed
+# times in docs/results/timing.txt, the summary tables in docs/results/summary.md and claims.md, and three failed
 # physics travels replayed with trg traverse in docs/results/failed (traverse.png each)
 PAPER_MAPS ?= olinda_50m luxembourg_50m
 PAPER_ROBOTS ?= quadruped rover
@@ -67,6 +67,7 @@ paper: build
 	done
 	/usr/bin/python3 scripts/plot_bench.py --summary $(foreach m,$(PAPER_MAPS),docs/results/$(m)) $(PAPER_PHYSICS) \
 	  > docs/results/summary.md
+	/usr/bin/python3 scripts/plot_bench.py --claims $(PAPER_PHYSICS) > docs/results/claims.md
 	rm -rf docs/results/failed
 	/usr/bin/python3 scripts/plot_bench.py --failed 3 docs/results/failed $(PAPER_PHYSICS) | \
 	  while read map robot seed path; do \

@@ -3,6 +3,7 @@
 
     scripts/plot_bench.py OUT_DIR
     scripts/plot_bench.py --summary OUT_DIR [OUT_DIR ...]
+    scripts/plot_bench.py --claims OUT_DIR [OUT_DIR ...]
     scripts/plot_bench.py --failed N PICK_DIR OUT_DIR [OUT_DIR ...]
 
 The first form reads OUT_DIR/runs.csv, paths_long.csv, terrain.npy and terrain.json (and, for a
@@ -16,7 +17,9 @@ path on five Long scenarios, on a hillshade of the terrain. fig_outcomes: how ev
 method ended in physics (reached, fell, stuck, left the map, timeout, unstable, no path).
 
 --summary prints Markdown tables over one or more bench directories (for docs/results): S_trav
-and the travel outcomes per method, T and T_stop, and the claims' numbers. --failed picks N failed physics travels of the benches
+and the travel outcomes per method, T and T_stop, and the claims' numbers. --claims prints, per physics bench, travel success per method and
+sequence, paired comparisons on the same scenarios (exact McNemar test), success by path risk W
+and the other numbers docs/results/README.md checks the paper's claims with. --failed picks N failed physics travels of the benches
 (failed_paths.json), writes each path to PICK_DIR for `trg traverse --path` and prints one line
 per pick: MAP ROBOT SEED PATH.
 """
@@ -268,6 +271,83 @@ def summary(dirs):
                 print(f"| {m} | {det} | {n} |")
 
 
+def mcnemar(n10, n01):
+    """Exact two-sided McNemar (binomial) p-value of n10 against n01 discordant pairs."""
+    n, k = n10 + n01, min(n10, n01)
+    if n == 0:
+        return 1.0
+    return min(1.0, 2 * sum(math.comb(n, i) for i in range(k + 1)) / 2 ** n)
+
+
+PAIRS = [("TRG (Gamma=3)", "A*"), ("TRG (Gamma=3)", "PRM*"), ("TRG (Gamma=3)", "T-Hybrid"),
+         ("TRG (Gamma=3)", "TRG (Gamma=1)"), ("TRG (Gamma=3)", "TRG (Gamma=10)"), ("TRG (Gamma=10)", "TRG (Gamma=1)")]
+
+
+def claims(dirs):
+    """The numbers behind the paper's claims, per physics bench directory: travel success per
+    method and sequence, of the found paths too; paired comparisons on the same scenarios (exact
+    McNemar test); travel success by the path's risk W (tertiles over all found paths); the
+    methods on the problems T-Hybrid solved; falls while settling (the start outside the envelope)."""
+    for d in dirs:
+        prow = load_physics(d)
+        if prow is None:
+            raise SystemExit(f"plot_bench: {d} has no physics_runs.csv")
+        rows = {(r["scenario"], r["method"]): r for r in load(os.path.join(d, "runs.csv"))}
+        methods = list(dict.fromkeys(r["method"] for r in prow))
+        ok = {(r["scenario"], r["method"]): r["outcome"] == "reached" for r in prow}
+        found = {(r["scenario"], r["method"]): r["found"] == "1" for r in prow}
+        scen = list(dict.fromkeys(r["scenario"] for r in prow))
+        seq = {r["scenario"]: r["sequence"] for r in prow}
+        print(f"\n#### {d} ({traversal_label(d)})\n")
+        print("| method | S_path [%] | S_trav Short | S_trav Medium | S_trav Long | S_trav all [%] | "
+              "reached of found [%] | T | T_stop | W (found) |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        for m in methods:
+            cells = []
+            for sq in SEQUENCES:
+                sel = [s for s in scen if seq[s] == sq]
+                cells.append(fmt(100 * sum(ok[(s, m)] for s in sel) / len(sel)) if sel else "—")
+            f = [s for s in scen if found[(s, m)]]
+            reached = [r for r in prow if r["method"] == m and r["outcome"] == "reached"]
+            T = [float(r["T"]) for r in reached]
+            Ts = [float(r["T_stop"]) for r in reached]
+            W = [float(rows[(s, m)]["risk_W"]) for s in f]
+            print(f"| {m} | {fmt(100 * len(f) / len(scen))} | " + " | ".join(cells) +
+                  f" | {fmt(100 * sum(ok[(s, m)] for s in scen) / len(scen))} | "
+                  f"{fmt(100 * sum(ok[(s, m)] for s in f) / len(f) if f else math.nan)} | "
+                  f"{fmt(sum(T) / len(T) if T else math.nan, 4)} | {fmt(sum(Ts) / len(Ts) if Ts else math.nan, 4)} | "
+                  f"{fmt(sum(W) / len(W) if W else math.nan, 3)} |")
+        print("\n| A | B | A reached, B not | B reached, A not | p (exact McNemar) |\n|---|---|---|---|---|")
+        for a, b in PAIRS:
+            if a in methods and b in methods:
+                n10 = sum(ok[(s, a)] and not ok[(s, b)] for s in scen)
+                n01 = sum(ok[(s, b)] and not ok[(s, a)] for s in scen)
+                print(f"| {a} | {b} | {n10} | {n01} | {mcnemar(n10, n01):.2g} |")
+        fw = sorted((float(rows[(s, m)]["risk_W"]), ok[(s, m)]) for s in scen for m in methods if found[(s, m)])
+        if len(fw) >= 3:
+            print("\n| path risk W (all methods' found paths, tertiles) | paths | reached [%] |\n|---|---|---|")
+            n = len(fw)
+            for k, name in enumerate(["lowest third", "middle third", "highest third"]):
+                part = fw[k * n // 3:(k + 1) * n // 3]
+                print(f"| {name}: W {part[0][0]:.3f}-{part[-1][0]:.3f} | {len(part)} | "
+                      f"{fmt(100 * sum(o for _, o in part) / len(part))} |")
+        if "T-Hybrid" in methods:
+            th = [s for s in scen if found[(s, "T-Hybrid")]]
+            if th:
+                print(f"\nOn the {len(th)} problems T-Hybrid solved, reached [%]: " +
+                      ", ".join(f"{m} {fmt(100 * sum(ok[(s, m)] for s in th) / len(th))}" for m in methods) + ".")
+        settle = {}
+        for r in prow:
+            if "settling" in r["detail"]:
+                settle.setdefault(r["scenario"], set()).add(r["method"])
+        print(f"\nFalls while settling (before the path starts: the start outside the envelope): "
+              f"{sum(len(v) for v in settle.values())} runs on {len(settle)} scenarios.")
+        lm = sum(1 for r in prow if r["outcome"] == "left map")
+        print(f"Left the map: {lm} runs" + (" (" + ", ".join(
+            f"{m} {sum(1 for r in prow if r['method'] == m and r['outcome'] == 'left map')}" for m in methods
+            if any(r['method'] == m and r['outcome'] == 'left map' for r in prow)) + ")" if lm else "") + ".")
+
+
 def slug(text):
     return re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_").lower()
 
@@ -310,6 +390,9 @@ def pick_failed(n, out_dir, dirs):
 def main():
     if len(sys.argv) >= 3 and sys.argv[1] == "--summary":
         summary(sys.argv[2:])
+        return
+    if len(sys.argv) >= 3 and sys.argv[1] == "--claims":
+        claims(sys.argv[2:])
         return
     if len(sys.argv) >= 5 and sys.argv[1] == "--failed":
         pick_failed(int(sys.argv[2]), sys.argv[3], sys.argv[4:])
