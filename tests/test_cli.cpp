@@ -508,3 +508,13 @@ TEST(Cli, BigMapsGetACorridorRoundTheQuery) {
   EXPECT_EQ(trg("plan --map " + big + " --start 20,125 --goal 60,125 --build-radius 25 --full-build").code, 2);
   std::filesystem::remove(big);
 }
+
+// trg serve follows plan's rule for a graph built on another map: refused, naming the option
+// that re-checks it, before it listens
+TEST(Cli, ServeRefusesAGraphFromAnotherMap) {
+  ASSERT_EQ(trg("build --map " + kMap + " --start 25,25 --save " + tmp("olinda.trg")).code, 0);
+  const CliRun r = trg("serve --map " + std::string(TRG_DATA_DIR) + "/luxembourg_50m.tif --graph " + tmp("olinda.trg") + " --port 0");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_TRUE(has(r, "--allow-map-mismatch")) << r.out;
+  EXPECT_FALSE(has(r, "listening")) << r.out;
+}

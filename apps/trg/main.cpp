@@ -861,6 +861,8 @@ struct ServeOptions {
   std::string graph, start, host = "127.0.0.1", web = TRG_WEB_DIR, sim, token;
   std::vector<std::string> allow_hosts;
   int port = 8080;
+  bool allow_map_mismatch = false;
+  int landmarks = 8;  // ALT landmarks kept in the background (0: none)
 };
 
 int run_serve(const MapOptions& mo, const ServeOptions& so) {
@@ -877,7 +879,7 @@ int run_serve(const MapOptions& mo, const ServeOptions& so) {
   opt.allow_hosts = so.allow_hosts;
   opt.map_name = std::filesystem::path(mo.map).filename().string();
   if (!so.graph.empty()) {
-    trg::io::GraphFile g = load_graph_file(so.graph, map);
+    trg::io::GraphFile g = load_graph_file(so.graph, map, so.allow_map_mismatch);
     params = g.params;
     service = std::make_shared<trg::service::PlanningService>(map, params);
     service->adopt(std::move(g.graph));
@@ -887,12 +889,19 @@ int run_serve(const MapOptions& mo, const ServeOptions& so) {
     trg::Point2 start{0.5 * (map.x_min() + map.x_max()), 0.5 * (map.y_min() + map.y_max())};
     if (!so.start.empty()) start = parse_xy(so.start, "--start");
     const auto t0 = Clock::now();
-    const trg::BuildStatus st = service->build_from(start);
+    const trg::BuildStatus st = service->build_from(start, mo.threads);
     if (st != trg::BuildStatus::Ok)
       throw std::runtime_error(fmt::format("cannot build the graph from ({}, {}): {}; give --start at a standable place",
                                            start.x, start.y, to_string(st)));
     const trg::service::GraphInfo gi = service->info();
     fmt::print("graph     {} nodes, {} edges, built in {:.3f} s\n", gi.nodes, gi.edges, seconds_since(t0));
+  }
+  {  // the planner's search graph now, so that the first request costs what the others do
+    const auto t0 = Clock::now();
+    const trg::PlannerInfo pi = service->planner_info();
+    fmt::print("planner   ready in {:.3f} s ({} slots, {:.0f} MB){}\n", seconds_since(t0), pi.slots, pi.memory_bytes / 1048576.0,
+               so.landmarks > 0 ? fmt::format("; {} ALT landmarks made in the background", so.landmarks) : std::string());
+    if (so.landmarks > 0) service->keep_landmarks(so.landmarks);
   }
   if (!std::filesystem::is_directory(opt.web_dir) && so.web == TRG_WEB_DIR) {
     // an installed trg: the page installed next to it (PREFIX/share/trg/web)
@@ -1026,6 +1035,11 @@ int main(int argc, char** argv) {
   servec->add_option("--graph", serve_opts.graph, "serve this prebuilt graph (trg build --save) instead of building one")
       ->check(CLI::ExistingFile);
   servec->add_option("--start", serve_opts.start, "build the graph from X,Y [m] (default: the map centre)");
+  add_build_threads(servec, serve_map);
+  servec->add_flag("--allow-map-mismatch", serve_opts.allow_map_mismatch,
+                   "serve a --graph built on another map: re-check every node and edge against this map and drop what fails");
+  servec->add_option("--landmarks", serve_opts.landmarks, "ALT landmarks kept in the background for faster plans, 0 to 64 (default 8)")
+      ->check(CLI::Range(0, 64));
   servec->add_option("--host", serve_opts.host, "address to listen on (default 127.0.0.1: this machine only)");
   servec->add_option("--port", serve_opts.port, "port (default 8080; 0 = any free port)")->check(CLI::Range(0, 65535));
   servec->add_option("--web", serve_opts.web, "directory of the built viewer page (default: the source tree's web/dist)");

@@ -60,7 +60,7 @@ class GraphManager {
   /// Builds the global graph on the known terrain by wavefront from `start` (a prebuilt map).
   /// `progress` as for GraphBuilder::build (it may throw to abandon the build: the graph is
   /// then left as it was).
-  BuildStatus build_from(Point2 start, const BuildProgress& progress = {});
+  BuildStatus build_from(Point2 start, const BuildProgress& progress = {}, const Parallel* parallel = nullptr);
 
   /// Starts from a prebuilt graph instead (for example one loaded from a graph file) that was
   /// built on this map with these parameters; management then goes on from it.

@@ -20,8 +20,8 @@ GraphManager::GraphManager(ElevationMap known, const Params& params)
       graph_(map_.x_min(), map_.y_min(), map_.x_max(), map_.y_max(), params_.r_exp),
       rng_(params_.seed ^ kManagerStream) {}
 
-BuildStatus GraphManager::build_from(Point2 start, const BuildProgress& progress) {
-  BuildResult r = builder_.build(start, progress);
+BuildStatus GraphManager::build_from(Point2 start, const BuildProgress& progress, const Parallel* parallel) {
+  BuildResult r = builder_.build(start, progress, parallel);
   if (r.status == BuildStatus::Ok) adopt(std::move(r.graph));
   return r.status;
 }

@@ -1,5 +1,7 @@
 #include "service/service.hpp"
 
+#include "service/workers.hpp"
+
 #include <chrono>
 #include <string>
 
@@ -52,9 +54,11 @@ PlannerInfo PlanningService::planner_info() const {
   return planner_.info();
 }
 
-BuildStatus PlanningService::build_from(Point2 start) {
+BuildStatus PlanningService::build_from(Point2 start, int threads) {
+  WorkerPool pool(threads);
+  const Parallel parallel = pool.parallel();
   WriteLock lock(*this);
-  return manager_.build_from(start);
+  return manager_.build_from(start, {}, &parallel);
 }
 
 void PlanningService::adopt(Graph graph) {

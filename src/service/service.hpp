@@ -42,8 +42,9 @@ class PlanningService {
   /// The planner's search graph and landmarks now.
   PlannerInfo planner_info() const;
 
-  /// Builds the graph on the known terrain from `start` (prebuilt map); exclusive.
-  BuildStatus build_from(Point2 start);
+  /// Builds the graph on the known terrain from `start` (prebuilt map) on `threads` threads (0:
+  /// one per core; the same graph for any number); exclusive.
+  BuildStatus build_from(Point2 start, int threads = 1);
   /// Starts from a prebuilt graph (for example one loaded from a graph file); exclusive.
   void adopt(Graph graph);
   /// Calls f(const GraphManager&) with the graph and the known terrain under the shared lock
