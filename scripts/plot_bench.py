@@ -354,20 +354,26 @@ def slug(text):
 
 def pick_failed(n, out_dir, dirs):
     """Chooses n failed physics travels from the benches' failed_paths.json, each of an outcome
-    not chosen yet if there is one, else of a method not chosen yet (in the order of the
-    directories, then of the scenarios); writes each path as OUT_DIR/NAME.json for trg traverse
-    and prints 'MAP ROBOT SEED PATH' per line."""
-    entries = []
+    not chosen yet if there is one, else of a method not chosen yet (the directories take turns,
+    each in the order of its scenarios; falls while settling, which happen before the path
+    starts, only when nothing else is left); writes each path as OUT_DIR/NAME.json for trg
+    traverse and prints 'MAP ROBOT SEED PATH' per line."""
+    per_dir, settling = [], []
     for d in dirs:
         with open(os.path.join(d, "report.md")) as f:
             m = re.search(r"^# Paper experiments on (\S+)", f.read(), re.M)
         if not m:
             raise SystemExit(f"plot_bench: {d}/report.md names no map")
         with open(os.path.join(d, "failed_paths.json")) as f:
-            for e in json.load(f):
-                entries.append((m.group(1), e))
+            batch = sorted(json.load(f), key=lambda e: e["scenario"])  # stable: methods in bench order
+            per_dir.append([(m.group(1), e) for e in batch if "settling" not in e["detail"]])
+            settling += [(m.group(1), e) for e in batch if "settling" in e["detail"]]
+    # the benches take turns: the first failure of each, then the second of each, ...
+    entries = [lst[i] for i in range(max(map(len, per_dir), default=0)) for lst in per_dir if i < len(lst)]
     chosen, outcomes, methods = [], set(), set()
-    for rule in ("outcome", "method", "any"):
+    for rule in ("outcome", "method", "any", "settling"):
+        if rule == "settling":
+            entries = settling
         for map_name, e in entries:
             if len(chosen) >= n:
                 break
