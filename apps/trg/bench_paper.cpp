@@ -163,8 +163,8 @@ int run_bench_paper(const ElevationMap& map, const std::string& map_name, const 
                     "over the successful travels.\n\n",
                     o.scenarios, params.seed, params.r_exp);
   md << traversal_note(pb);
-  md << "T-Hybrid is our implementation from the description of Liu et al. (IROS 2023); its choices are in "
-        "docs/thybrid.md.\n\n";
+  md << "T-Hybrid (Liu et al., IROS 2023) is our reimplementation after the authors' code, with their pitch, roll and "
+        "slope limits; its choices are in docs/thybrid.md.\n\n";
 
   md << "## Table II: TRG safety strategies\n\n| sequence | strategy | L_path [m] | W | S_path [%] | S_trav [%] | T |\n|---|---|---|---|---|---|---|\n";
   for (const char* s : seqs)
