@@ -331,6 +331,19 @@ def claims(dirs):
                 part = fw[k * n // 3:(k + 1) * n // 3]
                 print(f"| {name}: W {part[0][0]:.3f}-{part[-1][0]:.3f} | {len(part)} | "
                       f"{fmt(100 * sum(o for _, o in part) / len(part))} |")
+        fr = [(float(r["friction"]), r["outcome"] == "reached") for r in prow if r["outcome"] not in ("no path", "not travelled")]
+        if fr:
+            print("\n| friction of the scenario | travels | reached [%] |\n|---|---|---|")
+            for lo in (0.5, 0.6, 0.7, 0.8, 0.9):
+                part = [o for f, o in fr if lo <= f < lo + 0.1 or (lo == 0.9 and f == 1.0)]
+                if part:
+                    print(f"| {lo:.1f}-{lo + 0.1:.1f} | {len(part)} | {fmt(100 * sum(part) / len(part))} |")
+            kin = [(r["outcome"] == "reached", r["kinematic_success"] == "1") for r in prow
+                   if r["outcome"] not in ("no path", "not travelled")]
+            print(f"\nKinematic screen against physics on the same {len(kin)} paths: both reached "
+                  f"{sum(a and b for a, b in kin)}, both failed {sum(not a and not b for a, b in kin)}, "
+                  f"screen passed but physics failed {sum(b and not a for a, b in kin)}, "
+                  f"screen failed but physics reached {sum(a and not b for a, b in kin)}.")
         if "T-Hybrid" in methods:
             th = [s for s in scen if found[(s, "T-Hybrid")]]
             if th:
