@@ -194,6 +194,7 @@ class Reader {
   }
   /// Copies the next n bytes to dst (arrays laid out in memory as in the file).
   void copy_to(char* dst, std::size_t n) {
+    if (n == 0) return;  // an empty array: dst may be null (memcpy's arguments must not be)
     if (remaining() < n) fail("ends in the middle of a record");
     if (mem_ != nullptr) {
       std::memcpy(dst, mem_ + taken_, n);
