@@ -149,7 +149,7 @@ TEST(RosAdapter, OffMapAndUnreachableGoalsGiveAClearStatus) {
   a.set_map(holed);
   a.set_goal(30, 30);
   EXPECT_FALSE(a.path().found);
-  EXPECT_EQ(a.path().status, "goal on unknown terrain") << a.path().message;
+  EXPECT_EQ(a.path().status, "goal_unknown") << a.path().message;  // to_string(PlanStatus)
 }
 
 TEST(RosAdapter, BuildFailsWhereTheRobotCannotStand) {
