@@ -71,8 +71,9 @@ class GraphBuilder {
  public:
   /// Throws ParamError if the parameters are invalid for this map.
   /// The map must outlive the builder.
-  GraphBuilder(const ElevationMap& map, const Params& params);
-  GraphBuilder(ElevationMap&&, const Params&) = delete;
+  /// `zones` (optional, on the map's grid) must outlive the builder.
+  GraphBuilder(const ElevationMap& map, const Params& params, const ZoneMask* zones = nullptr);
+  GraphBuilder(ElevationMap&&, const Params&, const ZoneMask* = nullptr) = delete;
 
   /// Grows a graph from `start` [m] until the expansion queue is empty. Deterministic for
   /// Params::seed. With `bounds`, samples outside it are discarded, so the graph covers only

@@ -32,6 +32,7 @@ struct Edge {
   int b = -1;
   double d = 0.0;
   double w = 0.0;
+  float avoid = 0.0f;  ///< avoid zones: the eq. 7 cost of the edge is multiplied by 1 + avoid
   bool alive = true;
 };
 
@@ -69,13 +70,14 @@ class Graph {
   int add_node(const Point3& p, NodeState state = NodeState::Valid);
   /// Adds the edge a-b (in a removed edge's slot if there is one, else at the end) and links it
   /// into both adjacency lists; returns its index.
-  int add_edge(int a, int b, double d, double w);
+  int add_edge(int a, int b, double d, double w, float avoid = 0.0f);
   /// Unlinks edge e from both adjacency lists and marks it not alive.
   void remove_edge(int e);
   /// Sets the length and weight of edge e.
-  void set_edge(int e, double d, double w) {
+  void set_edge(int e, double d, double w, float avoid = 0.0f) {
     edges_[e].d = d;
     edges_[e].w = w;
+    edges_[e].avoid = avoid;
     ++revision_;
     note(edges_[e].a);
     note(edges_[e].b);

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "trg/builder.hpp"
+#include "trg/zones.hpp"
 #include "trg/graph.hpp"
 #include "trg/params.hpp"
 #include "trg/risk.hpp"
@@ -85,6 +86,14 @@ class GraphManager {
   /// integrate(local) then update(robot, the box local covers).
   UpdateStats update(const ElevationMap& local, Point2 robot);
 
+  /// Sets the keep-out zones, allowed areas and avoid zones (on the map's grid; an empty mask
+  /// clears them) and re-checks only the nodes and edges where they changed, through the same
+  /// path as an update (nodes turn invalid or valid again, edges are removed, re-weighted or
+  /// wired anew between nodes there). Ground that was never sampled because a zone covered it
+  /// gets nodes when the graph grows there again (expansion, or a new build).
+  UpdateStats set_zones(ZoneMask zones);
+  const ZoneMask& zones() const { return zones_; }
+
   const ElevationMap& map() const { return map_; }
   const Graph& graph() const { return graph_; }
   const Params& params() const { return params_; }
@@ -92,12 +101,16 @@ class GraphManager {
   std::vector<int> frontier_nodes() const;
 
  private:
+  /// Steps 3-4 of update() on `window`: local nodes re-checked (but `seeds`), edges between them
+  /// re-checked or wired, and the ring just outside re-checked.
+  void recheck_window(const Box& window, const std::vector<int>& local, const std::vector<int>& seeds, UpdateStats& st);
   bool covered(Point2 u, int self) const;
   /// eq. 5 for node i seen from the robot: valid and its outward point outside the graph.
   bool outward_uncovered(int i, Point2 robot, Point2* outward) const;
 
   Params params_;
   ElevationMap map_;
+  ZoneMask zones_;  // before builder_, whose risk model points at it
   GraphBuilder builder_;
   Graph graph_;
   std::mt19937_64 rng_;

@@ -6,6 +6,7 @@
 
 #include "trg/params.hpp"
 #include "trg/terrain.hpp"
+#include "trg/zones.hpp"
 
 namespace trg {
 
@@ -15,6 +16,7 @@ struct NodeEval {
   double z = 0.0;             ///< median height of the circle [m] (NaN when nothing is known)
   double known_fraction = 0;  ///< known cells / cells in the circle (off-map cells are unknown)
   bool off_map = false;       ///< part of the circle lies off the map (then not stable, Params::footprint_on_map)
+  bool in_zone = false;       ///< the circle meets a keep-out zone or leaves the allowed area (then not stable)
 };
 
 /// Why an edge cannot be wired (or None when it can).
@@ -26,6 +28,7 @@ enum class EdgeReject {
   StepTooHigh,   ///< neighbouring cells differ by h_max or more (Params::step_check)
   TooSteep,      ///< (iii) eq. 3: the slope between the nodes reaches atan(h_max / r_robot)
   OffMap,        ///< part of the ellipse lies off the map (Params::footprint_on_map)
+  InZone,        ///< the ellipse meets a keep-out zone or leaves the allowed area
 };
 
 /// Feasibility and risk of an edge between two positions (eq. 3-4).
@@ -36,6 +39,7 @@ struct EdgeEval {
   double r_lon = 0.0;  ///< |e_lon . g|
   double r_lat = 0.0;  ///< |e_lat . g|
   int points = 0;      ///< known height points inside the ellipse
+  double avoid = 0.0;  ///< avoid zones: the cost is multiplied by 1 + avoid (factor x share of the length inside)
   bool feasible() const { return reject == EdgeReject::None; }
 };
 
@@ -56,8 +60,8 @@ class RiskModel {
   /// parameter would size each check beyond reason on this map: r_robot or r_exp over
   /// kMaxRadiusCells cells, smoothing_step under a tenth of a cell.
   /// The map must outlive the model (a temporary map is refused at compile time).
-  RiskModel(const ElevationMap& map, const Params& params);
-  RiskModel(ElevationMap&&, const Params&) = delete;
+  RiskModel(const ElevationMap& map, const Params& params, const ZoneMask* zones = nullptr);
+  RiskModel(ElevationMap&&, const Params&, const ZoneMask* = nullptr) = delete;
 
   /// Stability g of the circle of radius r_robot centred at p (eq. 1) and its median height.
   NodeEval evaluate_node(Point2 p) const;
@@ -68,10 +72,13 @@ class RiskModel {
 
   const ElevationMap& map() const { return *map_; }
   const Params& params() const { return params_; }
+  /// The zones the model honours (nullptr: none); they must outlive the model.
+  const ZoneMask* zones() const { return zones_; }
 
  private:
   const ElevationMap* map_;
   Params params_;
+  const ZoneMask* zones_ = nullptr;  // nullptr or empty: no zones
   mutable std::vector<float> scratch_;       // heights of a node circle
   mutable std::vector<float> edge_scratch_;  // points of an edge ellipse (x | y | z)
 };

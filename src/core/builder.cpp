@@ -20,7 +20,7 @@ const char* to_string(BuildStatus s) {
   return "?";
 }
 
-GraphBuilder::GraphBuilder(const ElevationMap& map, const Params& params) : risk_(map, params) {}
+GraphBuilder::GraphBuilder(const ElevationMap& map, const Params& params, const ZoneMask* zones) : risk_(map, params, zones) {}
 
 namespace {
 // A uniform double in [0, 1) from 53 random bits: unlike std::uniform_real_distribution, the
@@ -306,7 +306,7 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
                           ((a->guess == Ahead::Guess::Merge && a->near == near) ||
                            (a->guess == Ahead::Guess::MergeTentative && created[static_cast<std::size_t>(a->near)] == near));
         const EdgeEval e = same ? a->merge_edge : risk_.evaluate_edge(pref, g.node(near).p);
-        if (e.feasible()) g.add_edge(ref, near, e.d, e.w);
+        if (e.feasible()) g.add_edge(ref, near, e.d, e.w, static_cast<float>(e.avoid));
         continue;
       }
       // case (i), reachability: the motion from ref to the sample must be feasible (eq. 3)
@@ -331,7 +331,7 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
       }
       added.push_back(id);
       queue.push_back(id);
-      g.add_edge(ref, id, eref.d, eref.w);
+      g.add_edge(ref, id, eref.d, eref.w, static_cast<float>(eref.avoid));
       tried.push_back(id);
       g.for_each_node_within(s, prm.r_exp, [&](int other, double) {
         if (other == id || other == ref || g.node(other).state == NodeState::Invalid) return;
@@ -347,7 +347,7 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
           }
         }
         if (!have) e = risk_.evaluate_edge(g.node(other).p, ps);
-        if (e.feasible()) g.add_edge(other, id, e.d, e.w);
+        if (e.feasible()) g.add_edge(other, id, e.d, e.w, static_cast<float>(e.avoid));
       });
     }
     if (progress && (head & 1023) == 0) progress(g.node_count(), static_cast<int>(queue.size() - head));

@@ -95,17 +95,17 @@ int Graph::add_node(const Point3& p, NodeState state) {
   return id;
 }
 
-int Graph::add_edge(int a, int b, double d, double w) {
+int Graph::add_edge(int a, int b, double d, double w, float avoid) {
   if (a < 0 || b < 0 || a >= node_count() || b >= node_count() || a == b)
     throw std::invalid_argument("Graph::add_edge: bad node index");
   int e;
   if (!free_edges_.empty()) {
     e = free_edges_.back();
     free_edges_.pop_back();
-    edges_[e] = {a, b, d, w, true};
+    edges_[e] = {a, b, d, w, avoid, true};
   } else {
     e = edge_count();
-    edges_.push_back({a, b, d, w, true});
+    edges_.push_back({a, b, d, w, avoid, true});
     next_half_.resize(next_half_.size() + 2);
   }
   next_half_[2 * e] = nodes_[a].first_half;
@@ -209,6 +209,8 @@ Graph Graph::from_data(GraphData d) {
       bad_data("edge " + std::to_string(e) + " has bad endpoints");
     if (!std::isfinite(ed.d) || !std::isfinite(ed.w) || ed.d < 0.0 || ed.w < 0.0)
       bad_data("edge " + std::to_string(e) + " has a non-finite or negative length or weight");
+    if (!std::isfinite(ed.avoid) || ed.avoid < 0.0f || ed.avoid > 1e6f)
+      bad_data("edge " + std::to_string(e) + " has an avoid factor that is not in [0, 1e6]");
   }
   // Walk every adjacency list: each step must land on a live edge's half that belongs to this
   // node and was not seen before (which also bounds the walk, so a cycle cannot hang us).

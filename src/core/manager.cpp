@@ -16,7 +16,7 @@ Box shrink(const Box& b, double by) { return {b.x0 + by, b.y0 + by, b.x1 - by, b
 }  // namespace
 
 GraphManager::GraphManager(ElevationMap known, const Params& params)
-    : params_(params), map_(std::move(known)), builder_(map_, params_),
+    : params_(params), map_(std::move(known)), zones_(map_), builder_(map_, params_, &zones_),
       graph_(map_.x_min(), map_.y_min(), map_.x_max(), map_.y_max(), params_.r_exp),
       rng_(params_.seed ^ kManagerStream) {}
 
@@ -96,8 +96,8 @@ RecheckStats recheck_graph(Graph& graph, const ElevationMap& map, const Params& 
     if (!ev.feasible()) {
       graph.remove_edge(e);
       ++st.edges_dropped;
-    } else if (ev.d != ed.d || ev.w != ed.w) {
-      graph.set_edge(e, ev.d, ev.w);
+    } else if (ev.d != ed.d || ev.w != ed.w || static_cast<float>(ev.avoid) != ed.avoid) {
+      graph.set_edge(e, ev.d, ev.w, static_cast<float>(ev.avoid));
       ++st.edges_reweighted;
     }
   }
@@ -114,31 +114,9 @@ UpdateStats GraphManager::update(const ElevationMap& local, Point2 robot) {
   return update(robot, b);
 }
 
-UpdateStats GraphManager::update(Point2 robot, const Box& window) {
-  UpdateStats st;
+void GraphManager::recheck_window(const Box& window, const std::vector<int>& local, const std::vector<int>& seeds,
+                                  UpdateStats& st) {
   const RiskModel& risk = builder_.risk();
-  const Box expand_box = shrink(window, params_.r_exp);  // expansion wires only inside the window
-
-  if (graph_.node_count() == 0) {  // no prior graph: root it at the robot
-    if (!map_.contains(robot) || !window.contains(robot)) return st;
-    const NodeEval ne = risk.evaluate_node(robot);
-    if (!ne.stable) return st;
-    const int root = graph_.add_node({robot.x, robot.y, ne.z});
-    st.rooted = true;
-    const std::vector<int> added = builder_.expand(graph_, {root}, rng_, stats_, &expand_box);
-    st.nodes_added = static_cast<int>(added.size());
-  }
-
-  // V_l: the nodes in the window, ascending (the spatial index's order is not)
-  std::vector<int> local;
-  graph_.for_each_node_in_box(window.x0, window.y0, window.x1, window.y1, [&](int n) { local.push_back(n); });
-  std::sort(local.begin(), local.end());
-  st.local_nodes = static_cast<int>(local.size());
-
-  // frontier nodes before the update (eq. 5): expansion seeds, not re-checked (Sec. III-C)
-  std::vector<int> seeds;
-  for (int i : local)
-    if (outward_uncovered(i, robot, nullptr)) seeds.push_back(i);
   const auto is_seed = [&](int i) { return std::binary_search(seeds.begin(), seeds.end(), i); };
 
   // stability of the other local nodes on the new terrain (eq. 1); an invalid node loses its edges
@@ -183,8 +161,8 @@ UpdateStats GraphManager::update(Point2 robot, const Box& window) {
       if (!ev.feasible()) {
         graph_.remove_edge(e);
         ++st.edges_removed;
-      } else if (ev.w != ed.w || ev.d != ed.d) {
-        graph_.set_edge(e, ev.d, ev.w);
+      } else if (ev.w != ed.w || ev.d != ed.d || static_cast<float>(ev.avoid) != ed.avoid) {
+        graph_.set_edge(e, ev.d, ev.w, static_cast<float>(ev.avoid));
       }
     }
     near.clear();
@@ -198,7 +176,7 @@ UpdateStats GraphManager::update(Point2 robot, const Box& window) {
       ++st.edges_checked;
       const EdgeEval ev = risk.evaluate_edge(pu, graph_.node(v).p);
       if (ev.feasible()) {
-        graph_.add_edge(u, v, ev.d, ev.w);
+        graph_.add_edge(u, v, ev.d, ev.w, static_cast<float>(ev.avoid));
         ++st.edges_added;
       }
     }
@@ -254,13 +232,42 @@ UpdateStats GraphManager::update(Point2 robot, const Box& window) {
         if (!ev.feasible()) {
           graph_.remove_edge(e);
           ++st.edges_removed;
-        } else if (ev.w != ed.w || ev.d != ed.d) {
-          graph_.set_edge(e, ev.d, ev.w);
+        } else if (ev.w != ed.w || ev.d != ed.d || static_cast<float>(ev.avoid) != ed.avoid) {
+          graph_.set_edge(e, ev.d, ev.w, static_cast<float>(ev.avoid));
         }
       }
       if (graph_.node(u).degree == 0) graph_.set_state(u, NodeState::Invalid);
     }
   }
+
+}
+
+UpdateStats GraphManager::update(Point2 robot, const Box& window) {
+  UpdateStats st;
+  const RiskModel& risk = builder_.risk();
+  const Box expand_box = shrink(window, params_.r_exp);  // expansion wires only inside the window
+
+  if (graph_.node_count() == 0) {  // no prior graph: root it at the robot
+    if (!map_.contains(robot) || !window.contains(robot)) return st;
+    const NodeEval ne = risk.evaluate_node(robot);
+    if (!ne.stable) return st;
+    const int root = graph_.add_node({robot.x, robot.y, ne.z});
+    st.rooted = true;
+    const std::vector<int> added = builder_.expand(graph_, {root}, rng_, stats_, &expand_box);
+    st.nodes_added = static_cast<int>(added.size());
+  }
+
+  // V_l: the nodes in the window, ascending (the spatial index's order is not)
+  std::vector<int> local;
+  graph_.for_each_node_in_box(window.x0, window.y0, window.x1, window.y1, [&](int n) { local.push_back(n); });
+  std::sort(local.begin(), local.end());
+  st.local_nodes = static_cast<int>(local.size());
+
+  // frontier nodes before the update (eq. 5): expansion seeds, not re-checked (Sec. III-C)
+  std::vector<int> seeds;
+  for (int i : local)
+    if (outward_uncovered(i, robot, nullptr)) seeds.push_back(i);
+  recheck_window(window, local, seeds, st);
 
   // expansion from the frontier nodes, inside the window (Sec. III-C), then eq. 6: the new
   // nodes and edges are part of the global graph already
@@ -298,6 +305,25 @@ UpdateStats GraphManager::update(Point2 robot, const Box& window) {
     if (n.state != s) graph_.set_state(i, s);
     st.frontier += frontier;
   }
+  return st;
+}
+
+UpdateStats GraphManager::set_zones(ZoneMask zones) {
+  if (!zones.empty() && !zones.fits(map_)) throw std::invalid_argument("set_zones: the zones do not lie on the map's grid");
+  if (zones.empty()) zones = ZoneMask(map_);
+  const ZoneMask& before = zones_.rows() == 0 ? ZoneMask(map_) : zones_;
+  const Box changed = zones.difference(before, map_);
+  zones_ = std::move(zones);
+  UpdateStats st;
+  if (!(changed.x0 <= changed.x1)) return st;
+  std::vector<int> local;
+  graph_.for_each_node_in_box(changed.x0, changed.y0, changed.x1, changed.y1, [&](int n) { local.push_back(n); });
+  std::sort(local.begin(), local.end());
+  st.local_nodes = static_cast<int>(local.size());
+  recheck_window(changed, local, {}, st);
+  // reachability (eq. 2) of the nodes it touched
+  for (int i : local)
+    if (graph_.node(i).state != NodeState::Invalid && graph_.node(i).degree == 0) graph_.set_state(i, NodeState::Invalid);
   return st;
 }
 

@@ -17,13 +17,16 @@ const char* to_string(EdgeReject r) {
     case EdgeReject::TooSteep: return "steeper than atan(h_max / r_robot)";
     case EdgeReject::StepTooHigh: return "a step of h_max or more between neighbouring cells";
     case EdgeReject::OffMap: return "the ellipse leaves the map";
+    case EdgeReject::InZone: return "the ellipse meets a keep-out zone or leaves the allowed area";
   }
   return "?";
 }
 
-RiskModel::RiskModel(const ElevationMap& map, const Params& params) : map_(&map), params_(params) {
+RiskModel::RiskModel(const ElevationMap& map, const Params& params, const ZoneMask* zones)
+    : map_(&map), params_(params), zones_(zones) {
   params_.validate();
   if (map.empty()) throw ParamError("the map is empty");
+  if (zones_ && !zones_->empty() && !zones_->fits(map)) throw ParamError("the zones do not lie on the map's grid");
   if (params_.r_robot < map.resolution())
     throw ParamError("parameter r_robot = " + std::to_string(params_.r_robot) +
                      ": must be at least the map resolution (" + std::to_string(map.resolution()) +
@@ -47,6 +50,7 @@ RiskModel::RiskModel(const ElevationMap& map, const Params& params) : map_(&map)
 
 NodeEval RiskModel::evaluate_node(Point2 p) const {
   const ElevationMap& m = *map_;
+  const ZoneMask* const zones = zones_ && !zones_->empty() ? zones_ : nullptr;
   const double res = m.resolution();
   const double r = params_.r_robot, r2 = r * r;
   // cells whose centre lies within r of p
@@ -56,6 +60,7 @@ NodeEval RiskModel::evaluate_node(Point2 p) const {
   int total = 0;
   // the circle reaches past the map's edge
   const bool outside = p.x - r < m.x_min() || p.x + r > m.x_max() || p.y - r < m.y_min() || p.y + r > m.y_max();
+  bool in_zone = false;  // a cell of the circle is forbidden by the zones
   for (int row = r0; row <= r1; ++row) {
     const double cy = m.y_max() - (row + 0.5) * res - p.y;
     const double half2 = r2 - cy * cy;
@@ -66,6 +71,12 @@ NodeEval RiskModel::evaluate_node(Point2 p) const {
     const int hi = static_cast<int>(std::floor((p.x + half - m.x_min()) / res - 0.5));
     if (hi < lo) continue;
     total += hi - lo + 1;
+    if (zones && !in_zone)
+      for (int col = lo; col <= hi; ++col)
+        if (zones->forbidden(row, col)) {
+          in_zone = true;
+          break;
+        }
     if (row < 0 || row >= m.rows()) continue;
     const float* line = m.row_data(row);
     for (int col = std::max(lo, 0), end = std::min(hi, m.cols() - 1); col <= end; ++col)
@@ -74,6 +85,7 @@ NodeEval RiskModel::evaluate_node(Point2 p) const {
   NodeEval out;
   out.z = std::numeric_limits<double>::quiet_NaN();
   out.off_map = outside;
+  out.in_zone = in_zone;
   if (total == 0) return out;
   out.known_fraction = static_cast<double>(scratch_.size()) / total;
   if (scratch_.empty()) return out;
@@ -86,6 +98,7 @@ NodeEval RiskModel::evaluate_node(Point2 p) const {
   out.z = median;
   if (out.known_fraction < params_.min_known_fraction) return out;
   if (outside && params_.footprint_on_map) return out;  // the map's edge is not ground
+  if (in_zone) return out;                              // a keep-out zone, or outside the allowed area
   const double hmax = params_.h_max;
   out.stable = std::all_of(scratch_.begin(), scratch_.end(),
                            [&](float h) { return std::abs(h - median) < hmax; });
@@ -95,6 +108,7 @@ NodeEval RiskModel::evaluate_node(Point2 p) const {
 EdgeEval RiskModel::evaluate_edge(const Point3& a, const Point3& b, EdgeMode mode) const {
   const bool score = mode == EdgeMode::Score;  // go on past a failed condition, to score the risk
   EdgeEval out;
+  const ZoneMask* const zones = zones_ && !zones_->empty() ? zones_ : nullptr;
   const double dx = b.x - a.x, dy = b.y - a.y, dz = b.z - a.z;
   const double dxy = std::hypot(dx, dy);
   out.d = std::sqrt(dxy * dxy + dz * dz);
@@ -159,6 +173,13 @@ EdgeEval RiskModel::evaluate_edge(const Point3& a, const Point3& b, EdgeMode mod
       continue;
     }
     total += hi - lo + 1;
+    if (zones && out.reject == EdgeReject::None)
+      for (int col = lo; col <= hi; ++col)
+        if (zones->forbidden(row, col)) {
+          out.reject = EdgeReject::InZone;
+          if (!score) return out;
+          break;
+        }
     if (row < 0 || row >= m.rows()) {
       prev_lo = 1, prev_hi = 0;
       continue;
@@ -238,6 +259,17 @@ EdgeEval RiskModel::evaluate_edge(const Point3& a, const Point3& b, EdgeMode mod
   out.r_lon = std::abs(e_lon.z());
   out.r_lat = std::abs(e_lat.z());
   out.w = params_.gamma * out.r_lon + (1.0 - params_.gamma) * out.r_lat;
+  // avoid zones: the share of the segment inside each, by its factor (samples every half cell)
+  if (zones && zones->has_avoid()) {
+    const int samples = std::max(2, static_cast<int>(std::ceil(dxy / (0.5 * res))) + 1);
+    double sum = 0.0;
+    for (int k = 0; k < samples; ++k) {
+      const double t = (k + 0.5) / samples;
+      const Cell c = m.cell_of({a.x + t * dx, a.y + t * dy});
+      sum += zones->avoid(c.row, c.col);
+    }
+    out.avoid = sum / samples;
+  }
   return out;
 }
 

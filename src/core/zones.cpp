@@ -1,0 +1,95 @@
+#include "trg/zones.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+
+namespace trg {
+
+const char* to_string(ZoneKind k) {
+  switch (k) {
+    case ZoneKind::KeepOut: return "keep_out";
+    case ZoneKind::Allowed: return "allowed";
+    case ZoneKind::Avoid: return "avoid";
+  }
+  return "?";
+}
+
+ZoneMask::ZoneMask(const ElevationMap& map)
+    : rows_(map.rows()),
+      cols_(map.cols()),
+      resolution_(map.resolution()),
+      x_min_(map.x_min()),
+      y_max_(map.y_max()),
+      flags_(static_cast<std::size_t>(map.rows()) * map.cols(), 0) {}
+
+bool ZoneMask::fits(const ElevationMap& map) const {
+  const double tol = 1e-9 * std::max(1.0, map.resolution());
+  return rows_ == map.rows() && cols_ == map.cols() && std::abs(resolution_ - map.resolution()) <= tol &&
+         std::abs(x_min_ - map.x_min()) <= 1e-6 && std::abs(y_max_ - map.y_max()) <= 1e-6;
+}
+
+void ZoneMask::mark(int row, int col, ZoneKind kind, float factor) {
+  if (!in(row, col)) throw std::invalid_argument("ZoneMask::mark: cell off the grid");
+  std::uint8_t& f = flags_[idx(row, col)];
+  switch (kind) {
+    case ZoneKind::KeepOut:
+      if (!(f & kKeepOutBit)) ++keep_out_cells_;
+      f |= kKeepOutBit;
+      break;
+    case ZoneKind::Allowed:
+      if (!(f & kAllowedBit)) ++allowed_cells_;
+      f |= kAllowedBit;
+      has_allowed_ = true;
+      break;
+    case ZoneKind::Avoid: {
+      if (!(factor > 0.0f) || !std::isfinite(factor)) throw std::invalid_argument("ZoneMask::mark: an avoid factor must be > 0");
+      if (avoid_.empty()) avoid_.assign(flags_.size(), 0.0f);
+      if (!(f & kAvoidBit)) ++avoid_cells_;
+      f |= kAvoidBit;
+      float& a = avoid_[idx(row, col)];
+      a = std::max(a, factor);
+      break;
+    }
+  }
+}
+
+Box ZoneMask::difference(const ZoneMask& other, const ElevationMap& map) const {
+  Box b{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+        -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+  const int rows = map.rows(), cols = map.cols();
+  const auto cell_at = [&](const ZoneMask& z, int r, int c) -> std::pair<std::uint8_t, float> {
+    if (z.flags_.empty()) return {0, 0.0f};
+    return {z.flags_[z.idx(r, c)], z.avoid_.empty() ? 0.0f : z.avoid_[z.idx(r, c)]};
+  };
+  // with allowed areas appearing or going, every cell outside them changes meaning
+  if (has_allowed_ != other.has_allowed_) return {map.x_min(), map.y_min(), map.x_max(), map.y_max()};
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      if (cell_at(*this, r, c) == cell_at(other, r, c)) continue;
+      const Point2 p = map.center_of({r, c});
+      const double h = 0.5 * map.resolution();
+      b = {std::min(b.x0, p.x - h), std::min(b.y0, p.y - h), std::max(b.x1, p.x + h), std::max(b.y1, p.y + h)};
+    }
+  return b;
+}
+
+std::uint64_t ZoneMask::signature() const {
+  if (empty()) return 0;
+  std::uint64_t h = 1469598103934665603ull;
+  const auto mix = [&](const void* data, std::size_t n) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (std::size_t k = 0; k < n; ++k) h = (h ^ p[k]) * 1099511628211ull;
+  };
+  mix(&rows_, sizeof rows_);
+  mix(&cols_, sizeof cols_);
+  const std::uint8_t allowed = has_allowed_;
+  mix(&allowed, 1);
+  mix(flags_.data(), flags_.size());
+  if (!avoid_.empty()) mix(avoid_.data(), avoid_.size() * sizeof(float));
+  return h == 0 ? 1 : h;
+}
+
+}  // namespace trg
