@@ -59,20 +59,25 @@ if(TRG_BUILD_APPS)
 
   # --- I/O layer: rasters (GDAL), YAML params, path and graph exports -------------------
   find_package(ZLIB REQUIRED)
+  # elevation maps from in-memory points (trg/pointcloud.hpp's elevation_from_points): needs only
+  # the core, so that the ROS adapter links no GDAL or PCL
+  add_library(trg_points STATIC src/io/pointcloud.cpp)
+  target_link_libraries(trg_points PUBLIC trg)
+  target_compile_options(trg_points PRIVATE -Wall -Wextra)
   add_library(trg_io SHARED src/io/raster.cpp src/io/params_yaml.cpp src/io/export.cpp src/io/graph_file.cpp src/io/georef.cpp
-                     src/io/atomic_file.cpp)
+                     src/io/atomic_file.cpp src/io/load_map.cpp)
   add_library(trg::io ALIAS trg_io)
-  target_link_libraries(trg_io PUBLIC trg PRIVATE GDAL::GDAL yaml-cpp nlohmann_json::nlohmann_json ZLIB::ZLIB)
+  target_include_directories(trg_io PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(trg_io PUBLIC trg trg_points PRIVATE GDAL::GDAL yaml-cpp nlohmann_json::nlohmann_json ZLIB::ZLIB)
   target_compile_definitions(trg_io PRIVATE TRG_VERSION="${PROJECT_VERSION}")
   target_compile_options(trg_io PRIVATE -Wall -Wextra)
-  # point clouds: the in-memory path needs nothing; .pcd/.ply files are read with PCL's io.
+  # point clouds: the in-memory path is trg_points; .pcd/.ply files are read with PCL's io.
   # Debian 12's PCL pulls in VTK, whose config needs MPI::MPI_C, hence the C language.
-  target_sources(trg_io PRIVATE src/io/pointcloud.cpp)
   enable_language(C)
   find_package(PCL 1.10 QUIET COMPONENTS common io)
+  target_sources(trg_io PRIVATE src/io/pointcloud_pcl.cpp)  # without PCL its load_point_cloud() throws
   if(PCL_FOUND)
     message(STATUS "PCL ${PCL_VERSION}: .pcd/.ply point cloud maps enabled")
-    target_sources(trg_io PRIVATE src/io/pointcloud_pcl.cpp)
     target_link_libraries(trg_io PRIVATE ${PCL_LIBRARIES})
     target_compile_definitions(trg_io PRIVATE TRG_HAVE_PCL=1)
   else()
@@ -182,7 +187,7 @@ option(TRG_BUILD_ROS "Build the ROS 1 node trg_planner_node when roscpp and the 
 if(TRG_BUILD_APPS)
   add_library(trg_ros_adapter src/ros_adapter/adapter.cpp)
   target_include_directories(trg_ros_adapter PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
-  target_link_libraries(trg_ros_adapter PUBLIC trg trg_io PRIVATE nlohmann_json::nlohmann_json)
+  target_link_libraries(trg_ros_adapter PUBLIC trg trg_points PRIVATE nlohmann_json::nlohmann_json)
   target_compile_options(trg_ros_adapter PRIVATE -Wall -Wextra)
 endif()
 if(TRG_BUILD_APPS AND TRG_BUILD_ROS)
@@ -238,7 +243,8 @@ set(TRG_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/trg)
 install(DIRECTORY include/trg DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 set(TRG_INSTALL_TARGETS trg)
 if(TRG_BUILD_APPS)
-  list(APPEND TRG_INSTALL_TARGETS trg_io trg_render)
+  list(APPEND TRG_INSTALL_TARGETS trg_points trg_io trg_render)
+  set_target_properties(trg_points PROPERTIES EXPORT_NAME points)
   set_target_properties(trg_io PROPERTIES EXPORT_NAME io)
   set_target_properties(trg_render PROPERTIES EXPORT_NAME render)
   install(TARGETS trg_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -17,6 +17,7 @@
 #include "service/workers.hpp"
 #include "trg/graph_file.hpp"
 #include "trg/io.hpp"
+#include "trg/load_map.hpp"
 #include "trg/manager.hpp"
 #include "trg/pointcloud.hpp"
 #include "trg/trg.hpp"
@@ -163,6 +164,7 @@ PYBIND11_MODULE(trg, m) {
             "writable numpy view: like any numpy array, do not write it while another thread uses the map.\n"
             "Ctrl-C stops a long build within a fraction of a second (KeyboardInterrupt).";
   py::register_exception<io::IoError>(m, "IoError", PyExc_OSError);
+  py::register_exception<io::MapOptionError>(m, "MapOptionError", PyExc_ValueError);  // tried before IoError's
   py::register_exception<ParamError>(m, "ParamError", PyExc_ValueError);
 
   // ---- maps -------------------------------------------------------------------------------
@@ -202,31 +204,27 @@ PYBIND11_MODULE(trg, m) {
   m.def(
       "load_map",
       [](const std::string& path, std::optional<double> resolution, std::optional<std::pair<double, double>> z_range,
-         int min_points, double ground_quantile, int fill_holes) {
-        std::string ext = path.size() >= 4 ? path.substr(path.size() - 4) : "";
-        for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-        if (ext == ".pcd" || ext == ".ply") {
-          if (!resolution) throw py::value_error("a point-cloud map needs resolution= (cell size in metres)");
-          io::PointCloudOptions o;
-          o.resolution = *resolution;
-          o.min_points = min_points;
-          o.ground_quantile = ground_quantile;
-          o.fill_holes = fill_holes;
-          return io::load_point_cloud(path, o);
-        }
-        io::RasterOptions o;
+         std::optional<int> min_points, std::optional<double> ground_quantile, std::optional<int> fill_holes,
+         std::optional<int> band) {
+        io::MapLoadOptions o;  // the front door's rules (trg/load_map.hpp), as for the trg command
         o.resolution = resolution;
-        if (z_range) {
-          o.z_min = z_range->first;
-          o.z_max = z_range->second;
-        }
-        return io::load_raster(path, o);
+        o.z_range = z_range;
+        o.band = band;
+        if (min_points) o.cloud.min_points = *min_points;
+        if (ground_quantile) o.cloud.ground_quantile = *ground_quantile;
+        if (fill_holes) o.cloud.fill_holes = *fill_holes;
+        py::gil_scoped_release nogil;
+        return io::load_map(path, o).map;
       },
-      py::arg("path"), py::arg("resolution") = py::none(), py::arg("z_range") = py::none(), py::arg("min_points") = 3,
-      py::arg("ground_quantile") = 0.1, py::arg("fill_holes") = 0,
-      "Loads a map: a GeoTIFF or any raster GDAL reads (resolution and z_range=(zmin, zmax) for PNG heightmaps), or a\n"
-      ".pcd/.ply point cloud (needs resolution; min_points, ground_quantile, fill_holes as in map_from_points).\n"
-      "Raises trg.IoError naming the file and the problem.");
+      py::arg("path"), py::arg("resolution") = py::none(), py::arg("z_range") = py::none(), py::arg("min_points") = py::none(),
+      py::arg("ground_quantile") = py::none(), py::arg("fill_holes") = py::none(), py::arg("band") = py::none(),
+      "Loads a map as the trg command does: a GeoTIFF or any raster GDAL reads, or a .pcd/.ply point cloud.\n"
+      "resolution: the cell size [m]; required for point clouds and rasters without a geotransform (PNG heightmaps),\n"
+      "and a georeferenced raster is resampled to it (GDAL, bilinear, georeference kept). z_range=(zmin, zmax): the\n"
+      "heights an 8/16-bit image's value range stands for (required for such an image without a geotransform).\n"
+      "band: the raster band to read (default 1). min_points, ground_quantile, fill_holes as in map_from_points\n"
+      "(None: the library's defaults). Raises trg.MapOptionError (a ValueError) naming the option that does not\n"
+      "fit the file, trg.IoError naming the file and the problem otherwise (also for a map with no known height).");
 
   m.def(
       "map_from_points",

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "ros_adapter/adapter.hpp"
+#include "trg/load_map.hpp"
 #include "trg/params.hpp"
 
 namespace {
@@ -91,7 +92,31 @@ class Node {
     read_param(pnh, "goal_topic", goal_topic);
     if (!(replan_period > 0.0)) throw std::invalid_argument("parameter ~replan_period must be > 0 s");
     if (!(markers_period > 0.0)) throw std::invalid_argument("parameter ~markers_period must be > 0 s");
+    // a map file instead of (or before) map clouds: the front door every trg tool loads maps through
+    std::string map_file;
+    std::vector<double> map_file_z_range;
+    double map_file_resolution = 0.0;
+    int map_file_band = 0;
+    read_param(pnh, "map_file", map_file);
+    read_param(pnh, "map_file_resolution", map_file_resolution);
+    read_param(pnh, "map_file_z_range", map_file_z_range);
+    read_param(pnh, "map_file_band", map_file_band);
     adapter_ = std::make_unique<PlannerAdapter>(params, o);  // validates params and options
+    if (!map_file.empty()) {
+      trg::io::MapLoadOptions lo;
+      if (map_file_resolution != 0.0) lo.resolution = map_file_resolution;
+      else if (trg::io::map_kind_of(map_file) == trg::io::MapKind::PointCloud) lo.resolution = o.map_resolution;
+      if (map_file_z_range.size() == 2) lo.z_range = std::pair{map_file_z_range[0], map_file_z_range[1]};
+      else if (!map_file_z_range.empty()) throw std::invalid_argument("parameter ~map_file_z_range must be [z_min, z_max]");
+      if (map_file_band != 0) lo.band = map_file_band;
+      lo.cloud.min_points = o.min_points;
+      lo.cloud.ground_quantile = o.ground_quantile;
+      lo.cloud.fill_holes = o.fill_holes;
+      lo.max_cells = o.max_map_cells;
+      trg::io::LoadedMap loaded = trg::io::load_map(map_file, lo);
+      for (const std::string& n : loaded.notes) ROS_INFO("trg_planner_node: map file '%s': %s", map_file.c_str(), n.c_str());
+      pending_note_ = adapter_->set_map(std::move(loaded.map), "map file '" + map_file + "'").note;
+    }
     frame_ = o.frame_id;
     markers_period_ = markers_period;
 
@@ -115,7 +140,8 @@ class Node {
     ROS_INFO("trg_planner_node: frame '%s', %s maps at %.3f m, Gamma = %.2f, goal on '%s'", frame_.c_str(),
              o.map_is_local ? "local" : "prebuilt", o.map_resolution, params.safety_factor,
              nh.resolveName(goal_topic).c_str());
-    publish_path();  // the status "waiting for map" is there from the start
+    if (!pending_note_.empty()) ROS_INFO("trg_planner_node: %s", pending_note_.c_str());
+    publish_path();  // the status "waiting for map" (or "waiting for pose") is there from the start
   }
 
  private:
@@ -315,6 +341,7 @@ class Node {
 
   ros::NodeHandle& nh_;
   std::unique_ptr<PlannerAdapter> adapter_;
+  std::string pending_note_;
   std::string frame_;
   double transform_timeout_ = 0.1;
   double markers_period_ = 1.0;

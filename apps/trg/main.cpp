@@ -30,6 +30,7 @@
 #include "trg/atomic_file.hpp"
 #include "trg/graph_file.hpp"
 #include "trg/io.hpp"
+#include "trg/load_map.hpp"
 #include "trg/manager.hpp"
 #include "trg/navigator.hpp"
 #include "trg/pointcloud.hpp"
@@ -56,8 +57,9 @@ trg::Point2 parse_xy(const std::string& text, const std::string& option) {
 struct MapOptions {
   std::string map;
   std::optional<double> resolution;
-  int min_points = 3;  // point clouds
-  int fill_holes = 0;
+  std::optional<int> band;        // rasters
+  std::optional<int> min_points;  // point clouds (unset: the library's default)
+  std::optional<int> fill_holes;
   std::string z_range;  // "ZMIN,ZMAX" for PNG heightmaps
   std::string config;
   std::optional<std::uint64_t> seed;
@@ -65,13 +67,13 @@ struct MapOptions {
 };
 
 void add_map_options(CLI::App* app, MapOptions& o) {
-  app->add_option("--map", o.map,
-                  "elevation map: GeoTIFF or any single-band raster GDAL reads, or a .pcd/.ply point cloud")
-      ->required()->check(CLI::ExistingFile);
+  app->add_option("--map", o.map, "elevation map: GeoTIFF or any raster GDAL reads, or a .pcd/.ply point cloud")->required();
   app->add_option("--resolution", o.resolution,
-                  "cell size [m]: of the elevation map made from a point cloud (required for .pcd/.ply), or for rasters "
-                  "without a geotransform (PNG heightmaps)");
-  app->add_option("--min-points", o.min_points, "point clouds: fewest points that make a cell known (default 3)")
+                  "cell size [m]: of the elevation map made from a point cloud (required for .pcd/.ply), of a raster "
+                  "without a geotransform (PNG heightmaps; required), or to resample a georeferenced raster to (GDAL, bilinear)");
+  app->add_option("--band", o.band, "rasters: the band to read (default 1); the summary says which was read")
+      ->check(CLI::Range(1, 1000000));
+  app->add_option("--min-points", o.min_points, "point clouds: fewest points that make a cell known (default: from the cloud's density)")
       ->check(CLI::Range(1, 1000000));
   app->add_option("--fill-holes", o.fill_holes, "point clouds: fill unknown holes up to this many cells across (default 0: off)")
       ->check(CLI::Range(0, 1000));
@@ -84,12 +86,6 @@ void add_build_threads(CLI::App* app, MapOptions& o) {
   app->add_option("--threads", o.threads,
                   "threads for the graph build (0, the default: one per core); the graph is the same for any number")
       ->check(CLI::Range(0, 256));
-}
-
-bool is_point_cloud(const std::string& file) {
-  std::string ext = std::filesystem::path(file).extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return ext == ".pcd" || ext == ".ply";
 }
 
 // ---- files read and written, checked before any work (issue 12, items 8 and 10) ------------------
@@ -171,29 +167,24 @@ void guard_map_inputs(FileGuard& guard, const MapOptions& o) {
   guard.input("--config", o.config);
 }
 
-trg::ElevationMap load_map(const MapOptions& o) {
-  if (is_point_cloud(o.map)) {
-    if (!o.resolution) throw CLI::ValidationError("--resolution", "a point-cloud map needs --resolution (cell size in metres)");
-    if (!o.z_range.empty()) throw CLI::ValidationError("--z-range", "is for 8/16-bit heightmaps, not point clouds");
-    trg::io::PointCloudOptions pc;
-    pc.resolution = *o.resolution;
-    pc.min_points = o.min_points;
-    pc.fill_holes = o.fill_holes;
-    trg::ElevationMap map = trg::io::load_point_cloud(o.map, pc);
-    if (map.known_count() == 0)
-      throw trg::io::IoError("map '" + o.map + "': no cell has " + std::to_string(o.min_points) + " or more points");
-    return map;
-  }
-  trg::io::RasterOptions ro;
-  ro.resolution = o.resolution;
+/// The map of --map (or `file`) through the front door (trg/load_map.hpp). An option that does
+/// not fit the file is a usage error naming the option.
+trg::io::LoadedMap load_map(const MapOptions& o, const std::string& file = {}) {
+  trg::io::MapLoadOptions lo;
+  lo.resolution = o.resolution;
+  lo.band = o.band;
+  if (o.min_points) lo.cloud.min_points = *o.min_points;
+  if (o.fill_holes) lo.cloud.fill_holes = *o.fill_holes;
   if (!o.z_range.empty()) {
     const trg::Point2 z = parse_xy(o.z_range, "--z-range");
-    ro.z_min = z.x;
-    ro.z_max = z.y;
+    lo.z_range = std::pair{z.x, z.y};
   }
-  trg::ElevationMap map = trg::io::load_raster(o.map, ro);
-  if (map.known_count() == 0) throw trg::io::IoError("map '" + o.map + "': every height is unknown (NaN/nodata)");
-  return map;
+  try {
+    return trg::io::load_map(file.empty() ? o.map : file, lo);
+  } catch (const trg::io::MapOptionError& e) {
+    const std::string& f = e.field();
+    throw CLI::ValidationError(f == "z_range" ? "--z-range" : f == "band" ? "--band" : "--resolution", e.what());
+  }
 }
 
 trg::Params load_params(const MapOptions& o) {
@@ -235,11 +226,13 @@ void draw_picture(const std::string& file, const trg::ElevationMap& map, const t
   progress.finish();
 }
 
-void print_map(const trg::ElevationMap& map, const std::string& file) {
+void print_map(const trg::io::LoadedMap& loaded, const std::string& file) {
+  const trg::ElevationMap& map = loaded.map;
   const auto [lo, hi] = map.height_range();
   fmt::print("map       {}: {} x {} cells at {} m, x [{:.2f}, {:.2f}] y [{:.2f}, {:.2f}], z [{:.2f}, {:.2f}] m, {:.1f} % known\n",
              file, map.cols(), map.rows(), map.resolution(), map.x_min(), map.x_max(), map.y_min(), map.y_max(), lo, hi,
              100.0 * map.known_count() / (static_cast<double>(map.rows()) * map.cols()));
+  for (const std::string& n : loaded.notes) fmt::print("map       {}\n", n);
 }
 
 void print_graph(const trg::BuildResult& r, double secs) {
@@ -338,9 +331,9 @@ void print_path(const trg::PlanResult& plan, double safety, double secs) {
 
 /// The frame of coordinates on the command line and in the outputs: the map's CRS (none for
 /// local maps and point clouds), or WGS84 lon/lat with --lonlat.
-trg::io::OutputFrame output_frame(const MapOptions& mo, bool lonlat) {
+trg::io::OutputFrame output_frame(const MapOptions& mo, const trg::io::LoadedMap& loaded, bool lonlat) {
   trg::io::OutputFrame f;
-  if (!is_point_cloud(mo.map)) f.crs = trg::io::read_crs(mo.map);
+  f.crs = loaded.crs;
   f.lonlat = lonlat;
   if (lonlat && f.crs.empty())
     throw CLI::ValidationError("--lonlat", "map '" + mo.map + "' has no coordinate reference system, so it cannot take longitude/latitude");
@@ -384,9 +377,10 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
   files.output("--image", po.image, {".png"});
   files.check();
   trg::Params params = load_params(mo);
-  const trg::ElevationMap map = load_map(mo);
-  print_map(map, mo.map);
-  const trg::io::OutputFrame frame = output_frame(mo, po.lonlat);
+  const trg::io::LoadedMap loaded = load_map(mo);
+  const trg::ElevationMap& map = loaded.map;
+  print_map(loaded, mo.map);
+  const trg::io::OutputFrame frame = output_frame(mo, loaded, po.lonlat);
   if (po.lonlat) {
     const trg::io::LonLatTransform t(frame.crs);
     start = t.from_lonlat(start);
@@ -483,8 +477,9 @@ int run_build(const MapOptions& mo, const BuildOptions& bo) {
   files.output("--image", bo.image, {".png"});
   files.check();
   const trg::Params params = load_params(mo);
-  const trg::ElevationMap map = load_map(mo);
-  print_map(map, mo.map);
+  const trg::io::LoadedMap loaded = load_map(mo);
+  const trg::ElevationMap& map = loaded.map;
+  print_map(loaded, mo.map);
   const auto t0 = Clock::now();
   const trg::BuildResult built = build_graph(map, params, start, mo.threads);
   print_graph(built, seconds_since(t0));
@@ -498,7 +493,7 @@ int run_build(const MapOptions& mo, const BuildOptions& bo) {
     fmt::print("wrote     {} ({:.1f} MB in {:.3f} s)\n", bo.save, std::filesystem::file_size(bo.save) / 1e6, seconds_since(t1));
   }
   if (!bo.geojson.empty()) {
-    trg::io::write_graph_geojson(bo.geojson, built.graph, params.safety_factor, output_frame(mo, false));
+    trg::io::write_graph_geojson(bo.geojson, built.graph, params.safety_factor, output_frame(mo, loaded, false));
     fmt::print("wrote     {}\n", bo.geojson);
   }
   if (!json.empty()) {
@@ -644,8 +639,9 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   const trg::Params params = load_params(mo);
 
   // the true terrain: the map plus the walls; the prior: nothing, the map without the walls, or a file
-  const trg::ElevationMap map = load_map(mo);
-  print_map(map, mo.map);
+  const trg::io::LoadedMap loaded = load_map(mo);
+  const trg::ElevationMap& map = loaded.map;
+  print_map(loaded, mo.map);
   if (so.sensor_radius < map.resolution())
     throw CLI::ValidationError("--sensor-radius", fmt::format("{} m: must be at least the map's resolution, {} m (a "
                                                               "smaller window holds no more than one cell)",
@@ -662,16 +658,15 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   } else if (so.prior == "full") {
     prior = map;
   } else {
-    MapOptions po = mo;  // prior_file
-    po.map = so.prior;
-    prior = load_map(po);
+    const trg::io::LoadedMap prior_file_map = load_map(mo, so.prior);
+    prior = prior_file_map.map;
     if (prior.rows() != map.rows() || prior.cols() != map.cols() || prior.resolution() != map.resolution() ||
         prior.x_min() != map.x_min() || prior.y_max() != map.y_max())
       throw trg::io::IoError(fmt::format(
           "prior map '{}': {} x {} cells at {} m from ({}, {}) does not match the true map's {} x {} cells at {} m from ({}, {})",
           so.prior, prior.cols(), prior.rows(), prior.resolution(), prior.x_min(), prior.y_max(), map.cols(), map.rows(),
           map.resolution(), map.x_min(), map.y_max()));
-    print_map(prior, so.prior);
+    print_map(prior_file_map, so.prior);
   }
 
   std::error_code ec;
@@ -866,8 +861,9 @@ struct ServeOptions {
 };
 
 int run_serve(const MapOptions& mo, const ServeOptions& so) {
-  const trg::ElevationMap map = load_map(mo);
-  print_map(map, mo.map);
+  const trg::io::LoadedMap loaded = load_map(mo);
+  const trg::ElevationMap& map = loaded.map;
+  print_map(loaded, mo.map);
   trg::Params params = load_params(mo);
   auto service = std::make_shared<trg::service::PlanningService>(map, params);
   trg::serve::ServerOptions opt;
@@ -1123,7 +1119,7 @@ int main(int argc, char** argv) {
                    {"scenarios.csv", "runs.csv", "report.md", "paths_long.csv", "terrain.npy", "terrain.json", "physics_runs.csv"});
       files.check();
       trg::cli::apply_bench_robot(bench_map.config, bench_opts.traversal, bench_opts.robot);
-      return trg::cli::run_bench_paper(load_map(bench_map), bench_map.map, load_params(bench_map), bench_opts);
+      return trg::cli::run_bench_paper(load_map(bench_map).map, bench_map.map, load_params(bench_map), bench_opts);
     }
     if (*travc) {
       FileGuard files;
@@ -1131,7 +1127,7 @@ int main(int argc, char** argv) {
       files.input("--path", trav_opts.path);
       files.folder("--out", trav_opts.out, {"run.json", "trajectory.csv", "traverse.png"});
       files.check();
-      return trg::cli::run_traverse(load_map(trav_map), trav_map.map, trav_map.config, trav_map.seed, trav_opts);
+      return trg::cli::run_traverse(load_map(trav_map).map, trav_map.map, trav_map.config, trav_map.seed, trav_opts);
     }
     if (*envelopec) {
       FileGuard files;

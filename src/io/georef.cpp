@@ -7,32 +7,22 @@
 #include <memory>
 #include <mutex>
 
+#include "io/gdal_raster.hpp"
 #include "trg/io.hpp"
 
 namespace trg::io {
 
 namespace {
-void register_gdal() {
-  static std::once_flag once;
-  std::call_once(once, [] {
-    GDALAllRegister();
-    CPLSetErrorHandler(CPLQuietErrorHandler);
-  });
-}
-
 struct TransformDeleter {
   void operator()(OGRCoordinateTransformation* t) const { OGRCoordinateTransformation::DestroyCT(t); }
 };
 using TransformPtr = std::unique_ptr<OGRCoordinateTransformation, TransformDeleter>;
 }  // namespace
 
-Crs read_crs(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw IoError("map '" + path + "': no such file");
-  register_gdal();
-  GDALDatasetUniquePtr ds(GDALDataset::Open(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
-  if (!ds) throw IoError("map '" + path + "': not a raster GDAL can read");
-  const OGRSpatialReference* srs = ds->GetSpatialRef();
+Crs read_crs(const std::string& path) { return gdal::crs_of(*gdal::open(path)); }
+
+Crs gdal::crs_of(const GDALDataset& ds) {
+  const OGRSpatialReference* srs = ds.GetSpatialRef();
   Crs crs;
   if (!srs || srs->IsEmpty()) return crs;
   const char* const wkt_opts[] = {"FORMAT=WKT2_2018", nullptr};
@@ -57,7 +47,7 @@ struct LonLatTransform::Impl {
 LonLatTransform::LonLatTransform(const Crs& crs) : impl_(std::make_unique<Impl>()) {
   if (crs.empty())
     throw IoError("the map has no coordinate reference system, so longitude/latitude cannot be used with it");
-  register_gdal();
+  gdal::register_once();
   OGRSpatialReference map_srs, wgs84;
   if (map_srs.importFromWkt(crs.wkt.c_str()) != OGRERR_NONE)
     throw IoError("the map's coordinate reference system cannot be read back (" + crs.name + ")");

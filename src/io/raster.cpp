@@ -1,4 +1,6 @@
-// Raster loading through GDAL (GeoTIFF, PNG heightmaps, anything single-band GDAL reads).
+// Raster loading through GDAL (GeoTIFF, PNG heightmaps, anything GDAL reads): the dataset is
+// opened once (gdal::open) and its heights read by gdal::read_heights, for load_raster and
+// load_map alike.
 #include <gdal_priv.h>
 
 #include <algorithm>
@@ -9,16 +11,14 @@
 #include <memory>
 #include <mutex>
 
+#include "io/gdal_raster.hpp"
 #include "trg/io.hpp"
 
 namespace trg::io {
 
-namespace {
-struct DatasetCloser {
-  void operator()(GDALDataset* d) const { GDALClose(d); }
-};
+namespace gdal {
 
-void register_gdal_once() {
+void register_once() {
   static std::once_flag once;
   std::call_once(once, [] {
     GDALAllRegister();
@@ -26,17 +26,39 @@ void register_gdal_once() {
   });
 }
 
-std::string last_gdal_error() {
+std::string last_error() {
   const char* msg = CPLGetLastErrorMsg();
   return (msg && *msg) ? std::string(": ") + msg : std::string();
 }
-}  // namespace
 
-ElevationMap load_raster(const std::string& path, const RasterOptions& opt) {
+Dataset open(const std::string& path) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (!fs::exists(path, ec)) throw IoError("map '" + path + "': no such file");
   if (fs::is_directory(path, ec)) throw IoError("map '" + path + "': is a directory, not a raster file");
+  register_once();
+  CPLErrorReset();
+  Dataset ds(GDALDataset::FromHandle(GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr, nullptr, nullptr)));
+  if (!ds) throw IoError("map '" + path + "': not a raster GDAL can read" + last_error());
+  return ds;
+}
+
+RasterFacts facts(GDALDataset& ds, const std::string& path, int band) {
+  RasterFacts f;
+  f.bands = ds.GetRasterCount();
+  if (f.bands < 1) throw IoError("map '" + path + "': holds no raster band");
+  if (band < 1 || band > f.bands)
+    throw IoError("map '" + path + "': has " + std::to_string(f.bands) + " band(s), band " + std::to_string(band) + " requested");
+  double gt[6];
+  f.has_geotransform = ds.GetGeoTransform(gt) == CE_None;
+  const GDALDataType type = ds.GetRasterBand(band)->GetRasterDataType();
+  f.integer = !GDALDataTypeIsFloating(type) && !GDALDataTypeIsComplex(type);
+  f.type = GDALGetDataTypeName(type);
+  return f;
+}
+
+ElevationMap read_heights(GDALDataset& dataset, const std::string& path, const RasterOptions& opt) {
+  GDALDataset* ds = &dataset;
   if (opt.z_min.has_value() != opt.z_max.has_value())
     throw IoError("map '" + path + "': give both z_min and z_max, or neither");
   if (opt.z_min && !(*opt.z_max > *opt.z_min && std::isfinite(*opt.z_min) && std::isfinite(*opt.z_max)))
@@ -46,11 +68,6 @@ ElevationMap load_raster(const std::string& path, const RasterOptions& opt) {
   if (!(opt.max_abs_height > 0.0))
     throw IoError("map '" + path + "': the largest plausible height (max_abs_height) must be a positive number of metres");
 
-  register_gdal_once();
-  CPLErrorReset();
-  std::unique_ptr<GDALDataset, DatasetCloser> ds(
-      GDALDataset::FromHandle(GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr, nullptr, nullptr)));
-  if (!ds) throw IoError("map '" + path + "': not a raster GDAL can read" + last_gdal_error());
   const int cols = ds->GetRasterXSize(), rows = ds->GetRasterYSize();
   if (rows <= 0 || cols <= 0) throw IoError("map '" + path + "': the raster has no cells");
   const double max_cells = std::min(opt.max_cells, 2.0e9);
@@ -80,6 +97,12 @@ ElevationMap load_raster(const std::string& path, const RasterOptions& opt) {
   double res = 0, x_min = 0, y_max = 0;
   double gt[6];
   const bool has_gt = ds->GetGeoTransform(gt) == CE_None;
+  if (opt.resolution && has_gt) {
+    char cell[64];
+    std::snprintf(cell, sizeof cell, "%g", gt[1]);
+    throw IoError("map '" + path + "': has a geotransform (" + cell +
+                  " m cells placed in its frame): a resolution for it would misplace the map; load_map resamples it");
+  }
   if (opt.resolution) {
     res = *opt.resolution;
     x_min = 0.0;
@@ -107,10 +130,10 @@ ElevationMap load_raster(const std::string& path, const RasterOptions& opt) {
   }
   CPLErrorReset();
   if (band->RasterIO(GF_Read, 0, 0, cols, rows, h.data(), cols, rows, GDT_Float32, 0, 0) != CE_None)
-    throw IoError("map '" + path + "': reading the heights failed (corrupt or truncated file?)" + last_gdal_error());
+    throw IoError("map '" + path + "': reading the heights failed (corrupt or truncated file?)" + last_error());
   // a decoder that recovers from damage reports it as a warning: the heights are not the file's
   if (CPLGetLastErrorType() != CE_None)
-    throw IoError("map '" + path + "': GDAL reported a problem while decoding the heights (corrupt file?)" + last_gdal_error());
+    throw IoError("map '" + path + "': GDAL reported a problem while decoding the heights (corrupt file?)" + last_error());
 
   int has_nodata = 0;
   const double nodata = band->GetNoDataValue(&has_nodata);
@@ -151,6 +174,13 @@ ElevationMap load_raster(const std::string& path, const RasterOptions& opt) {
     throw IoError("map '" + path + "'" + buf);
   }
   return ElevationMap(rows, cols, res, x_min, y_max, std::move(h));
+}
+
+}  // namespace gdal
+
+ElevationMap load_raster(const std::string& path, const RasterOptions& options) {
+  const gdal::Dataset ds = gdal::open(path);
+  return gdal::read_heights(*ds, path, options);
 }
 
 }  // namespace trg::io

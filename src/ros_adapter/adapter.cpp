@@ -173,6 +173,17 @@ Update PlannerAdapter::set_map(const double* xyz, std::size_t n) {
   o.fill_holes = options_.fill_holes;
   o.max_cells = options_.max_map_cells;
   ElevationMap map = io::elevation_from_points(xyz, n, o);  // throws IoError before anything changes
+  return install_map(std::move(map), "map of " + std::to_string(n) + " points");
+}
+
+Update PlannerAdapter::set_map(ElevationMap map, const std::string& what) {
+  if (options_.map_is_local)
+    throw std::invalid_argument("a whole map (" + what + ") needs map_is_local = false: local mode integrates clouds");
+  if (map.empty() || map.known_count() == 0) throw std::invalid_argument(what + ": no height is known");
+  return install_map(std::move(map), what);
+}
+
+Update PlannerAdapter::install_map(ElevationMap map, const std::string& what) {
   navigator_.reset();  // refers to the old manager
   manager_ = std::make_unique<GraphManager>(std::move(map), params_);
   built_ = false;
@@ -183,7 +194,7 @@ Update PlannerAdapter::set_map(const double* xyz, std::size_t n) {
   Update u;
   u.path_changed = u.graph_changed = true;
   const ElevationMap& m = manager_->map();
-  u.note = "map of " + std::to_string(n) + " points: " + std::to_string(m.cols()) + " x " + std::to_string(m.rows()) +
+  u.note = what + ": " + std::to_string(m.cols()) + " x " + std::to_string(m.rows()) +
            " cells at " + num(m.resolution()) + " m, x [" + num(m.x_min()) + ", " + num(m.x_max()) + "] y [" +
            num(m.y_min()) + ", " + num(m.y_max()) + "]";
   const Update b = build_pending();

@@ -153,6 +153,10 @@ class PlannerAdapter {
   /// Throws trg::io::IoError when no elevation map can be made of the points.
   Update set_map(const double* xyz, std::size_t n);
   Update set_map(const std::vector<Point3>& points);
+  /// A whole map (prebuilt mode only: std::invalid_argument in local mode, or for a map with no
+  /// known height), e.g. a map file the node loaded with trg::io::load_map; `what` names it in
+  /// the note. Replaces the map and rebuilds as a point-cloud map does.
+  Update set_map(ElevationMap map, const std::string& what);
   /// The robot's pose [m, rad].
   Update set_pose(double x, double y, double yaw);
   /// A new goal [m]: plans.
@@ -174,6 +178,7 @@ class PlannerAdapter {
   const AdapterOptions& options() const { return options_; }
 
  private:
+  Update install_map(ElevationMap map, const std::string& what);
   Update build_pending();
   Update integrate_local(const double* xyz, std::size_t n);
   /// Runs the navigator (forcing a replan when `force` names a reason) and refreshes path_.

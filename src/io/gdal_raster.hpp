@@ -1,0 +1,45 @@
+// Internal to trg_io: a raster opened once with GDAL, read by load_raster, read_crs and load_map.
+#pragma once
+
+#include <gdal_priv.h>
+
+#include <memory>
+#include <string>
+
+#include "trg/io.hpp"
+
+namespace trg::io::gdal {
+
+/// GDALAllRegister and a quiet error handler (errors are reported through exceptions), once.
+void register_once();
+/// ": <GDAL's last error message>", or "" when it has none.
+std::string last_error();
+
+struct DatasetCloser {
+  void operator()(GDALDataset* d) const { GDALClose(d); }
+};
+using Dataset = std::unique_ptr<GDALDataset, DatasetCloser>;
+
+/// Opens `path` read-only as a raster. Throws IoError naming the file: no such file, a
+/// directory, not a raster GDAL can read.
+Dataset open(const std::string& path);
+
+/// What read_heights saw in the file.
+struct RasterFacts {
+  int bands = 0;                   ///< bands in the file
+  bool has_geotransform = false;   ///< the file places its cells in a frame
+  bool integer = false;            ///< the band holds integers (8/16/32-bit images, some DEMs)
+  std::string type;                ///< GDAL's name of the band's data type ("Byte", "UInt16", "Float32")
+};
+
+/// The facts of `ds` for band `band` (1-based) without reading any height. Throws IoError for a
+/// band the file does not have.
+RasterFacts facts(GDALDataset& ds, const std::string& path, int band);
+
+/// The heights of `ds` as load_raster() documents them (`path` names the file in messages).
+ElevationMap read_heights(GDALDataset& ds, const std::string& path, const RasterOptions& options);
+
+/// The CRS of an open dataset (empty when it has none).
+Crs crs_of(const GDALDataset& ds);
+
+}  // namespace trg::io::gdal

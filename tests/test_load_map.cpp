@@ -1,0 +1,229 @@
+// The front door for map files (trg/load_map.hpp): one set of rules for the CLI, Python, serve
+// and ROS, each rule tested on a real file.
+#include <gdal_priv.h>
+#include <gtest/gtest.h>
+#include <ogr_spatialref.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <optional>
+
+#include "trg/io.hpp"
+#include "trg/load_map.hpp"
+
+using namespace trg;
+namespace fs = std::filesystem;
+
+namespace {
+const std::string kOlinda = std::string(TRG_DATA_DIR) + "/olinda_50m.tif";
+
+std::string tmp(const std::string& name) {
+  return (fs::path(::testing::TempDir()) / ("trg_load_map_" + std::to_string(::getpid()) + "_" + name)).string();
+}
+
+/// A raster written with GDAL: `bands` bands of `type`, band b's value at (row, col) from
+/// value(b, row, col); geotransform and EPSG code optional; nodata optional.
+void write(const std::string& file, const char* driver, GDALDataType type, int cols, int rows, int bands,
+           const std::function<double(int, int, int)>& value, const double* gt = nullptr, int epsg = 0,
+           std::optional<double> nodata = {}) {
+  GDALAllRegister();
+  GDALDataset* mem = GetGDALDriverManager()->GetDriverByName("MEM")->Create("", cols, rows, bands, type, nullptr);
+  ASSERT_NE(mem, nullptr);
+  if (gt) mem->SetGeoTransform(const_cast<double*>(gt));
+  if (epsg) {
+    OGRSpatialReference srs;
+    srs.importFromEPSG(epsg);
+    mem->SetSpatialRef(&srs);
+  }
+  for (int b = 1; b <= bands; ++b) {
+    std::vector<double> v(static_cast<std::size_t>(rows) * cols);
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < cols; ++c) v[static_cast<std::size_t>(r) * cols + c] = value(b, r, c);
+    GDALRasterBand* band = mem->GetRasterBand(b);
+    if (nodata) band->SetNoDataValue(*nodata);
+    ASSERT_EQ(band->RasterIO(GF_Write, 0, 0, cols, rows, v.data(), cols, rows, GDT_Float64, 0, 0), CE_None);
+  }
+  GDALDataset* out = GetGDALDriverManager()->GetDriverByName(driver)->CreateCopy(file.c_str(), mem, FALSE, nullptr, nullptr, nullptr);
+  ASSERT_NE(out, nullptr);
+  GDALClose(out);
+  GDALClose(mem);
+}
+
+/// The field of the MapOptionError load_map throws ("" for another error, "none" for none) and its message.
+std::pair<std::string, std::string> option_error(const std::string& file, const io::MapLoadOptions& o) {
+  try {
+    io::load_map(file, o);
+  } catch (const io::MapOptionError& e) {
+    return {e.field(), e.what()};
+  } catch (const std::exception& e) {
+    return {"", e.what()};
+  }
+  return {"none", ""};
+}
+
+bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+}  // namespace
+
+TEST(LoadMap, GeoTiffReadOnceWithItsHeightsAndCrs) {
+  const io::LoadedMap m = io::load_map(kOlinda);
+  EXPECT_EQ(m.kind, io::MapKind::Raster);
+  EXPECT_EQ(m.band, 1);
+  EXPECT_EQ(m.bands, 1);
+  EXPECT_TRUE(m.crs.empty());
+  EXPECT_TRUE(m.notes.empty());
+  const ElevationMap r = io::load_raster(kOlinda);
+  EXPECT_EQ(m.map.heights(), r.heights());
+  EXPECT_DOUBLE_EQ(m.map.resolution(), 0.05);
+  // a georeferenced copy in UTM zone 25S keeps its frame and its CRS
+  const double gt[6] = {295000.0, 0.5, 0.0, 9116050.0, 0.0, -0.5};
+  write(tmp("utm.tif"), "GTiff", GDT_Float32, 100, 100, 1, [](int, int r, int c) { return 0.01 * (r + c); }, gt, 32725);
+  const io::LoadedMap u = io::load_map(tmp("utm.tif"));
+  EXPECT_EQ(u.crs.epsg, 32725);
+  EXPECT_DOUBLE_EQ(u.map.x_min(), 295000.0);
+  EXPECT_DOUBLE_EQ(u.map.y_max(), 9116050.0);
+}
+
+TEST(LoadMap, AResolutionResamplesAGeoreferencedRasterKeepingItsFrame) {
+  // z = 0.02 x + 0.01 y on 0.5 m cells in UTM zone 25S, with an unknown block; resampled to 1 m
+  const double x0 = 295000.0, y1 = 9116050.0, res = 0.5;
+  const double gt[6] = {x0, res, 0.0, y1, 0.0, -res};
+  const auto plane = [&](double x, double y) { return 0.02 * (x - x0) + 0.01 * (y - (y1 - 50.0)); };
+  write(tmp("plane.tif"), "GTiff", GDT_Float32, 100, 100, 1,
+        [&](int, int r, int c) {
+          if (r >= 40 && r < 60 && c >= 40 && c < 60) return -9999.0;  // 10 m x 10 m unknown
+          return plane(x0 + (c + 0.5) * res, y1 - (r + 0.5) * res);
+        },
+        gt, 32725, -9999.0);
+  io::MapLoadOptions o;
+  o.resolution = 1.0;
+  const io::LoadedMap m = io::load_map(tmp("plane.tif"), o);
+  EXPECT_EQ(m.map.rows(), 50);
+  EXPECT_EQ(m.map.cols(), 50);
+  EXPECT_DOUBLE_EQ(m.map.resolution(), 1.0);
+  EXPECT_DOUBLE_EQ(m.map.x_min(), x0);  // the frame, not (0, 0): the GeoJSON path stays where the map is
+  EXPECT_DOUBLE_EQ(m.map.y_max(), y1);
+  EXPECT_EQ(m.crs.epsg, 32725);
+  EXPECT_DOUBLE_EQ(m.resampled_from, 0.5);
+  ASSERT_EQ(m.notes.size(), 1u);
+  EXPECT_TRUE(has(m.notes[0], "resampled from 0.5 m to 1 m")) << m.notes[0];
+  // bilinear reproduces a plane exactly away from the unknown block
+  for (const Point2 p : {Point2{x0 + 5.5, y1 - 5.5}, Point2{x0 + 44.5, y1 - 30.5}, Point2{x0 + 12.5, y1 - 47.5}})
+    EXPECT_NEAR(m.map.height_at(p), plane(p.x, p.y), 1e-4) << p.x << ", " << p.y;
+  // the unknown block stays unknown (its middle; its rim may take its known neighbours)
+  for (const Point2 p : {Point2{x0 + 25.5, y1 - 25.5}, Point2{x0 + 22.5, y1 - 27.5}})
+    EXPECT_TRUE(std::isnan(m.map.height_at(p))) << p.x << ", " << p.y;
+  // olinda at 0.1 m is still the 50 m map (the issue: it became 100 m)
+  o.resolution = 0.1;
+  const io::LoadedMap ol = io::load_map(kOlinda, o);
+  EXPECT_EQ(ol.map.cols(), 500);
+  EXPECT_DOUBLE_EQ(ol.map.x_max(), 50.0);
+  EXPECT_DOUBLE_EQ(ol.map.y_min(), 0.0);
+  // a resolution that would make a huge map is refused before any memory is taken
+  o.resolution = 1e-5;
+  const auto [field, msg] = option_error(kOlinda, o);
+  EXPECT_EQ(field, "resolution") << msg;
+  EXPECT_TRUE(has(msg, "more than the limit")) << msg;
+  // load_raster no longer lets a resolution misplace a georeferenced raster
+  io::RasterOptions ro;
+  ro.resolution = 0.1;
+  try {
+    io::load_raster(kOlinda, ro);
+    ADD_FAILURE() << "a resolution on a georeferenced raster was taken";
+  } catch (const io::IoError& e) {
+    EXPECT_TRUE(has(e.what(), "geotransform")) << e.what();
+  }
+}
+
+TEST(LoadMap, AnIntegerImageWithoutGeotransformNeedsAZRange) {
+  write(tmp("h16.png"), "PNG", GDT_UInt16, 40, 30, 1, [](int, int r, int c) { return 100.0 * (r + c); });
+  io::MapLoadOptions o;
+  o.resolution = 0.1;
+  auto [field, msg] = option_error(tmp("h16.png"), o);
+  EXPECT_EQ(field, "z_range") << msg;
+  EXPECT_TRUE(has(msg, "UInt16 image without a geotransform")) << msg;
+  EXPECT_TRUE(has(msg, "0 to 65535")) << msg;
+  o.z_range = std::pair{0.0, 6.5535};
+  const io::LoadedMap m = io::load_map(tmp("h16.png"), o);
+  EXPECT_NEAR(m.map.at(2, 3), 0.05, 1e-6);  // 500 of 65535 on [0, 6.5535] m
+  EXPECT_DOUBLE_EQ(m.map.resolution(), 0.1);
+  // the same image without a resolution
+  o.resolution.reset();
+  std::tie(field, msg) = option_error(tmp("h16.png"), o);
+  EXPECT_EQ(field, "resolution") << msg;
+  // a z range on heights that are metres already
+  io::MapLoadOptions z;
+  z.z_range = std::pair{0.0, 1.0};
+  std::tie(field, msg) = option_error(kOlinda, z);
+  EXPECT_EQ(field, "z_range") << msg;
+  EXPECT_TRUE(has(msg, "Float32")) << msg;
+  z.z_range = std::pair{1.0, 1.0};
+  EXPECT_EQ(option_error(kOlinda, z).first, "z_range");
+}
+
+TEST(LoadMap, AMultiBandRasterReadsTheBandAskedForAndSaysWhich) {
+  const double gt[6] = {0.0, 0.1, 0.0, 5.0, 0.0, -0.1};
+  write(tmp("bands.tif"), "GTiff", GDT_Float32, 50, 50, 3, [](int b, int, int) { return 10.0 * b; }, gt);
+  const io::LoadedMap one = io::load_map(tmp("bands.tif"));
+  EXPECT_EQ(one.band, 1);
+  EXPECT_EQ(one.bands, 3);
+  EXPECT_FLOAT_EQ(one.map.at(10, 10), 10.0f);
+  ASSERT_EQ(one.notes.size(), 1u);
+  EXPECT_EQ(one.notes[0], "band 1 of 3 read");
+  io::MapLoadOptions o;
+  o.band = 3;
+  const io::LoadedMap three = io::load_map(tmp("bands.tif"), o);
+  EXPECT_FLOAT_EQ(three.map.at(10, 10), 30.0f);
+  EXPECT_EQ(three.notes[0], "band 3 of 3 read");
+  o.band = 4;
+  const auto [field, msg] = option_error(tmp("bands.tif"), o);
+  EXPECT_EQ(field, "band") << msg;
+  EXPECT_TRUE(has(msg, "has 3 band(s), band 4 requested")) << msg;
+}
+
+TEST(LoadMap, AMapWithNoKnownHeightIsRefused) {
+  const double gt[6] = {0.0, 0.1, 0.0, 5.0, 0.0, -0.1};
+  write(tmp("void.tif"), "GTiff", GDT_Float32, 20, 20, 1, [](int, int, int) { return -9999.0; }, gt, 0, -9999.0);
+  const auto [field, msg] = option_error(tmp("void.tif"), {});
+  EXPECT_EQ(field, "") << msg;
+  EXPECT_TRUE(has(msg, "every height is unknown")) << msg;
+  EXPECT_TRUE(has(msg, tmp("void.tif"))) << msg;
+}
+
+TEST(LoadMap, PointCloudsTakeAResolutionAndNoRasterOptions) {
+  const std::string pcd = tmp("cloud.PCD");  // the extension in any case
+  {
+    std::ofstream f(pcd);
+    f << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 400\nHEIGHT 1\n"
+         "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 400\nDATA ascii\n";
+    for (int i = 0; i < 20; ++i)
+      for (int j = 0; j < 20; ++j) f << 0.05 + 0.1 * i << ' ' << 0.05 + 0.1 * j << ' ' << 0.5 << '\n';
+  }
+  EXPECT_EQ(io::map_kind_of(pcd), io::MapKind::PointCloud);
+  EXPECT_EQ(io::map_kind_of("a.ply"), io::MapKind::PointCloud);
+  EXPECT_EQ(io::map_kind_of("a.tif"), io::MapKind::Raster);
+  io::MapLoadOptions o;
+  EXPECT_EQ(option_error(pcd, o).first, "resolution");
+  o.resolution = 0.1;
+  o.z_range = std::pair{0.0, 1.0};
+  EXPECT_EQ(option_error(pcd, o).first, "z_range");
+  o.z_range.reset();
+  o.band = 1;
+  EXPECT_EQ(option_error(pcd, o).first, "band");
+  o.band.reset();
+#ifdef TRG_HAVE_PCL
+  o.cloud.min_points = 1;
+  const io::LoadedMap m = io::load_map(pcd, o);
+  EXPECT_EQ(m.kind, io::MapKind::PointCloud);
+  EXPECT_TRUE(m.crs.empty());
+  EXPECT_EQ(m.band, 0);
+  EXPECT_NEAR(m.map.height_at({1.0, 1.0}), 0.5, 1e-6);
+  // no cell with enough points: refused, saying what to change
+  o.cloud.min_points = 5;
+  const auto [field, msg] = option_error(pcd, o);
+  EXPECT_EQ(field, "") << msg;
+  EXPECT_TRUE(has(msg, "min_points")) << msg;
+#endif
+}
