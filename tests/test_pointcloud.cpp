@@ -43,6 +43,7 @@ io::PointCloudOptions opts(double res, int min_points = 3, double q = 0.1, int f
   o.min_points = min_points;
   o.ground_quantile = q;
   o.fill_holes = fill;
+  o.ground_method = io::GroundMethod::Quantile;  // these tests are of the per-cell statistic
   return o;
 }
 
@@ -282,7 +283,7 @@ TEST(PointCloudErrors, InMemoryInputsAndOptions) {
   EXPECT_NE(msg(one, opts(-0.1)).find("resolution must be a positive"), std::string::npos);
   EXPECT_NE(msg(one, opts(kNaN)).find("resolution must be a positive"), std::string::npos);
   EXPECT_NE(msg(one, io::PointCloudOptions{}).find("resolution"), std::string::npos);  // no default resolution
-  EXPECT_NE(msg(one, opts(0.1, 0)).find("min_points"), std::string::npos);
+  EXPECT_NE(msg(one, opts(0.1, -1)).find("min_points"), std::string::npos);
   EXPECT_NE(msg(one, opts(0.1, 3, 1.5)).find("ground_quantile"), std::string::npos);
   EXPECT_NE(msg(one, opts(0.1, 3, 0.1, -1)).find("fill_holes"), std::string::npos);
   // 1000 km at 1 cm: 1e8 x 1e8 cells

@@ -1,5 +1,7 @@
-// Elevation maps from in-memory point clouds: binning, a low quantile per cell, hole filling.
-// No PCL here (file loading is in pointcloud_pcl.cpp), so bindings and ROS nodes can use it.
+// Elevation maps from in-memory point clouds: binning, the ground points of each cell (all of
+// them, or those a progressive morphological filter keeps), a low quantile per cell, hole
+// filling. No PCL here (file loading is in pointcloud_pcl.cpp), so bindings and ROS nodes can
+// use it.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -31,18 +33,36 @@ std::string fmt_count(double v) {
 
 void validate(const PointCloudOptions& o) {
   if (!(std::isfinite(o.resolution) && o.resolution > 0.0))
-    throw IoError("point cloud: resolution must be a positive number of metres (got " + fmt_num(o.resolution) + ")");
-  if (o.min_points < 1)
-    throw IoError("point cloud: min_points must be at least 1 (got " + std::to_string(o.min_points) + ")");
+    throw PointCloudOptionError("resolution", "point cloud: resolution must be a positive number of metres (got " + fmt_num(o.resolution) + ")");
+  if (o.ground_method != GroundMethod::Quantile && o.ground_method != GroundMethod::Morphological)
+    throw PointCloudOptionError("ground_method", "point cloud: ground_method must be Quantile or Morphological (got " +
+                  std::to_string(static_cast<int>(o.ground_method)) + ")");
+  if (o.min_points < 0)
+    throw PointCloudOptionError("min_points", "point cloud: min_points must be 0 (follow the cloud's density) or a number of points (got " +
+                  std::to_string(o.min_points) + ")");
   if (!(o.ground_quantile >= 0.0 && o.ground_quantile <= 1.0))
-    throw IoError("point cloud: ground_quantile must be in [0, 1] (got " + fmt_num(o.ground_quantile) + ")");
+    throw PointCloudOptionError("ground_quantile", "point cloud: ground_quantile must be in [0, 1] (got " + fmt_num(o.ground_quantile) + ")");
   if (o.fill_holes < 0)
-    throw IoError("point cloud: fill_holes must be 0 (off) or a number of cells (got " + std::to_string(o.fill_holes) + ")");
+    throw PointCloudOptionError("fill_holes", "point cloud: fill_holes must be 0 (off) or a number of cells (got " + std::to_string(o.fill_holes) + ")");
+  if (o.ground_method == GroundMethod::Morphological) {
+    const MorphologicalFilterOptions& f = o.morphological;
+    if (!(std::isfinite(f.max_window) && f.max_window > 0.0))
+      throw PointCloudOptionError("morphological.max_window", "point cloud: morphological.max_window must be a positive number of metres (got " +
+                    fmt_num(f.max_window) + ")");
+    if (!(std::isfinite(f.slope) && f.slope >= 0.0))
+      throw PointCloudOptionError("morphological.slope", "point cloud: morphological.slope must be a finite rise over run >= 0 (got " + fmt_num(f.slope) + ")");
+    if (!(std::isfinite(f.initial_distance) && f.initial_distance >= 0.0))
+      throw PointCloudOptionError("morphological.initial_distance", "point cloud: morphological.initial_distance must be a finite height >= 0 m (got " +
+                    fmt_num(f.initial_distance) + ")");
+    if (!(std::isfinite(f.max_distance) && f.max_distance >= f.initial_distance))
+      throw PointCloudOptionError("morphological.max_distance", "point cloud: morphological.max_distance must be finite and at least initial_distance = " +
+                    fmt_num(f.initial_distance) + " m (got " + fmt_num(f.max_distance) + ")");
+  }
   if (o.bounds) {
     const Box& b = *o.bounds;
     if (!(std::isfinite(b.x0) && std::isfinite(b.y0) && std::isfinite(b.x1) && std::isfinite(b.y1)) || b.x1 < b.x0 ||
         b.y1 < b.y0)
-      throw IoError("point cloud: bounds must be finite with x0 <= x1 and y0 <= y1");
+      throw PointCloudOptionError("bounds", "point cloud: bounds must be finite with x0 <= x1 and y0 <= y1");
   }
 }
 
@@ -110,9 +130,124 @@ void fill_small_holes(ElevationMap& m, int max_size) {
   }
 }
 
+// --- the progressive morphological filter ---------------------------------------------------
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// out[i] = op over in[i - h .. i + h] of a row of n values, values off the row counting as `pad`
+// (van Herk / Gil-Werman: prefix and suffix extremes within blocks of w = 2h + 1 values, so three
+// comparisons per value whatever the window). g and s are scratch.
+template <class Op>
+void running_extreme(const float* in, float* out, int n, int h, float pad, Op op, std::vector<float>& g,
+                     std::vector<float>& s) {
+  h = std::min(h, n - 1);  // a window past both ends of the row gives the same
+  const int w = 2 * h + 1, len = n + 2 * h;
+  g.resize(len);
+  s.resize(len);
+  const auto at = [&](int j) { return j < h || j >= h + n ? pad : in[j - h]; };
+  for (int j = 0, k = 0; j < len; ++j, k = k + 1 == w ? 0 : k + 1) g[j] = k == 0 ? at(j) : op(g[j - 1], at(j));
+  for (int j = len - 1; j >= 0; --j) s[j] = (j == len - 1 || (j + 1) % w == 0) ? at(j) : op(s[j + 1], at(j));
+  // the window of i is [i, i + 2h] in padded indices: one block, or the end of one and the start of the next
+  for (int i = 0; i < n; ++i) out[i] = op(s[i], g[i + 2 * h]);
+}
+
+// b = a transposed (a is rows x cols), in tiles that stay in cache.
+void transpose(const std::vector<float>& a, std::vector<float>& b, int rows, int cols) {
+  b.resize(a.size());
+  constexpr int T = 32;
+  for (int r0 = 0; r0 < rows; r0 += T)
+    for (int c0 = 0; c0 < cols; c0 += T)
+      for (int r = r0; r < std::min(rows, r0 + T); ++r)
+        for (int c = c0; c < std::min(cols, c0 + T); ++c)
+          b[static_cast<std::size_t>(c) * rows + r] = a[static_cast<std::size_t>(r) * cols + c];
+}
+
+// The extreme (op) over the (2h + 1) x (2h + 1) square around every cell of a (rows x cols), in
+// place: along the rows, then along the columns of the transpose. t is scratch.
+template <class Op>
+void square_extreme(std::vector<float>& a, int rows, int cols, int h, float pad, Op op, std::vector<float>& t) {
+  std::vector<float> row, g, s;
+  const auto pass = [&](std::vector<float>& m, int n_rows, int n_cols) {
+    row.resize(n_cols);
+    for (int r = 0; r < n_rows; ++r) {
+      float* p = m.data() + static_cast<std::size_t>(r) * n_cols;
+      running_extreme(p, row.data(), n_cols, h, pad, op, g, s);
+      std::copy(row.begin(), row.end(), p);
+    }
+  };
+  pass(a, rows, cols);
+  transpose(a, t, rows, cols);
+  pass(t, cols, rows);
+  transpose(t, a, cols, rows);
+}
+
+// The morphological opening of a grid with NaN = no data (ignored): erosion (min, a window
+// without data stays without) then dilation (max). Cells without data near data get a value.
+void open_grid(std::vector<float>& a, int rows, int cols, int h, std::vector<float>& t) {
+  const auto min_op = [](float x, float y) { return std::min(x, y); };
+  const auto max_op = [](float x, float y) { return std::max(x, y); };
+  for (float& v : a)
+    if (std::isnan(v)) v = kInf;
+  square_extreme(a, rows, cols, h, kInf, min_op, t);
+  for (float& v : a)
+    if (v == kInf) v = -kInf;
+  square_extreme(a, rows, cols, h, -kInf, max_op, t);
+  for (float& v : a)
+    if (v == -kInf) v = std::numeric_limits<float>::quiet_NaN();
+}
+
+// Per cell the height below which a point is ground: the least over the filter's rounds of the
+// opened surface plus the round's threshold (+inf where no round judged the cell). `lowest` is
+// the per-cell minimum (NaN for cells without points); it is used up.
+std::vector<float> ground_ceiling(std::vector<float> lowest, int rows, int cols, double res,
+                                  const MorphologicalFilterOptions& f) {
+  std::vector<float> ceiling(lowest.size(), kInf), t;
+  const double max_cells = std::max(3.0, f.max_window / res);
+  const int whole = std::max(rows, cols);  // a half-width reaching this covers the map
+  int previous_w = 0;
+  for (int k = 0;; ++k) {
+    const int h = 1 << k;  // half-widths 1, 2, 4, ...: windows 3, 5, 9, 17, ... cells
+    const int w = 2 * h + 1;
+    if (k > 0 && w > max_cells) break;
+    const double dh =
+        k == 0 ? f.initial_distance : std::min(f.max_distance, f.slope * (w - previous_w) * res + f.initial_distance);
+    open_grid(lowest, rows, cols, h, t);  // the next round opens this round's surface
+    for (std::size_t c = 0; c < lowest.size(); ++c)
+      if (!std::isnan(lowest[c])) ceiling[c] = std::min(ceiling[c], static_cast<float>(lowest[c] + dh));
+    previous_w = w;
+    if (h >= whole || k >= 30) break;  // the window already covers the map: more rounds change nothing
+  }
+  return ceiling;
+}
+
+// The `q` quantile of the n values at b by linear interpolation between order statistics
+// (reorders them).
+float quantile_in_place(float* b, std::size_t n, double q) {
+  float* e = b + n;
+  const double pos = q * static_cast<double>(n - 1);
+  const std::size_t k = std::min(static_cast<std::size_t>(pos), n - 1);
+  const double f = pos - static_cast<double>(k);
+  std::nth_element(b, b + k, e);
+  double v = b[k];
+  if (f > 0.0 && k + 1 < n) v += f * (static_cast<double>(*std::min_element(b + k + 1, e)) - v);
+  return static_cast<float>(v);
+}
+
+// The value of rank r (0-based) among the counts described by a histogram (hist[v] = how many
+// cells have v points; the last bin holds all larger counts, whose exact values are in `big`).
+double count_of_rank(const std::vector<std::size_t>& hist, std::vector<std::uint32_t>& big, std::size_t r) {
+  std::size_t seen = 0;
+  for (std::size_t v = 1; v + 1 < hist.size(); ++v) {
+    if (r < seen + hist[v]) return static_cast<double>(v);
+    seen += hist[v];
+  }
+  std::nth_element(big.begin(), big.begin() + static_cast<std::ptrdiff_t>(r - seen), big.end());
+  return big[r - seen];
+}
+
 // The work for any point source: get(i, x, y, z) reads point i.
 template <class Get>
-ElevationMap from_points(std::size_t n, const PointCloudOptions& o, Get get) {
+ElevationMap from_points(std::size_t n, const PointCloudOptions& o, PointCloudInfo* info, Get get) {
   validate(o);
   if (n == 0) throw IoError("point cloud: no points");
   const double res = o.resolution;
@@ -190,26 +325,82 @@ ElevationMap from_points(std::size_t n, const PointCloudOptions& o, Get get) {
       if (c < cells) zs[--start[c]] = static_cast<float>(z);
     }
 
-    // per cell: the ground_quantile quantile (linear interpolation between order statistics)
-    std::vector<float>& h = map.heights();
-    const float nan = std::numeric_limits<float>::quiet_NaN();
+    // the density: points per occupied cell (a histogram up to 255, larger counts kept exactly)
+    std::vector<std::size_t> hist(257, 0);
+    std::vector<std::uint32_t> big;
+    std::size_t occupied = 0, most = 0;
     for (std::size_t c = 0; c < cells; ++c) {
       const std::size_t count = start[c + 1] - start[c];
-      if (count < static_cast<std::size_t>(o.min_points)) {
-        h[c] = nan;
-        continue;
+      if (count == 0) continue;
+      ++occupied;
+      most = std::max(most, count);
+      if (count + 1 < hist.size()) {
+        ++hist[count];
+      } else {
+        ++hist.back();
+        big.push_back(static_cast<std::uint32_t>(count));
       }
+    }
+    const double median =
+        occupied == 0 ? 0.0 : 0.5 * (count_of_rank(hist, big, (occupied - 1) / 2) + count_of_rank(hist, big, occupied / 2));
+    const int min_points = o.min_points > 0 ? o.min_points : min_points_for_density(median);
+
+    // per cell the points below the ceiling are ground (all of them for Quantile); they are moved
+    // to the front of the cell's range
+    const bool morph = o.ground_method == GroundMethod::Morphological;
+    std::vector<float> ceiling;
+    if (morph) {
+      std::vector<float> lowest(cells, std::numeric_limits<float>::quiet_NaN());
+      for (std::size_t c = 0; c < cells; ++c)
+        if (start[c + 1] > start[c]) lowest[c] = *std::min_element(zs.data() + start[c], zs.data() + start[c + 1]);
+      ceiling = ground_ceiling(std::move(lowest), rows, cols, res, o.morphological);
+    }
+
+    // per cell: the ground_quantile quantile of the ground points (linear interpolation between
+    // order statistics)
+    std::vector<float>& h = map.heights();
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    std::size_t ground = 0, most_ground = 0;
+    for (std::size_t c = 0; c < cells; ++c) {
       float* b = zs.data() + start[c];
-      float* e = b + count;
-      const double pos = o.ground_quantile * static_cast<double>(count - 1);
-      const std::size_t k = std::min(static_cast<std::size_t>(pos), count - 1);
-      const double f = pos - static_cast<double>(k);
-      std::nth_element(b, b + k, e);
-      double v = b[k];
-      if (f > 0.0 && k + 1 < count) v += f * (static_cast<double>(*std::min_element(b + k + 1, e)) - v);
-      h[c] = static_cast<float>(v);
+      std::size_t count = start[c + 1] - start[c];
+      if (morph && count > 0) {
+        const float top = ceiling[c];
+        count = static_cast<std::size_t>(std::partition(b, b + count, [top](float z) { return z < top; }) - b);
+      }
+      ground += count;
+      most_ground = std::max(most_ground, count);
+      h[c] = count < static_cast<std::size_t>(min_points) ? nan : quantile_in_place(b, count, o.ground_quantile);
     }
     if (o.fill_holes > 0) fill_small_holes(map, o.fill_holes);
+    const std::size_t known = map.known_count();
+    if (info) {
+      info->points = start[cells];
+      info->occupied_cells = occupied;
+      info->median_points_per_cell = median;
+      info->max_points_per_cell = most;
+      info->min_points = min_points;
+      info->ground_points = ground;
+      info->known_cells = known;
+      info->ground_method = o.ground_method;
+    }
+    if (known == 0 && o.require_known_cell) {
+      std::string msg = "point cloud: no cell has " + std::to_string(min_points) + " or more " +
+                        (morph ? "ground points" : "points") + " (" + std::to_string(start[cells]) + " points in " +
+                        std::to_string(occupied) + " cells: " + fmt_num(median) + " in the median cell, at most " +
+                        std::to_string(most) + " in one";
+      if (morph)
+        msg += "; the morphological filter kept " + std::to_string(ground) + " as ground, at most " +
+               std::to_string(most_ground) + " in a cell";
+      msg += "): ";
+      if (most_ground == 0)
+        throw PointCloudOptionError("ground_method", msg + "the filter took no point for ground; raise "
+                                                           "morphological.initial_distance or use ground_method Quantile");
+      const std::size_t works = std::min<std::size_t>(most_ground, min_points_for_density(median));
+      msg += "set min_points to " + std::to_string(works) +
+             (o.min_points > 0 ? " (or 0 to follow the cloud's density)" : "") + ", or use a coarser resolution";
+      throw PointCloudOptionError("min_points", msg);
+    }
     return map;
   } catch (const std::bad_alloc&) {
     throw IoError("point cloud: not enough memory for a map of " + std::to_string(cols) + " x " +
@@ -219,17 +410,31 @@ ElevationMap from_points(std::size_t n, const PointCloudOptions& o, Get get) {
 
 }  // namespace
 
-ElevationMap elevation_from_points(const double* xyz, std::size_t n, const PointCloudOptions& options) {
+const char* to_string(GroundMethod m) {
+  switch (m) {
+    case GroundMethod::Quantile: return "Quantile";
+    case GroundMethod::Morphological: return "Morphological";
+  }
+  return "unknown";
+}
+
+int min_points_for_density(double median_points_per_cell) {
+  if (!(median_points_per_cell >= 4.0)) return 1;
+  return static_cast<int>(std::min(3.0, std::floor(median_points_per_cell / 4.0)));
+}
+
+ElevationMap elevation_from_points(const double* xyz, std::size_t n, const PointCloudOptions& options, PointCloudInfo* info) {
   if (n > 0 && xyz == nullptr) throw IoError("point cloud: null point array");
-  return from_points(n, options, [xyz](std::size_t i, double& x, double& y, double& z) {
+  return from_points(n, options, info, [xyz](std::size_t i, double& x, double& y, double& z) {
     x = xyz[3 * i];
     y = xyz[3 * i + 1];
     z = xyz[3 * i + 2];
   });
 }
 
-ElevationMap elevation_from_points(const std::vector<Point3>& points, const PointCloudOptions& options) {
-  return from_points(points.size(), options, [&points](std::size_t i, double& x, double& y, double& z) {
+ElevationMap elevation_from_points(const std::vector<Point3>& points, const PointCloudOptions& options,
+                                   PointCloudInfo* info) {
+  return from_points(points.size(), options, info, [&points](std::size_t i, double& x, double& y, double& z) {
     x = points[i].x;
     y = points[i].y;
     z = points[i].z;
@@ -237,11 +442,3 @@ ElevationMap elevation_from_points(const std::vector<Point3>& points, const Poin
 }
 
 }  // namespace trg::io
-
-#ifndef TRG_HAVE_PCL
-namespace trg::io {
-ElevationMap load_point_cloud(const std::string& path, const PointCloudOptions&) {
-  throw IoError("point cloud '" + path + "': trg was built without PCL, so it cannot read .pcd or .ply files");
-}
-}  // namespace trg::io
-#endif

@@ -1,5 +1,6 @@
 // Point cloud files (.pcd, .ply) through PCL's io. Only this file needs PCL; a build without it
-// gets the load_point_cloud() at the end of pointcloud.cpp, which throws an IoError saying so.
+// gets the load_point_cloud() at the end, which throws an IoError saying so.
+#ifdef TRG_HAVE_PCL
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/console/print.h>
 #include <pcl/exceptions.h>
@@ -246,7 +247,7 @@ std::string pcd_header_problem(const std::string& path) {
 
 }  // namespace
 
-ElevationMap load_point_cloud(const std::string& path, const PointCloudOptions& options) {
+ElevationMap load_point_cloud(const std::string& path, const PointCloudOptions& options, PointCloudInfo* info) {
   namespace fs = std::filesystem;
   const std::string what = "point cloud '" + path + "'";
   std::error_code ec;
@@ -369,15 +370,32 @@ ElevationMap load_point_cloud(const std::string& path, const PointCloudOptions& 
     const std::uint8_t* p = data + i * cloud.point_step;
     for (int k = 0; k < 3; ++k) xyz[3 * i + k] = read_value(p + f[k]->offset, f[k]->datatype);
   }
-  try {
-    return elevation_from_points(xyz.data(), n, options);
-  } catch (const IoError& e) {
-    // name the file: "point cloud: ..." -> "point cloud '<path>': ..."
+  // name the file: "point cloud: ..." -> "point cloud '<path>': ..."
+  const auto named = [&](const IoError& e) {
     std::string msg = e.what();
     const std::string prefix = "point cloud";
     if (msg.rfind(prefix, 0) == 0) msg = what + msg.substr(prefix.size());
-    throw IoError(msg);
+    return msg;
+  };
+  try {
+    return elevation_from_points(xyz.data(), n, options, info);
+  } catch (const PointCloudOptionError& e) {
+    throw PointCloudOptionError(e.field(), named(e));
+  } catch (const IoError& e) {
+    throw IoError(named(e));
   }
 }
 
 }  // namespace trg::io
+
+#else  // TRG_HAVE_PCL
+
+#include "trg/pointcloud.hpp"
+
+namespace trg::io {
+ElevationMap load_point_cloud(const std::string& path, const PointCloudOptions&, PointCloudInfo*) {
+  throw IoError("point cloud '" + path + "': trg was built without PCL, so it cannot read .pcd or .ply files");
+}
+}  // namespace trg::io
+
+#endif  // TRG_HAVE_PCL
