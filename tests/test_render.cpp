@@ -497,6 +497,152 @@ TEST(RenderPng, AGraphFineOnThePictureIsDrawnPerPixelAndACoarseOneAsLines) {
   EXPECT_EQ(info.edges_drawn, 49);
 }
 
+// ---- graph tiles (graph_tile_png) --------------------------------------------------------------
+
+using trg::render::TileInfo;
+using trg::render::graph_tile_png;
+constexpr double kNaNForTiles = std::numeric_limits<double>::quiet_NaN();
+
+/// A PNG from bytes, read back through cairo; at(u, v) with alpha (premultiplied, as cairo holds it).
+struct Rgba {
+  int r = 0, g = 0, b = 0, a = 0;
+};
+class Tile {
+ public:
+  explicit Tile(const std::string& png) : surface_(nullptr, cairo_surface_destroy) {
+    struct Reader {
+      const std::string* bytes;
+      std::size_t at = 0;
+    } reader{&png};
+    surface_.reset(cairo_image_surface_create_from_png_stream(
+        [](void* closure, unsigned char* data, unsigned int length) -> cairo_status_t {
+          auto* r = static_cast<Reader*>(closure);
+          if (r->at + length > r->bytes->size()) return CAIRO_STATUS_READ_ERROR;
+          std::memcpy(data, r->bytes->data() + r->at, length);
+          r->at += length;
+          return CAIRO_STATUS_SUCCESS;
+        },
+        &reader));
+  }
+  bool ok() const { return cairo_surface_status(surface_.get()) == CAIRO_STATUS_SUCCESS; }
+  int width() const { return cairo_image_surface_get_width(surface_.get()); }
+  int height() const { return cairo_image_surface_get_height(surface_.get()); }
+  Rgba at(int u, int v) const {
+    cairo_surface_flush(surface_.get());
+    const unsigned char* data = cairo_image_surface_get_data(surface_.get());
+    const int stride = cairo_image_surface_get_stride(surface_.get());
+    std::uint32_t px;
+    std::memcpy(&px, data + static_cast<std::size_t>(v) * stride + 4 * static_cast<std::size_t>(u), sizeof px);
+    // images without alpha come back as RGB24: opaque
+    const bool alpha = cairo_image_surface_get_format(surface_.get()) == CAIRO_FORMAT_ARGB32;
+    return {static_cast<int>((px >> 16) & 0xFF), static_cast<int>((px >> 8) & 0xFF), static_cast<int>(px & 0xFF),
+            alpha ? static_cast<int>(px >> 24) : 255};
+  }
+
+ private:
+  std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface_;
+};
+
+TEST(GraphTile, TheReferenceSceneAsRenderPngDrawsIt) {
+  const Graph graph = reference_graph();
+  const trg::Box box{kXMin, kYMax - kRows * kRes, kXMin + kCols * kRes, kYMax};  // 40 px per metre at 400 x 200
+  TileInfo info;
+  const Tile tile(graph_tile_png(graph, box, 400, 200, {}, &info));
+  ASSERT_TRUE(tile.ok());
+  ASSERT_EQ(tile.width(), 400);
+  ASSERT_EQ(tile.height(), 200);
+  EXPECT_EQ(info.edges_drawn, 3);
+  EXPECT_EQ(info.nodes_looked, 6);
+  // on the lines: opaque, the colours of render_png's picture (per pixel)
+  RenderOptions o = reference_options();
+  o.graph_drawing = GraphDrawing::Pixels;
+  o.title.clear();
+  const std::string file = temp_file("tile_ref.png");
+  render_png(file, reference_map(), &graph, {}, o);
+  const Image img(file);
+  for (const auto& [u, v] : {std::pair{140, 70}, std::pair{200, 85}, std::pair{140, 100}, std::pair{200, 70}, std::pair{60, 70}}) {
+    const Rgba t = tile.at(u, v);
+    const Rgb p = img.at(u, v);
+    EXPECT_EQ(t.a, 255) << u << "," << v;
+    EXPECT_NEAR(t.r, p.r, 1) << u << "," << v;
+    EXPECT_NEAR(t.g, p.g, 1) << u << "," << v;
+    EXPECT_NEAR(t.b, p.b, 1) << u << "," << v;
+  }
+  EXPECT_GT(tile.at(200, 70).r, 230);
+  EXPECT_LT(tile.at(200, 70).g, 30) << "riskiest on top";
+  // next to the lines (1 px through pixel centres) and away from them: transparent
+  EXPECT_EQ(tile.at(140, 71).a, 0);
+  EXPECT_EQ(tile.at(140, 74).a, 0);
+  EXPECT_EQ(tile.at(300, 150).a, 0);
+  EXPECT_EQ(tile.at(5, 5).a, 0);
+}
+
+TEST(GraphTile, ATileCostsWhatItShowsAndTilesJoinWithoutSeams) {
+  const BigScene scene;
+  const int nodes = scene.graph.node_count();
+  // a 10 m tile in the lattice: only the nodes near it (the box and 2 m around it)
+  TileInfo small;
+  const Tile band(graph_tile_png(scene.graph, {20.0, 40.0, 30.0, 50.0}, 256, 256, {}, &small));
+  ASSERT_TRUE(band.ok());
+  EXPECT_LT(small.nodes_looked, 14 * 14 / 0.09 * 1.1);
+  EXPECT_GT(small.nodes_looked, 14 * 14 / 0.09 * 0.9);
+  EXPECT_LT(small.nodes_looked, nodes / 20);
+  const Rgba red = band.at(128, 128);
+  EXPECT_EQ(red.a, 255);
+  EXPECT_GT(red.r, 230);
+  EXPECT_LT(red.g, 40);
+  // a tile beyond the graph: nothing looked at, all transparent
+  TileInfo none;
+  const Tile empty(graph_tile_png(scene.graph, {100.0, 100.0, 110.0, 110.0}, 64, 64, {}, &none));
+  EXPECT_EQ(none.nodes_looked, 0);
+  EXPECT_EQ(none.edges_drawn, 0);
+  EXPECT_EQ(empty.at(32, 32).a, 0);
+
+  // the whole graph in one tile of 600 x 600 and in two of 300 x 600: the same pixels
+  TileInfo whole_info;
+  const Tile whole(graph_tile_png(scene.graph, {0.0, 0.0, 75.0, 75.0}, 600, 600, {}, &whole_info));
+  const Tile west(graph_tile_png(scene.graph, {0.0, 0.0, 37.5, 75.0}, 300, 600));
+  const Tile east(graph_tile_png(scene.graph, {37.5, 0.0, 75.0, 75.0}, 300, 600));
+  EXPECT_EQ(whole_info.edges_drawn, scene.graph.live_edge_count());
+  int worst = 0;
+  for (int v = 0; v < 600; v += 3)
+    for (int u = 0; u < 600; u += 1) {
+      const Rgba a = whole.at(u, v), b = u < 300 ? west.at(u, v) : east.at(u - 300, v);
+      worst = std::max({worst, std::abs(a.r - b.r), std::abs(a.g - b.g), std::abs(a.b - b.b), std::abs(a.a - b.a)});
+    }
+  EXPECT_LE(worst, 2);
+  // zoomed out, the carpet: red in the band, nearly white beside it, clear beyond the lattice
+  EXPECT_GT(whole.at(25 * 8, 100).r, 230);
+  EXPECT_LT(whole.at(25 * 8, 100).g, 40);
+  EXPECT_GT(whole.at(50 * 8, 100).g, 235);
+  EXPECT_EQ(whole.at(596, 100).a, 0);
+}
+
+TEST(GraphTile, BadArgumentsAreRefused) {
+  const Graph graph = reference_graph();
+  EXPECT_THROW(graph_tile_png(graph, {0, 0, 0, 1}, 10, 10), std::invalid_argument);
+  EXPECT_THROW(graph_tile_png(graph, {0, 0, 1, kNaNForTiles}, 10, 10), std::invalid_argument);
+  EXPECT_THROW(graph_tile_png(graph, {0, 0, 1e-9, 1}, 10, 10), std::invalid_argument);
+  EXPECT_THROW(graph_tile_png(graph, {0, 0, 1, 1}, 0, 10), std::invalid_argument);
+  EXPECT_THROW(graph_tile_png(graph, {0, 0, 1, 1}, 10, 4097), std::invalid_argument);
+  trg::render::TileOptions o;
+  o.line_px = 0.0;
+  EXPECT_THROW(graph_tile_png(graph, {0, 0, 1, 1}, 10, 10, o), std::invalid_argument);
+  // a hand-made graph with a node absurdly far away: drawn without trouble
+  Graph far(0.0, 0.0, 10.0, 10.0, 1.0);
+  far.add_node({5.05, 4.95, 0.0});  // the centre of pixel (50, 50)
+  far.add_node({1e300, 4.95, 0.0});
+  far.add_edge(0, 1, 1.0, 0.9);
+  TileInfo info;
+  const Tile t(graph_tile_png(far, {0.0, 0.0, 10.0, 10.0}, 100, 100, {}, &info));
+  ASSERT_TRUE(t.ok());
+  EXPECT_EQ(info.edges_drawn, 1);
+  EXPECT_EQ(t.at(75, 50).a, 255) << "the edge runs east from (5, 5)";
+  EXPECT_GT(t.at(75, 50).r, 230);
+  EXPECT_EQ(t.at(25, 50).a, 0);
+  EXPECT_EQ(t.at(75, 52).a, 0);
+}
+
 // ---- charts ----------------------------------------------------------------------------------
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();

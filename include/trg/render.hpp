@@ -71,6 +71,36 @@ struct RenderInfo {
 RenderInfo render_png(const std::string& file, const ElevationMap& map, const Graph* graph,
                 const std::vector<PathLayer>& paths, const RenderOptions& options = {});
 
+// ---- graph tiles (a viewer's level of detail) -------------------------------------------------
+
+/// What to draw on a graph tile.
+struct TileOptions {
+  /// Edge weights at or above this value are drawn fully red (white at w = 0), as in RenderOptions.
+  double w_full_red = 0.5;
+  /// Line width [px] of an edge (cairo's 1 px line of render_png at 1200 px).
+  double line_px = 1.0;
+  /// Edges are found from their nodes near the box: those within this distance [m] of it. An
+  /// edge longer than this whose two ends lie farther from the box is missed (TRG edges are
+  /// at most about r_exp + r_robot long).
+  double max_edge_m = 2.0;
+};
+
+/// What graph_tile_png drew.
+struct TileInfo {
+  int edges_drawn = 0;   ///< live edges with finite ends near the box
+  int nodes_looked = 0;  ///< nodes visited through the spatial index
+};
+
+/// One tile of the graph for a viewer that shows big graphs by level of detail: the live edges
+/// over the world box `box` (x0 < x1, y0 < y1; north up) drawn per pixel on a transparent
+/// width x height picture, white to red by w and riskiest on top, as render_png draws them
+/// (GraphDrawing::Pixels); returned as PNG bytes. A zoomed-out tile shows the risk carpet, a
+/// zoomed-in one the edges themselves. Only nodes near the box are visited (the graph's spatial
+/// index), so a tile costs what it shows, not the graph's size. Throws std::invalid_argument for
+/// a box that is not finite or not 1e-6 m to 1e9 m a side, or a size outside [1, 4096] px.
+std::string graph_tile_png(const Graph& graph, const Box& box, int width, int height, const TileOptions& options = {},
+                           TileInfo* info = nullptr);
+
 // ---- charts ----------------------------------------------------------------------------------
 
 /// One line of a chart: y[i] over x[i], drawn in order; a non-finite x or y breaks the line.

@@ -236,6 +236,10 @@ void draw_nodes(cairo_t* cr, const Graph& graph, const View& view) {
 // a lattice of 248,000 edges, 0.97 against 1.19 on the 400 m graph.) Nodes: discs of the same
 // radius, one path per state, as in draw_nodes.
 
+/// A coordinate [px] pulled in to +-1e7 px: ends absurdly far off the picture (a hand-made graph;
+/// no map puts a node there) stay finite in floats and in the coverage arithmetic.
+double clamp_px(double x) { return std::clamp(x, -1e7, 1e7); }
+
 /// The coverage of one path (one colour) over an area of the picture, pixel by pixel, and the
 /// pixels it touches.
 class Coverage {
@@ -258,11 +262,12 @@ class Coverage {
     ax -= x0_, bx -= x0_, ay -= y0_, by -= y0_;
     const double reach = half + 0.5, reach2 = reach * reach;
     const double full = std::max(0.0, reach - 1.0), full2 = full * full;  // coverage 1 within `full`
-    // the pixels whose centres (u + 0.5, v + 0.5) can lie within `reach` of the segment
-    const int u0 = std::max(0, static_cast<int>(std::ceil(std::min(ax, bx) - reach - 0.5)));
-    const int u1 = std::min(w_ - 1, static_cast<int>(std::floor(std::max(ax, bx) + reach - 0.5)));
-    const int v0 = std::max(0, static_cast<int>(std::ceil(std::min(ay, by) - reach - 0.5)));
-    const int v1 = std::min(h_ - 1, static_cast<int>(std::floor(std::max(ay, by) + reach - 0.5)));
+    // the pixels whose centres (u + 0.5, v + 0.5) can lie within `reach` of the segment (clamped
+    // as doubles first: a far end must not overflow an int)
+    const auto lo = [](double x, int n) { return static_cast<int>(std::clamp(std::ceil(x), 0.0, static_cast<double>(n))); };
+    const auto hi = [](double x, int n) { return static_cast<int>(std::clamp(std::floor(x), -1.0, n - 1.0)); };
+    const int u0 = lo(std::min(ax, bx) - reach - 0.5, w_), u1 = hi(std::max(ax, bx) + reach - 0.5, w_);
+    const int v0 = lo(std::min(ay, by) - reach - 0.5, h_), v1 = hi(std::max(ay, by) + reach - 0.5, h_);
     const double dx = bx - ax, dy = by - ay, len2 = dx * dx + dy * dy;
     const double inv = len2 > 0.0 ? 1.0 / len2 : 0.0;
     for (int v = v0; v <= v1; ++v) {
@@ -282,8 +287,9 @@ class Coverage {
     }
   }
 
-  /// Composites the gathered coverage in `colour` over the picture (ARGB32 rows of `stride`
-  /// bytes) and starts again.
+  /// Composites the gathered coverage in `colour` (opaque) over the picture (premultiplied
+  /// ARGB32 rows of `stride` bytes: an opaque picture stays opaque, a transparent one gets the
+  /// coverage as alpha) and starts again.
   void composite(unsigned char* data, int stride, const Colour& colour) {
     const std::uint32_t sr = to_byte(colour.r), sg = to_byte(colour.g), sb = to_byte(colour.b);
     for (const std::uint32_t uv : touched_) {
@@ -294,7 +300,8 @@ class Coverage {
       auto* px = reinterpret_cast<std::uint32_t*>(data + static_cast<std::size_t>(y0_ + v) * stride) + (x0_ + u);
       const std::uint32_t d = *px;
       const auto mix = [a](std::uint32_t dst, std::uint32_t src) { return (dst * (255 - a) + src * a + 127) / 255; };
-      *px = 0xFF000000u | (mix((d >> 16) & 0xFF, sr) << 16) | (mix((d >> 8) & 0xFF, sg) << 8) | mix(d & 0xFF, sb);
+      *px = (mix(d >> 24, 255) << 24) | (mix((d >> 16) & 0xFF, sr) << 16) | (mix((d >> 8) & 0xFF, sg) << 8) |
+            mix(d & 0xFF, sb);
     }
     touched_.clear();
   }
@@ -388,20 +395,23 @@ int draw_edges_as_pixels(cairo_surface_t* surface, const Graph& graph, const Vie
       const Point3 &a = graph.node(ed.a).p, &b = graph.node(ed.b).p;
       const std::size_t k = fill[l - l0]++;
       seg_level[k] = static_cast<std::uint8_t>(l - l0);
+      const auto px = [](double x) { return static_cast<float>(clamp_px(x)); };
       if (finite_xy(a) && finite_xy(b))
-        segs[k] = {static_cast<float>(view.u(a.x)), static_cast<float>(view.v(a.y)), static_cast<float>(view.u(b.x)),
-                   static_cast<float>(view.v(b.y))};
+        segs[k] = {px(view.u(a.x)), px(view.v(a.y)), px(view.u(b.x)), px(view.v(b.y))};
       else
         segs[k] = {nan, nan, nan, nan};
     }
     // filed by (tile, level) for every tile the segment's box reaches (a counting sort)
     const std::size_t levels = static_cast<std::size_t>(l1 - l0);
     slot.assign(tiles * levels + 1, 0);
+    const auto tile_at = [&](double px, int tiles) {  // px clamped as a double first: no int overflow
+      return std::clamp(static_cast<int>(std::clamp(px, 0.0, 65535.0)) >> shift, 0, tiles - 1);
+    };
     const auto for_tiles = [&](const Segment& sg, auto&& f) {
-      const int tu0 = std::clamp(static_cast<int>(std::floor(std::min(sg.ax, sg.bx) - reach)) >> shift, 0, tiles_u - 1);
-      const int tu1 = std::clamp(static_cast<int>(std::ceil(std::max(sg.ax, sg.bx) + reach)) >> shift, 0, tiles_u - 1);
-      const int tv0 = std::clamp(static_cast<int>(std::floor(std::min(sg.ay, sg.by) - reach)) >> shift, 0, tiles_v - 1);
-      const int tv1 = std::clamp(static_cast<int>(std::ceil(std::max(sg.ay, sg.by) + reach)) >> shift, 0, tiles_v - 1);
+      const int tu0 = tile_at(std::floor(std::min(sg.ax, sg.bx) - reach), tiles_u);
+      const int tu1 = tile_at(std::ceil(std::max(sg.ax, sg.bx) + reach), tiles_u);
+      const int tv0 = tile_at(std::floor(std::min(sg.ay, sg.by) - reach), tiles_v);
+      const int tv1 = tile_at(std::ceil(std::max(sg.ay, sg.by) + reach), tiles_v);
       for (int tv = tv0; tv <= tv1; ++tv)
         for (int tu = tu0; tu <= tu1; ++tu) f(static_cast<std::size_t>(tv) * tiles_u + tu);
     };
@@ -452,7 +462,7 @@ void draw_nodes_as_pixels(cairo_surface_t* surface, const Graph& graph, const Vi
   for (const auto& style : kNodeStyles) {
     for (const Node& n : graph.nodes()) {
       if (n.state != style.state || !finite_xy(n.p)) continue;
-      const double u = view.u(n.p.x), v = view.v(n.p.y);
+      const double u = clamp_px(view.u(n.p.x)), v = clamp_px(view.v(n.p.y));
       cover.capsule(u, v, u, v, radius);  // a disc
     }
     cover.composite(data, stride, style.colour);
@@ -999,6 +1009,81 @@ RenderInfo render_png(const std::string& file, const ElevationMap& map, const Gr
   write_png(surface.get(), cr, file, "render_png");
   report(1.0);
   return info;
+}
+
+std::string graph_tile_png(const Graph& graph, const Box& box, int width, int height, const TileOptions& options,
+                           TileInfo* info) {
+  if (!std::isfinite(box.x0) || !std::isfinite(box.y0) || !std::isfinite(box.x1) || !std::isfinite(box.y1) ||
+      !(box.x1 - box.x0 >= 1e-6) || !(box.y1 - box.y0 >= 1e-6) || !(box.x1 - box.x0 <= 1e9) || !(box.y1 - box.y0 <= 1e9))
+    throw std::invalid_argument("graph_tile_png: the box must be finite, 1e-6 m to 1e9 m a side, with x0 < x1 and y0 < y1");
+  if (width < 1 || width > 4096 || height < 1 || height > 4096)
+    throw std::invalid_argument("graph_tile_png: the size must be 1 to 4096 px a side, got " + std::to_string(width) +
+                                " x " + std::to_string(height));
+  if (!(options.line_px > 0.0 && options.line_px <= 64.0) || !(options.max_edge_m >= 0.0 && options.max_edge_m <= 1e6))
+    throw std::invalid_argument("graph_tile_png: line_px must be in (0, 64] and max_edge_m in [0, 1e6]");
+  const double sx = width / (box.x1 - box.x0), sy = height / (box.y1 - box.y0);  // px per metre
+  const auto u = [&](double x) { return clamp_px((x - box.x0) * sx); };
+  const auto v = [&](double y) { return clamp_px((box.y1 - y) * sy); };
+
+  // the live edges of the nodes near the box, each once (from its end a, or from b when a is
+  // not near the box), then by risk level (a counting sort)
+  TileInfo got;
+  std::vector<int> found;
+  std::vector<std::uint8_t> found_level;
+  std::vector<std::size_t> at(257, 0);
+  const double m = options.max_edge_m;
+  const Box near{box.x0 - m, box.y0 - m, box.x1 + m, box.y1 + m};
+  graph.for_each_node_in_box(near.x0, near.y0, near.x1, near.y1, [&](int n) {
+    ++got.nodes_looked;
+    graph.for_each_edge(n, [&](int e, int) {
+      const Edge& ed = graph.edge(e);
+      const Point3 &a = graph.node(ed.a).p, &b = graph.node(ed.b).p;
+      if (ed.a != n && near.contains({a.x, a.y})) return;  // drawn from a
+      if (!finite_xy(a) || !finite_xy(b)) return;
+      const auto level = static_cast<std::uint8_t>(std::lround(risk_fraction(ed.w, options.w_full_red) * 255.0));
+      found.push_back(e);
+      found_level.push_back(level);
+      ++at[level + 1];
+    });
+  });
+  for (int l = 0; l < 256; ++l) at[l + 1] += at[l];
+  std::vector<int> edges(found.size());
+  {
+    std::vector<std::size_t> next(at.begin(), at.end() - 1);
+    for (std::size_t k = 0; k < found.size(); ++k) edges[next[found_level[k]]++] = found[k];
+  }
+  got.edges_drawn = static_cast<int>(edges.size());
+
+  SurfacePtr surface = make_surface(width, height, "graph_tile_png");  // transparent
+  cairo_surface_flush(surface.get());
+  unsigned char* data = cairo_image_surface_get_data(surface.get());
+  const int stride = cairo_image_surface_get_stride(surface.get());
+  Coverage cover(width, height);
+  cover.set_area(0, 0, width, height);
+  const double half = 0.5 * options.line_px;
+  for (int l = 0; l < 256; ++l) {
+    if (at[l] == at[l + 1]) continue;
+    for (std::size_t i = at[l]; i < at[l + 1]; ++i) {
+      const Edge& ed = graph.edge(edges[i]);
+      const Point3 &a = graph.node(ed.a).p, &b = graph.node(ed.b).p;
+      cover.capsule(u(a.x), v(a.y), u(b.x), v(b.y), half);
+    }
+    cover.composite(data, stride, risk_colour(l / 255.0));
+  }
+  cairo_surface_mark_dirty(surface.get());
+  if (info) *info = got;
+
+  std::string png;
+  const cairo_status_t status = cairo_surface_write_to_png_stream(
+      surface.get(),
+      [](void* closure, const unsigned char* bytes, unsigned int length) -> cairo_status_t {
+        static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(bytes), length);
+        return CAIRO_STATUS_SUCCESS;
+      },
+      &png);
+  if (status != CAIRO_STATUS_SUCCESS)
+    throw std::runtime_error(std::string("graph_tile_png: cannot encode the PNG: ") + cairo_status_to_string(status));
+  return png;
 }
 
 void render_chart_png(const std::string& file, const std::vector<Panel>& panels, const std::string& x_label,
