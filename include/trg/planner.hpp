@@ -13,6 +13,7 @@
 #include "trg/path.hpp"
 #include "trg/risk.hpp"
 #include "trg/terrain.hpp"
+#include "trg/zones.hpp"
 
 namespace trg {
 
@@ -29,6 +30,8 @@ enum class PlanStatus {
   StartNotOnGraph,    ///< no valid node within r_exp joins the start by a feasible edge
   GoalNotOnGraph,
   InvalidRequest,     ///< non-finite coordinates or a negative safety factor
+  StartInZone,        ///< the robot's circle at the start meets a keep-out zone or leaves the allowed area
+  GoalInZone,
 };
 
 /// The status's one name, the same in every output (CLI JSON, HTTP, Python, ROS): "found",
@@ -44,7 +47,8 @@ struct PlanResult {
   Path path;                        ///< start, graph nodes, goal
   std::vector<Point3> smoothed;     ///< moving-average smoothed path
   PathMetrics metrics;              ///< of `path`
-  double cost = 0.0;                ///< eq. 7 cost of `path`
+  double cost = 0.0;                ///< eq. 7 cost of `path` (each segment's times 1 + its avoid factor)
+  PathRisk risk;                    ///< per segment R_lon, R_lat, w, slope, zone; per point the stability margin
   int expanded = 0;                 ///< nodes taken from the A* open list
   bool found() const { return status == PlanStatus::Found; }
 };
@@ -61,7 +65,9 @@ struct PlannerInfo {
   std::size_t landmark_bytes = 0; ///< memory of the landmark table
 };
 
-/// A* search with cost C(v_{i+1}) = C(v_i) + d (Gamma w + 1) and the Euclidean heuristic.
+/// A* search with cost C(v_{i+1}) = C(v_i) + d (Gamma w + 1) (1 + avoid) and the Euclidean
+/// heuristic (avoid: Edge::avoid, 0 outside avoid zones; the factor is >= 1, so the Euclidean
+/// and landmark bounds stay lower bounds).
 ///
 /// One planner may be shared by any number of threads: plan() is const and thread-safe. The
 /// search runs on an immutable compact copy of the graph in pages; when the graph changes, the
@@ -75,9 +81,12 @@ class Planner {
 
  public:
   /// The graph and map must outlive the planner. Throws ParamError on invalid parameters.
-  Planner(const Graph& graph, const ElevationMap& map, const Params& params);
-  Planner(Graph&&, const ElevationMap&, const Params&) = delete;
-  Planner(const Graph&, ElevationMap&&, const Params&) = delete;
+  /// `zones` (optional; on the map's grid, outliving the planner): the zones the graph was built
+  /// or re-checked with; the start and goal are joined to the graph under them (StartInZone,
+  /// GoalInZone) and the path's risk (PlanResult::risk) names the zones it crosses.
+  Planner(const Graph& graph, const ElevationMap& map, const Params& params, const ZoneMask* zones = nullptr);
+  Planner(Graph&&, const ElevationMap&, const Params&, const ZoneMask* = nullptr) = delete;
+  Planner(const Graph&, ElevationMap&&, const Params&, const ZoneMask* = nullptr) = delete;
   ~Planner();
   Planner(const Planner&) = delete;
   Planner& operator=(const Planner&) = delete;
@@ -132,10 +141,12 @@ class Planner {
     PlanStatus status = PlanStatus::Found;
     Point3 p;
     int node = -1;  ///< graph node index
-    double d = 0, w = 0;
+    double d = 0, w = 0, avoid = 0;
     bool footprint_off_map = false;  ///< off map because the robot's circle leaves the map
   };
   Attach attach(Search& q, Point2 p, bool is_start) const;
+  /// What the zones add to the message of status `s` for point p ("" without zones).
+  std::string zone_note(PlanStatus s, Point2 p) const;
   /// The compact graph of the graph's current revision, built if needed.
   std::shared_ptr<const SearchGraph> search_graph() const;
   std::unique_ptr<Search> take_search() const;
@@ -144,6 +155,7 @@ class Planner {
   const Graph* graph_;
   const ElevationMap* map_;
   Params params_;
+  const ZoneMask* zones_ = nullptr;
   mutable std::mutex mutex_;  // guards graph_copy_, idle_, landmarks_ and the change log
   mutable std::shared_ptr<const SearchGraph> graph_copy_;
   mutable std::vector<std::unique_ptr<Search>> idle_;  // search states not in use

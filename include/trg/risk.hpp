@@ -17,6 +17,7 @@ struct NodeEval {
   double known_fraction = 0;  ///< known cells / cells in the circle (off-map cells are unknown)
   bool off_map = false;       ///< part of the circle lies off the map (then not stable, Params::footprint_on_map)
   bool in_zone = false;       ///< the circle meets a keep-out zone or leaves the allowed area (then not stable)
+  double max_deviation = 0.0; ///< the largest |h - median| of the circle's known heights [m]; stable needs < h_max
 };
 
 /// Why an edge cannot be wired (or None when it can).
@@ -82,5 +83,27 @@ class RiskModel {
   mutable std::vector<float> scratch_;       // heights of a node circle
   mutable std::vector<float> edge_scratch_;  // points of an edge ellipse (x | y | z)
 };
+
+/// Which zone a path segment crosses (outputs: "none", "avoid", "forbidden").
+enum class SegmentZone { None, Avoid, Forbidden };
+const char* to_string(SegmentZone z);
+
+/// The risk of one path segment as every output reports it (issue 16).
+struct SegmentRisk {
+  double r_lon = 0.0, r_lat = 0.0, w = 0.0;  ///< eq. 4 over the segment's ellipse (EdgeMode::Score)
+  double slope_deg = 0.0;                    ///< inclination of the ground plane under it (asin sqrt(R_lon^2 + R_lat^2)) [deg]; its climb is asin(R_lon)
+  double avoid = 0.0;                        ///< the avoid factor by the share of its length inside
+  SegmentZone zone = SegmentZone::None;      ///< Forbidden: its ellipse meets a keep-out zone / leaves the allowed area
+};
+
+/// Per segment and per point of a path: the segments' risk and each point's stability margin,
+/// h_max minus the largest |h - median| in its r_robot circle (NaN where nothing is known).
+struct PathRisk {
+  std::vector<SegmentRisk> segments;  ///< points.size() - 1 entries (none for fewer than 2 points)
+  std::vector<double> node_margin;    ///< points.size() entries [m]
+};
+
+/// The risk of the polyline `points` (heights at the points as given) on the model's map and zones.
+PathRisk path_risk(const std::vector<Point3>& points, const RiskModel& risk);
 
 }  // namespace trg

@@ -316,11 +316,17 @@ UpdateStats GraphManager::set_zones(ZoneMask zones) {
   zones_ = std::move(zones);
   UpdateStats st;
   if (!(changed.x0 <= changed.x1)) return st;
+  // every node whose circle meets a changed cell lies within r_robot of the box, and both ends
+  // of every edge whose ellipse meets one within r_robot + r_exp (the ellipse lies within
+  // r_robot of its segment): with them all local, a zone that goes gives back the nodes and
+  // the edges it took (the ring re-check outside a window only removes)
+  const double reach = params_.r_robot + params_.r_exp;
+  const Box window{changed.x0 - reach, changed.y0 - reach, changed.x1 + reach, changed.y1 + reach};
   std::vector<int> local;
-  graph_.for_each_node_in_box(changed.x0, changed.y0, changed.x1, changed.y1, [&](int n) { local.push_back(n); });
+  graph_.for_each_node_in_box(window.x0, window.y0, window.x1, window.y1, [&](int n) { local.push_back(n); });
   std::sort(local.begin(), local.end());
   st.local_nodes = static_cast<int>(local.size());
-  recheck_window(changed, local, {}, st);
+  recheck_window(window, local, {}, st);
   // reachability (eq. 2) of the nodes it touched
   for (int i : local)
     if (graph_.node(i).state != NodeState::Invalid && graph_.node(i).degree == 0) graph_.set_state(i, NodeState::Invalid);

@@ -29,6 +29,8 @@ const char* to_string(PlanStatus s) {
     case PlanStatus::StartNotOnGraph: return "start_not_on_graph";
     case PlanStatus::GoalNotOnGraph: return "goal_not_on_graph";
     case PlanStatus::InvalidRequest: return "invalid_request";
+    case PlanStatus::StartInZone: return "start_in_zone";
+    case PlanStatus::GoalInZone: return "goal_in_zone";
   }
   return "?";
 }
@@ -46,6 +48,8 @@ const char* describe(PlanStatus s) {
     case PlanStatus::StartNotOnGraph: return "start not on graph";
     case PlanStatus::GoalNotOnGraph: return "goal not on graph";
     case PlanStatus::InvalidRequest: return "invalid request";
+    case PlanStatus::StartInZone: return "start in a keep-out zone or outside the allowed area";
+    case PlanStatus::GoalInZone: return "goal in a keep-out zone or outside the allowed area";
   }
   return "?";
 }
@@ -124,7 +128,7 @@ struct Planner::SearchGraph {
     int node;  ///< graph node index, -1 for a slot no longer in use
   };
   struct ArcData {
-    double d;  ///< edge length [m]
+    double d;  ///< edge length [m] times 1 + its avoid factor (eq. 7's cost is d (Gamma w + 1) of these)
     double w;  ///< edge risk weight
   };
   struct Page {
@@ -197,7 +201,7 @@ void Planner::SearchGraph::rebuild_page(const Graph& g, int p, const std::vector
           const int sv = slot(v);
           if (sv < 0) return;
           page->arc_to[k] = sv;
-          page->arc_data[k] = {g.edge(e).d, g.edge(e).w};
+          page->arc_data[k] = {g.edge(e).d * (1.0 + g.edge(e).avoid), g.edge(e).w};
           ++k;
         });
     }
@@ -362,7 +366,7 @@ struct Planner::Search {
   };
   std::vector<Region> regions;
 
-  Search(const ElevationMap& map, const Params& params) : risk(map, params) {}
+  Search(const ElevationMap& map, const Params& params, const ZoneMask* zones) : risk(map, params, zones) {}
   /// Starts a query on a graph of `slots` slots: a new generation of tags.
   void begin(int slots) {
     if (static_cast<std::size_t>(slots) > state_capacity) {
@@ -403,9 +407,10 @@ struct Planner::Landmarks {
   const float* of(int node) const { return dist.data() + static_cast<std::size_t>(node) * count; }
 };
 
-Planner::Planner(const Graph& graph, const ElevationMap& map, const Params& params)
-    : graph_(&graph), map_(&map), params_(params) {
+Planner::Planner(const Graph& graph, const ElevationMap& map, const Params& params, const ZoneMask* zones)
+    : graph_(&graph), map_(&map), params_(params), zones_(zones && !zones->empty() ? zones : nullptr) {
   params_.validate();
+  if (zones_ && !zones_->fits(map)) throw ParamError("the zones do not lie on the map's grid");
   // build the compact copy and one search state now, so that the first plan costs what the
   // others do
   auto q = take_search();
@@ -577,7 +582,7 @@ std::unique_ptr<Planner::Search> Planner::take_search() const {
       return q;
     }
   }
-  return std::make_unique<Search>(*map_, params_);
+  return std::make_unique<Search>(*map_, params_, zones_);
 }
 
 void Planner::give_back(std::unique_ptr<Search> q) const {
@@ -601,6 +606,10 @@ Planner::Attach Planner::attach(Search& search, Point2 q, bool is_start) const {
   if (ne.off_map && params_.footprint_on_map) {  // on the map, but the robot's circle is not
     out.status = is_start ? PlanStatus::StartOffMap : PlanStatus::GoalOffMap;
     out.footprint_off_map = true;
+    return out;
+  }
+  if (ne.in_zone) {
+    out.status = is_start ? PlanStatus::StartInZone : PlanStatus::GoalInZone;
     return out;
   }
   if (ne.known_fraction < params_.min_known_fraction) {
@@ -631,6 +640,7 @@ Planner::Attach Planner::attach(Search& search, Point2 q, bool is_start) const {
       out.node = n;
       out.d = e.d;
       out.w = e.w;
+      out.avoid = e.avoid;
       return out;
     }
   }
@@ -657,13 +667,13 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
   const Attach s = attach(q, start, true);
   if (s.status != PlanStatus::Found) {
     res.status = s.status;
-    res.message = std::string(describe(s.status)) + at(start) + edge_note(s.footprint_off_map);
+    res.message = std::string(describe(s.status)) + at(start) + edge_note(s.footprint_off_map) + zone_note(s.status, start);
     return res;
   }
   const Attach t = attach(q, goal, false);
   if (t.status != PlanStatus::Found) {
     res.status = t.status;
-    res.message = std::string(describe(t.status)) + at(goal) + edge_note(t.footprint_off_map);
+    res.message = std::string(describe(t.status)) + at(goal) + edge_note(t.footprint_off_map) + zone_note(t.status, goal);
     return res;
   }
   const Graph& g = *graph_;
@@ -675,6 +685,7 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
     res.path.segment_w = {0.0};
     res.metrics = path_metrics(res.path);
     res.smoothed = {p, p};
+    res.risk = path_risk(res.path.points, q.risk);
     res.status = PlanStatus::Found;
     return res;
   }
@@ -786,7 +797,7 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
   // and is opened again if an arc improves it: the path stays optimal.
   constexpr double inf = std::numeric_limits<double>::infinity();
   const int s_slot = sg.slot(s.node), t_slot = sg.slot(t.node);
-  state[s_slot] = {s.d * (Gamma * s.w + 1.0), open_tag, -1};
+  state[s_slot] = {s.d * (1.0 + s.avoid) * (Gamma * s.w + 1.0), open_tag, -1};
   grow();
   sift_up(size++, entry(s_slot, state[s_slot].g));
   double goal_g = 0;
@@ -833,7 +844,7 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
   res.expanded = expanded;
   if (!reached) {
     res.status = PlanStatus::NoPath;
-    res.message = "start and goal are not connected on the graph";
+    res.message = "start and goal are not connected on the graph" + zone_note(PlanStatus::NoPath, goal);
     return res;
   }
 
@@ -873,12 +884,34 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
   }
   if (!goal_on_node) add(t.p, -1, t.w);
   if (path.points.size() == 1) add(path.points.front(), path.node_ids.front(), 0.0);
-  res.cost = goal_g + t.d * (Gamma * t.w + 1.0);
+  res.cost = goal_g + t.d * (1.0 + t.avoid) * (Gamma * t.w + 1.0);
   res.metrics = path_metrics(path);
   res.metrics.direct_distance = std::hypot(goal.x - start.x, goal.y - start.y);
   res.smoothed = smooth_moving_average(path.points, params_.smoothing_step, params_.smoothing_window);
+  res.risk = path_risk(path.points, q.risk);
   res.status = PlanStatus::Found;
   return res;
+}
+
+std::string Planner::zone_note(PlanStatus s, Point2 p) const {
+  if (!zones_) return "";
+  if (s == PlanStatus::StartInZone || s == PlanStatus::GoalInZone) {
+    const Cell c = map_->cell_of(p);
+    if (zones_->keep_out(c.row, c.col)) return ": the point lies in a keep-out zone";
+    if (zones_->has_allowed() && !zones_->allowed(c.row, c.col)) return ": the point lies outside every allowed area";
+    return ": the robot's circle (r_robot) there meets a keep-out zone or leaves the allowed area";
+  }
+  if (s == PlanStatus::NoPath || s == PlanStatus::StartNotOnGraph || s == PlanStatus::GoalNotOnGraph) {
+    if (zones_->keep_out_cells() == 0 && !zones_->has_allowed()) return "";
+    std::string note = " (zones in force: ";
+    if (zones_->keep_out_cells() > 0) note += std::to_string(zones_->keep_out_cells()) + " cells of keep-out zones";
+    if (zones_->has_allowed()) {
+      if (zones_->keep_out_cells() > 0) note += ", ";
+      note += "ground only inside the allowed area (" + std::to_string(zones_->allowed_cells()) + " cells)";
+    }
+    return note + "; they may cut the way)";
+  }
+  return "";
 }
 
 }  // namespace trg

@@ -96,12 +96,13 @@ NodeEval RiskModel::evaluate_node(Point2 p) const {
   std::nth_element(scratch_.begin(), scratch_.begin() + mid, scratch_.end());
   const double median = scratch_[mid];
   out.z = median;
+  double deviation = 0.0;  // the largest |h - median| (every known h is within h_max: stable)
+  for (const float h : scratch_) deviation = std::max(deviation, std::abs(h - median));
+  out.max_deviation = deviation;
   if (out.known_fraction < params_.min_known_fraction) return out;
   if (outside && params_.footprint_on_map) return out;  // the map's edge is not ground
   if (in_zone) return out;                              // a keep-out zone, or outside the allowed area
-  const double hmax = params_.h_max;
-  out.stable = std::all_of(scratch_.begin(), scratch_.end(),
-                           [&](float h) { return std::abs(h - median) < hmax; });
+  out.stable = deviation < params_.h_max;
   return out;
 }
 
@@ -269,6 +270,49 @@ EdgeEval RiskModel::evaluate_edge(const Point3& a, const Point3& b, EdgeMode mod
       sum += zones->avoid(c.row, c.col);
     }
     out.avoid = sum / samples;
+  }
+  return out;
+}
+
+}  // namespace trg
+
+namespace trg {
+
+const char* to_string(SegmentZone z) {
+  switch (z) {
+    case SegmentZone::None: return "none";
+    case SegmentZone::Avoid: return "avoid";
+    case SegmentZone::Forbidden: return "forbidden";
+  }
+  return "?";
+}
+
+PathRisk path_risk(const std::vector<Point3>& points, const RiskModel& risk) {
+  PathRisk out;
+  out.node_margin.reserve(points.size());
+  for (const Point3& p : points) {
+    const NodeEval ne = risk.evaluate_node({p.x, p.y});
+    out.node_margin.push_back(std::isnan(ne.z) ? std::numeric_limits<double>::quiet_NaN()
+                                               : risk.params().h_max - ne.max_deviation);
+  }
+  if (points.size() < 2) return out;
+  out.segments.reserve(points.size() - 1);
+  for (std::size_t k = 1; k < points.size(); ++k) {
+    const Point3 &a = points[k - 1], &b = points[k];
+    SegmentRisk s;
+    if (std::hypot(b.x - a.x, b.y - a.y) > 0.0) {
+      const EdgeEval ev = risk.evaluate_edge(a, b, EdgeMode::Score);
+      s.r_lon = ev.r_lon;
+      s.r_lat = ev.r_lat;
+      // e_lon, e_lat and the plane's normal n are orthonormal: R_lon^2 + R_lat^2 = 1 - n_z^2
+      s.slope_deg = std::asin(std::min(1.0, std::hypot(ev.r_lon, ev.r_lat))) * 180.0 / M_PI;
+      s.w = ev.w;
+      s.avoid = ev.avoid;
+      s.zone = ev.reject == EdgeReject::InZone ? SegmentZone::Forbidden
+               : ev.avoid > 0.0                ? SegmentZone::Avoid
+                                               : SegmentZone::None;
+    }
+    out.segments.push_back(s);
   }
   return out;
 }
