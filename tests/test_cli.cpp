@@ -518,3 +518,23 @@ TEST(Cli, ServeRefusesAGraphFromAnotherMap) {
   EXPECT_TRUE(has(r, "--allow-map-mismatch")) << r.out;
   EXPECT_FALSE(has(r, "listening")) << r.out;
 }
+
+// A map whose file name is not UTF-8 (0xFF): every JSON output replaces the byte with U+FFFD
+// instead of dying in nlohmann's type_error.316 after the work (which left a 0-byte run.json).
+TEST(Cli, JsonOutputsOfANonUtf8MapNameAreWrittenWithTheByteReplaced) {
+  const std::string d = folder("utf8");
+  const std::string map = d + "/bad\xff.tif";
+  std::filesystem::copy_file(kMap, map, std::filesystem::copy_options::overwrite_existing);
+  const std::string u_fffd = "\xEF\xBF\xBD";
+  CliRun r = trg("sim --map '" + map + "' --prior full --start 5,25 --goal 45,5 --time-limit 2 --frame-period 1 --frame-size 64 --out " +
+                 d + "/run");
+  EXPECT_EQ(r.code, 3) << r.out;  // the time limit, not an exception
+  EXPECT_FALSE(has(r, "type_error")) << r.out;
+  const std::string run = slurp(d + "/run/run.json");
+  EXPECT_NE(run.find("bad" + u_fffd + ".tif"), std::string::npos) << run.substr(0, 400);
+  r = trg("plan --map '" + map + "' --start 5,25 --goal 45,5 --out " + d + "/p.json --out " + d + "/p.geojson");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_FALSE(has(r, "type_error")) << r.out;
+  EXPECT_GT(std::filesystem::file_size(d + "/p.json"), 100u);
+  EXPECT_GT(std::filesystem::file_size(d + "/p.geojson"), 100u);
+}

@@ -16,6 +16,7 @@
 #include "physics/validate.hpp"
 #include "traverse.hpp"
 #include "trg/atomic_file.hpp"
+#include "json_text.hpp"
 
 namespace trg::cli {
 
@@ -118,7 +119,7 @@ int write_failed_paths(const std::string& file, const std::vector<eval::RunRecor
                    {"time_s", run.r.time},
                    {"smoothed", std::move(pts)}});
   }
-  io::write_file_atomically(file, [&](std::ostream& f) { f << all.dump() << "\n"; });
+  io::write_file_atomically(file, [&](std::ostream& f) { f << trg::json_text(all) << "\n"; });
   return static_cast<int>(all.size());
 }
 

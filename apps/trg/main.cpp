@@ -36,6 +36,7 @@
 #include "trg/pointcloud.hpp"
 #include "trg/render.hpp"
 #include "trg/trg.hpp"
+#include "json_text.hpp"
 
 namespace {
 
@@ -792,7 +793,7 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   nlohmann::json last = nlohmann::json::array();
   for (const auto& p : r.last_path) last.push_back({p.x, p.y, p.z});
   j["last_path"] = std::move(last);
-  trg::io::write_file_atomically(json_file, [&](std::ostream& f) { f << j.dump(1) << "\n"; });
+  trg::io::write_file_atomically(json_file, [&](std::ostream& f) { f << trg::json_text(j, 1) << "\n"; });
   trg::render::RenderOptions ro;
   ro.start = opt.start;
   ro.goal = opt.goal;

@@ -19,6 +19,7 @@
 #include "trg/io.hpp"
 #include "trg/path.hpp"
 #include "trg/render.hpp"
+#include "json_text.hpp"
 
 namespace trg::cli {
 
@@ -355,7 +356,7 @@ int run_traverse(const ElevationMap& map, const std::string& map_file, const std
               {"path", pts},
               {"envelope", envelope},
               {"envelope_stale", stale}};
-    write_text(out / "run.json", j.dump(1) + "\n");
+    write_text(out / "run.json", trg::json_text(j, 1) + "\n");
   }
   // traverse.png: the path and the track over the terrain around them
   {
@@ -490,14 +491,14 @@ int run_envelope(const EnvelopeCliOptions& o) {
             {"wall_s", wall_s},
             {"measured_by", fmt::format("trg bench envelope --robot {} --flat-runs {}", o.robot, o.flat_runs)}};
   const fs::path jp = fs::path(o.out) / (robot.name + ".envelope.json"), mp = fs::path(o.out) / (robot.name + ".envelope.md");
-  write_text(jp, j.dump(1) + "\n");
+  write_text(jp, trg::json_text(j, 1) + "\n");
   const std::string md = envelope_markdown(j);
   write_text(mp, "# Validation envelope: " + robot.name + "\n\n" + md);
   fmt::print("{}", md);
   fmt::print("wrote     {}, {}\n", jp.string(), mp.string());
   if (o.save) {
     const fs::path sp = fs::path(robot.file).parent_path() / (robot.name + ".envelope.json");
-    write_text(sp, j.dump(1) + "\n");
+    write_text(sp, trg::json_text(j, 1) + "\n");
     fmt::print("wrote     {}\n", sp.string());
   }
   return 0;

@@ -6,6 +6,7 @@
 
 #include "trg/atomic_file.hpp"
 #include "trg/io.hpp"
+#include "json_text.hpp"
 
 namespace trg::io {
 
@@ -107,7 +108,7 @@ void write_plan_json(const std::string& file, const PlanResult& plan, double saf
   j["segment_w"] = found ? json(plan.path.segment_w) : json::array();
   j["node_ids"] = found ? json(plan.path.node_ids) : json::array();
   j["smoothed"] = found ? points_json(plan.smoothed, to_frame) : json::array();
-  write_file_atomically(file, [&](std::ostream& out) { out << j.dump(1) << '\n'; });
+  write_file_atomically(file, [&](std::ostream& out) { out << trg::json_text(j, 1) << '\n'; });
 }
 
 void write_plan_geojson(const std::string& file, const PlanResult& plan, double safety_factor, const OutputFrame& frame) {
@@ -127,7 +128,7 @@ void write_plan_geojson(const std::string& file, const PlanResult& plan, double 
     fc["properties"] = props;  // no features; the status and reason as a foreign member (RFC 7946, 6.1)
   }
   add_geojson_crs(fc, frame, to_frame);
-  write_file_atomically(file, [&](std::ostream& out) { out << fc.dump(1) << '\n'; });
+  write_file_atomically(file, [&](std::ostream& out) { out << trg::json_text(fc, 1) << '\n'; });
 }
 
 void write_plan(const std::string& file, const PlanResult& plan, double safety_factor, const OutputFrame& frame) {
@@ -147,7 +148,7 @@ void write_graph_json(const std::string& file, const Graph& graph) {
     if (e.alive) edges.push_back({e.a, e.b, e.d, e.w});
   json j = {{"nodes", nodes}, {"edges", edges},
             {"node_fields", {"x", "y", "z", "state"}}, {"edge_fields", {"i", "j", "d", "w"}}};
-  write_file_atomically(file, [&](std::ostream& out) { out << j.dump() << '\n'; });
+  write_file_atomically(file, [&](std::ostream& out) { out << trg::json_text(j) << '\n'; });
 }
 
 void write_graph_geojson(const std::string& file, const Graph& graph, double safety_factor, const OutputFrame& frame,
@@ -160,10 +161,10 @@ void write_graph_geojson(const std::string& file, const Graph& graph, double saf
   std::ostream& out = f.stream();
   json head = {{"type", "FeatureCollection"}, {"name", "trg_graph"}};
   add_geojson_crs(head, frame, to_frame);
-  std::string h = head.dump();
+  std::string h = trg::json_text(head);
   h.pop_back();  // reopen the object to append the features
   out << h << ",\"features\":[\n";
-  const std::string frame_str = json(frame_id).dump();
+  const std::string frame_str = trg::json_text(json(frame_id));
   char xy[2][96];
   char buf[512];
   bool first = true;

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "trg/pointcloud.hpp"
+#include "json_text.hpp"
 
 namespace trg::ros_adapter {
 
@@ -445,7 +446,7 @@ std::string PlannerAdapter::metrics_json() const {
                   {"frontier", manager_->frontier_nodes().size()},
                   {"revision", g.revision()}};
   }
-  return j.dump();
+  return trg::json_text(j);
 }
 
 }  // namespace trg::ros_adapter

@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
+#include "json_text.hpp"
 
 namespace trg::serve::rules {
 
@@ -256,7 +257,7 @@ std::string excerpt(std::string_view s, std::size_t max_bytes) {
 
 std::string excerpt_json(const json& v, std::size_t max_bytes) { return excerpt(std::string_view(dump(v)), max_bytes); }
 
-std::string dump(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); }
+std::string dump(const json& j) { return trg::json_text(j); }
 
 json parse_json(std::string_view text, int max_depth) {
   struct TooDeep {};
