@@ -140,7 +140,7 @@ if(TRG_BUILD_APPS)
 
   # --- trg serve: HTTP API and the viewer page (Boost.Beast + Boost.Asio from Debian, header-only)
   find_package(Boost 1.74 REQUIRED)
-  add_library(trg_serve src/serve/server.cpp src/serve/http_rules.cpp)
+  add_library(trg_serve src/serve/server.cpp src/serve/http_rules.cpp src/serve/traverse_replay.cpp)
   target_include_directories(trg_serve PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
   target_link_libraries(trg_serve PUBLIC trg_service nlohmann_json::nlohmann_json PRIVATE Boost::headers Threads::Threads)
   # Beast's string_view is std::string_view (every file that includes Beast must agree)

@@ -123,6 +123,12 @@ if(TRG_BUILD_APPS)
   add_test(NAME Web.ViewerPlansAndReplans
            COMMAND node ${PROJECT_SOURCE_DIR}/tests/web/viewer.test.mjs $<TARGET_FILE:trg_cli> ${PROJECT_BINARY_DIR}/viewer.png)
   set_tests_properties(Web.ViewerPlansAndReplans PROPERTIES TIMEOUT 150)
+  # trg plan + trg traverse (rover, MuJoCo) + trg serve --traverse: the page replays the run
+  if(TARGET trg_physics)
+    add_test(NAME Web.ViewerReplaysATraverse
+             COMMAND node ${PROJECT_SOURCE_DIR}/tests/web/traverse.test.mjs $<TARGET_FILE:trg_cli> ${PROJECT_BINARY_DIR}/viewer_traverse.png)
+    set_tests_properties(Web.ViewerReplaysATraverse PROPERTIES TIMEOUT 250)
+  endif()
 endif()
 
 # the Python module installs into the prefix too and imports from there

@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -25,6 +26,7 @@
 
 #include "serve/http_rules.hpp"
 #include "serve/server.hpp"
+#include "serve/traverse_replay.hpp"
 #include "terrains.hpp"
 #include "trg/io.hpp"
 #include "trg/trg.hpp"
@@ -483,6 +485,195 @@ TEST(Serve, ASimRunIsServedForReplayAndABrokenOneIsRefusedAtStart) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("line 2"), std::string::npos) << e.what();
   }
+  fs::remove_all(dir);
+}
+
+// ---- traverse replay (trg serve --traverse DIR) ---------------------------------------------
+
+namespace {
+/// A traverse directory as `trg traverse --out` writes it (the same columns and run.json fields),
+/// with `rows` samples of a trunk driving east along y = 5 on the 10 m test map, two wheels.
+struct TraverseFiles {
+  std::string run = R"({"outcome": "reached", "detail": "within 0.30 m of the goal", "robot": {"name": "rover"},
+    "T": 0.01, "L_path_m": 8.0, "L_trav_m": 8.08, "slip_m": 0.4, "friction": 0.7, "peak_roll_deg": 2.5,
+    "envelope": {"flat": {"success_pct": 100.0}}, "path": [[1.0, 5.0, 0.0], [5.0, 5.0, 0.0], [9.0, 5.0, 0.0]]})";
+  std::string header = "t,x,y,z,roll_deg,pitch_deg,yaw_deg,speed,slip_rate,s,cross_track,"
+                       "FL_wheel_x,FL_wheel_y,FL_wheel_z,FL_wheel_contact,FR_wheel_x,FR_wheel_y,FR_wheel_z,FR_wheel_contact";
+  std::vector<std::string> lines;
+  explicit TraverseFiles(int rows = 500) {
+    for (int i = 0; i < rows; ++i) {
+      const double t = -1.0 + 0.05 * i, x = 1.0 + 0.016 * i;
+      char b[400];
+      std::snprintf(b, sizeof b, "%.3f,%.4f,5.0000,0.2000,0.500,-1.250,%.3f,0.3200,0.0100,%.4f,0.0020,%.4f,5.2000,0.1000,1,%.4f,4.8000,0.1000,%d",
+                    t, x, 0.01 * i, x - 1.0, x, x, i % 2);
+      lines.emplace_back(b);
+    }
+  }
+  void write(const fs::path& dir) const {
+    std::ofstream(dir / "run.json") << run;
+    std::ofstream csv(dir / "trajectory.csv");
+    csv << header << "\n";
+    for (const auto& l : lines) csv << l << "\n";
+  }
+};
+
+/// The message a server with --traverse dir refuses to start with ("" when it starts).
+std::string traverse_refusal(const fs::path& dir) {
+  serve::ServerOptions o;
+  o.traverse_dir = dir.string();
+  try {
+    serve::Server s(small_service(), Params{}, o);
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return {};
+}
+}  // namespace
+
+TEST(Serve, ATraverseRunIsServedForReplayWholeOrDownsampled) {
+  const fs::path dir = scratch_dir("traverse");
+  TraverseFiles files(500);
+  files.write(dir);
+  serve::ServerOptions o;
+  o.traverse_dir = dir.string();
+  Running srv(small_service(), Params{}, o);
+  EXPECT_EQ(get(srv.port, "/api/info").j()["traverse"], true);
+
+  Answer r = get(srv.port, "/api/traverse");
+  ASSERT_EQ(r.status, 200) << r.body;
+  json j = r.j();
+  EXPECT_EQ(j["run"]["outcome"], "reached");
+  EXPECT_EQ(j["run"]["robot"]["name"], "rover");
+  EXPECT_FALSE(j["run"].contains("path"));  // given once, as "path"
+  ASSERT_EQ(j["path"].size(), 3u);
+  EXPECT_EQ(j["path"][2], json({9.0, 5.0, 0.0}));
+  EXPECT_EQ(j["feet"], json({"FL_wheel", "FR_wheel"}));
+  ASSERT_EQ(j["columns"].size(), 19u);
+  EXPECT_EQ(j["columns"][6], "yaw_deg");
+  EXPECT_EQ(j["rows_total"], 500);
+  EXPECT_EQ(j["stride"], 1);
+  ASSERT_EQ(j["samples"].size(), 500u);
+  EXPECT_EQ(j["samples_sent"], 500);
+  // the numbers as written, exactly
+  EXPECT_DOUBLE_EQ(j["samples"][123][0].get<double>(), std::stod(files.lines[123].substr(0, files.lines[123].find(','))));
+  EXPECT_DOUBLE_EQ(j["samples"][123][1].get<double>(), 1.0 + 0.016 * 123);
+  EXPECT_DOUBLE_EQ(j["samples"][123][6].get<double>(), 1.23);
+  EXPECT_EQ(j["samples"][123][18], 1.0);
+  EXPECT_EQ(j["samples"][124][18], 0.0);
+
+  // at most max_samples rows: every stride-th one and the last
+  r = get(srv.port, "/api/traverse?max_samples=50");
+  ASSERT_EQ(r.status, 200) << r.body;
+  j = r.j();
+  const int stride = j["stride"];
+  EXPECT_EQ(stride, 11);  // ceil(499 / 49): rows 0, 11, ..., 495, then 499
+  ASSERT_LE(j["samples"].size(), 50u);
+  ASSERT_EQ(j["samples"].size(), 47u);
+  for (std::size_t k = 0; k + 1 < j["samples"].size(); ++k)
+    EXPECT_DOUBLE_EQ(j["samples"][k][1].get<double>(), 1.0 + 0.016 * (k * stride)) << k;
+  EXPECT_DOUBLE_EQ(j["samples"].back()[1].get<double>(), 1.0 + 0.016 * 499);
+  for (const std::string q : {"max_samples=1", "max_samples=100001", "max_samples=x"}) {
+    r = get(srv.port, "/api/traverse?" + q);
+    EXPECT_EQ(r.status, 400) << q;
+    EXPECT_NE(r.j()["error"].get<std::string>().find("max_samples"), std::string::npos) << r.body;
+  }
+  EXPECT_EQ(call(srv.port, "POST", "/api/traverse", "{}").status, 405);
+  fs::remove_all(dir);
+}
+
+TEST(Serve, WithoutATraverseRunTheEndpointIs404) {
+  Running srv(small_service(), Params{});
+  const Answer r = get(srv.port, "/api/traverse");
+  EXPECT_EQ(r.status, 404);
+  EXPECT_NE(r.j()["error"].get<std::string>().find("--traverse"), std::string::npos) << r.body;
+  EXPECT_EQ(get(srv.port, "/api/info").j()["traverse"], false);
+}
+
+TEST(Serve, BrokenTraverseDirectoriesAreRefusedAtStartNamingTheFileAndLine) {
+  const fs::path dir = scratch_dir("badtraverse");
+  struct Case {
+    std::string name;
+    std::function<void(TraverseFiles&)> breakit;
+    std::string expect;  // in the message
+  };
+  const std::vector<Case> cases = {
+      {"run.json not JSON", [](TraverseFiles& f) { f.run = "{\"outcome\": "; }, "run.json is not valid JSON"},
+      {"run.json an array", [](TraverseFiles& f) { f.run = "[1, 2]"; }, "run.json must hold a JSON object"},
+      {"no outcome", [](TraverseFiles& f) { f.run = R"({"path": [[1, 5, 0], [9, 5, 0]]})"; }, "'outcome'"},
+      {"no path", [](TraverseFiles& f) { f.run = R"({"outcome": "fell"})"; }, "'path'"},
+      {"one-point path", [](TraverseFiles& f) { f.run = R"({"outcome": "fell", "path": [[1, 5, 0]]})"; }, "'path' has 1 points"},
+      {"bad point", [](TraverseFiles& f) { f.run = R"({"outcome": "fell", "path": [[1, 5, 0], [9, "5", 0]]})"; }, "path[1] must be [x, y, z]"},
+      {"infinite number", [](TraverseFiles& f) { f.run = R"({"outcome": "fell", "T": 1e999, "path": [[1, 5, 0], [9, 5, 0]]})"; },
+       "run.json is not valid JSON: number overflow"},
+      {"deep nesting", [](TraverseFiles& f) { f.run = std::string(100, '[') + std::string(100, ']'); }, "run.json is not valid JSON"},
+      {"another map", [](TraverseFiles& f) { f.run = R"({"outcome": "fell", "path": [[50, 50, 0], [60, 50, 0]]})"; },
+       "off the served map"},
+      {"wrong header", [](TraverseFiles& f) { f.header = "t,x,y,heading"; }, "trajectory.csv line 1: the header must start"},
+      {"duplicate column", [](TraverseFiles& f) { f.header += ",speed"; for (auto& l : f.lines) l += ",1"; }, "appears twice"},
+      {"odd column name", [](TraverseFiles& f) { f.header += ",a b"; }, "line 1: column 20 name 'a b'"},
+      {"nan", [](TraverseFiles& f) {
+         std::string& l = f.lines[1];
+         const std::size_t a = l.find(','), b = l.find(',', a + 1);
+         l = l.substr(0, a + 1) + "nan" + l.substr(b);
+       }, "line 3, column x: 'nan' is not a finite number"},
+      {"text", [](TraverseFiles& f) { f.lines[7].replace(0, 6, "zero"); }, "trajectory.csv line 9, column t: 'zero' is not a finite number"},
+      {"spaces", [](TraverseFiles& f) { f.lines[2].insert(0, " "); }, "line 4, column t"},
+      {"huge number", [](TraverseFiles& f) { f.lines[3].replace(0, 6, "1e999"); }, "line 5, column t"},
+      {"missing field", [](TraverseFiles& f) { f.lines[4] = f.lines[4].substr(0, f.lines[4].rfind(',')); }, "line 6: 18 fields, the header has 19"},
+      {"extra field", [](TraverseFiles& f) { f.lines[4] += ",3"; }, "line 6: more fields than the header's 19"},
+      {"contact 2", [](TraverseFiles& f) { f.lines[5].back() = '2'; }, "line 7, column FR_wheel_contact: a contact flag must be 0 or 1"},
+      {"time back", [](TraverseFiles& f) { std::swap(f.lines[10], f.lines[11]); }, "line 13, column t: time goes back"},
+      {"empty line", [](TraverseFiles& f) { f.lines[3] = ""; }, "line 5: an empty line"},
+      {"no samples", [](TraverseFiles& f) { f.lines.clear(); }, "has a header but no samples"},
+  };
+  for (const Case& c : cases) {
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    TraverseFiles f(20);
+    c.breakit(f);
+    f.write(dir);
+    const std::string why = traverse_refusal(dir);
+    EXPECT_NE(why.find(c.expect), std::string::npos) << c.name << ": got '" << why << "'";
+  }
+  // missing files, something else in their place
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  EXPECT_NE(traverse_refusal(dir).find("cannot read " + (dir / "run.json").string()), std::string::npos);
+  TraverseFiles(20).write(dir);
+  fs::remove(dir / "trajectory.csv");
+  EXPECT_NE(traverse_refusal(dir).find("cannot read " + (dir / "trajectory.csv").string()), std::string::npos);
+  ASSERT_EQ(::mkfifo((dir / "trajectory.csv").c_str(), 0600), 0);  // a FIFO would block a plain open: refused, not waited on
+  EXPECT_NE(traverse_refusal(dir).find("trajectory.csv is not a regular file"), std::string::npos);
+  fs::remove(dir / "trajectory.csv");
+  fs::create_directories(dir / "trajectory.csv");
+  EXPECT_NE(traverse_refusal(dir).find("trajectory.csv is not a regular file"), std::string::npos);
+  EXPECT_NE(traverse_refusal(dir / "nothing").find("is not a directory"), std::string::npos);
+  fs::remove_all(dir);
+
+  // the bounds: bytes and rows checked before the work they would cause
+  fs::create_directories(dir);
+  TraverseFiles(100).write(dir);
+  serve::TraverseLimits lim;
+  EXPECT_EQ(serve::load_traverse(dir.string(), lim).rows(), 100u);
+  lim.max_csv_bytes = 1000;
+  try {
+    serve::load_traverse(dir.string(), lim);
+    ADD_FAILURE() << "a file over the byte limit was read";
+  } catch (const serve::TraverseError& e) {
+    EXPECT_NE(std::string(e.what()).find("trajectory.csv is "), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("more than the 1000 allowed"), std::string::npos) << e.what();
+  }
+  lim = {};
+  lim.max_rows = 40;
+  try {
+    serve::load_traverse(dir.string(), lim);
+    ADD_FAILURE() << "rows over the limit were read";
+  } catch (const serve::TraverseError& e) {
+    EXPECT_NE(std::string(e.what()).find("line 42: more than 40 rows"), std::string::npos) << e.what();
+  }
+  lim = {};
+  lim.max_run_bytes = 100;
+  EXPECT_THROW(serve::load_traverse(dir.string(), lim), serve::TraverseError);
   fs::remove_all(dir);
 }
 

@@ -1025,6 +1025,7 @@ int main(int argc, char** argv) {
   servec->footer("Prints 'listening on http://HOST:PORT' when ready; SIGINT/SIGTERM stop it. The page is web/dist "
                  "(make web). API: GET /api/info, /api/terrain?max_side=N, /api/graph?max_edges=N (or offset/limit pages), "
                  "/api/sim; POST /api/plan {\"start\": [x, y], \"goal\": [x, y], \"safety\": Gamma} with Content-Type "
+  std::string traverse;  // a trg traverse --out directory to replay
                  "application/json (docs/viewer.md). Requests must name this server in Host (see --allow-host); off "
                  "loopback every /api request needs the access token printed at start. One access log line per request "
                  "on stderr.");
@@ -1042,6 +1043,7 @@ int main(int argc, char** argv) {
   servec->add_option("--web", serve_opts.web, "directory of the built viewer page (default: the source tree's web/dist)");
   servec->add_option("--sim", serve_opts.sim, "a trg sim --out directory to replay in the viewer")->check(CLI::ExistingDirectory);
   servec->add_option("--allow-host", serve_opts.allow_hosts,
+  opt.traverse_dir = so.traverse;
                      "also accept requests whose Host header names NAME (repeatable; localhost, 127.0.0.1, [::1] and --host "
                      "always are): for a name this machine is reached by, or a reverse proxy")
       ->type_name("NAME")
@@ -1155,3 +1157,7 @@ int main(int argc, char** argv) {
   }
   return kUsage;
 }
+  servec->add_option("--traverse", serve_opts.traverse,
+                     "a trg traverse --out directory (run.json, trajectory.csv) to replay in the viewer: trunk, feet, planned "
+                     "path and travelled track")
+      ->check(CLI::ExistingDirectory);

@@ -35,6 +35,7 @@
 #include <variant>
 
 #include "serve/http_rules.hpp"
+#include "serve/traverse_replay.hpp"
 
 namespace trg::serve {
 
@@ -184,7 +185,7 @@ bool is_json_type(std::string_view ct) {
   return beast::iequals(t, "application/json");
 }
 
-enum class Route { Info, Terrain, Graph, Plan, Sim, Static, NotFound };
+enum class Route { Info, Terrain, Graph, Plan, Sim, Traverse, Static, NotFound };
 
 }  // namespace
 
@@ -194,6 +195,7 @@ struct Server::Impl {
   Params params;
   ServerOptions opt;
   std::string sim_json;  // empty: no sim
+  std::optional<TraverseReplay> traverse;  // --traverse: checked at start, never changed
   std::string web_root;  // canonical web directory; empty: none
   std::string no_page_why;
   rules::HostPolicy hosts{"127.0.0.1", {}};
@@ -254,7 +256,8 @@ struct Server::Impl {
                          {"known_fraction", cells > 0 ? map.known_count() / cells : 0.0}}},
                        {"graph", {{"nodes", m.graph().node_count()}, {"edges", m.graph().live_edge_count()}, {"source", opt.graph_source}}},
                        {"params", p},
-                       {"sim", !sim_json.empty()}});
+                       {"sim", !sim_json.empty()},
+                       {"traverse", traverse.has_value()}});
     });
     info_revision = rev;
     return info_json;
@@ -554,6 +557,7 @@ struct Server::Impl::Session : std::enable_shared_from_this<Session> {
     if (path == "/api/graph") return Route::Graph;
     if (path == "/api/plan") return Route::Plan;
     if (path == "/api/sim") return Route::Sim;
+    if (path == "/api/traverse") return Route::Traverse;
     if (path == "/api" || path.rfind("/api/", 0) == 0) return Route::NotFound;
     return Route::Static;
   }
@@ -642,6 +646,11 @@ struct Server::Impl::Session : std::enable_shared_from_this<Session> {
         return send(error_reply(http::status::not_found, "no such resource: " + excerpt(path)));
       case Route::Static:
         return send_static(path);
+      case Route::Traverse:
+        if (!srv.traverse)
+          return send(error_reply(http::status::not_found,
+                                  "no traverse run: start trg serve with --traverse DIR (a trg traverse --out directory)"));
+        break;
       case Route::Terrain:
       case Route::Graph:
       case Route::Plan:
@@ -656,6 +665,9 @@ struct Server::Impl::Session : std::enable_shared_from_this<Session> {
       } else if (r == Route::Graph) {
         const Impl::GraphQuery q = Impl::graph_query(query);
         job = [&s = srv, q] { return s.graph(q); };
+      } else if (r == Route::Traverse) {
+        const auto n = static_cast<std::size_t>(int_param(query, "max_samples", kDefaultTraverseSamples, 2, kMaxTraverseSamples));
+        job = [&s = srv, n] { return traverse_json(*s.traverse, n); };
       } else {
         job = [&s = srv, body = std::move(parser->get().body())] { return s.plan(body); };
       }
@@ -671,7 +683,7 @@ struct Server::Impl::Session : std::enable_shared_from_this<Session> {
       return send(std::move(busy));
     }
     heavy_slot = true;
-    const char* what = r == Route::Plan ? "plan" : r == Route::Graph ? "graph" : "terrain";
+    const char* what = r == Route::Plan ? "plan" : r == Route::Graph ? "graph" : r == Route::Traverse ? "traverse" : "terrain";
     auto work = [self = shared_from_this(), job = std::move(job), what, guard = asio::make_work_guard(srv.ioc)]() mutable {
       if (self->srv.opt.before_heavy) self->srv.opt.before_heavy(what);
       Reply reply = guarded([&] { return json_reply(job()); });
@@ -904,6 +916,23 @@ Server::Server(std::shared_ptr<service::PlanningService> service, const Params& 
     if (!rules::host_of(h)) throw std::invalid_argument("--allow-host '" + excerpt(h) + "' is not a host name");
   m.hosts = rules::HostPolicy(o.host, o.allow_hosts);
   if (!o.sim_dir.empty()) m.sim_json = load_sim(o.sim_dir);
+  if (!o.traverse_dir.empty()) {
+    m.traverse = load_traverse(o.traverse_dir);
+    // the run must be on this map: its path starts on the map (trg traverse refuses others)
+    const Point3 p0 = m.traverse->path.front();
+    m.service->with_manager([&](const GraphManager& g) {
+      const ElevationMap& map = g.map();
+      const double tol = map.resolution();
+      if (p0.x < map.x_min() - tol || p0.x > map.x_max() + tol || p0.y < map.y_min() - tol || p0.y > map.y_max() + tol) {
+        char b[200];
+        std::snprintf(b, sizeof b, "the path starts at (%.2f, %.2f), off the served map (x %.2f..%.2f, y %.2f..%.2f)", p0.x, p0.y,
+                      map.x_min(), map.x_max(), map.y_min(), map.y_max());
+        throw TraverseError("traverse: " + (std::filesystem::path(o.traverse_dir) / "run.json").string() + ": " + b +
+                            ": is it a traverse on another map?");
+      }
+      return 0;
+    });
+  }
   if (o.web_dir.empty()) {
     m.no_page_why = "no --web directory given";
   } else {

@@ -28,6 +28,7 @@ struct ServerOptions {
   int port = 8080;                 ///< 0: any free port (see Server::port())
   std::string web_dir;             ///< built page (web/dist); empty: API only
   std::string sim_dir;             ///< a `trg sim --out` directory to replay; empty: none
+  std::string traverse_dir;        ///< a `trg traverse --out` directory to replay; empty: none
   std::string map_name;            ///< shown in /api/info
   std::string graph_source = "built";
   std::size_t max_body_bytes = 1 << 20;  ///< larger request bodies get 413, whatever their transfer coding
@@ -62,7 +63,9 @@ struct ServerOptions {
 class Server {
  public:
   /// `service` must hold the graph already (built or adopted). Throws std::runtime_error when
-  /// the sim directory is given but cannot be read, std::invalid_argument for bad options.
+  /// the sim directory is given but cannot be read, TraverseError (a std::runtime_error naming
+  /// the file and line) when the traverse directory is refused, std::invalid_argument for bad
+  /// options.
   Server(std::shared_ptr<service::PlanningService> service, const Params& params, ServerOptions options);
   /// Stops the server; a thread running listen() must have returned (joined) before.
   ~Server();

@@ -122,6 +122,7 @@ function loop(now) {
   const dt = (now - lastFrame) / 1000;
   lastFrame = now;
   if (sim.playing) simAdvance(dt);
+  if (trav.playing) travAdvance(dt);
   if (needsRender) {
     needsRender = false;
     const t = performance.now();
@@ -489,6 +490,7 @@ function setZScale(s) {
   world.scale.set(1, 1, s);
   updateMarkers();
   sim.ready && simShow(sim.index);
+  if (trav.ready) { const t = trav.time; travShow(trav.index); trav.time = t; }
   requestRender();
 }
 function setView2d(on) {
@@ -651,6 +653,165 @@ function drawSimChart() {
 $('sim-time').addEventListener('input', (e) => { simPlay(false); const i = Number(e.target.value); sim.time = sim.traj[i].t; simShow(i); });
 $('sim-play').addEventListener('click', () => simPlay(!sim.playing));
 
+// ---------- traverse replay (trg serve --traverse DIR: a physics run of trg traverse) ----------
+// trunk box and feet/wheels at each sample of trajectory.csv, over the terrain; the planned path
+// (white), the whole travelled track (faint orange) and the part travelled so far (orange)
+const trav = {
+  ready: false, playing: false, time: 0, index: 0, c: {}, samples: [], feet: [], run: {},
+  trunk: null, feetMeshes: [], done: null, all: null, planned: null,
+};
+const TRAV_COLORS = { planned: 0xffffff, track: 0xf97316, trunk: 0xf472b6, contact: 0x4ade80, air: 0x64748b };
+const DEG = Math.PI / 180;
+
+/** the trunk box [length, width, height] from where the feet are around the trunk (robot-agnostic) */
+function trunkSize(data) {
+  const { c, samples, feet } = trav;
+  const s = samples.find((r) => r[c.t] >= 0) || samples[0];
+  if (!feet.length) return [0.5, 0.3, 0.15];
+  const yaw = s[c.yaw_deg] * DEG, cy = Math.cos(yaw), sy = Math.sin(yaw);
+  let x0 = Infinity, x1 = -Infinity, y0 = Infinity, y1 = -Infinity;
+  for (const f of feet) {
+    const dx = s[c[`${f}_x`]] - s[c.x], dy = s[c[`${f}_y`]] - s[c.y];
+    const bx = cy * dx + sy * dy, by = -sy * dx + cy * dy;
+    x0 = Math.min(x0, bx); x1 = Math.max(x1, bx); y0 = Math.min(y0, by); y1 = Math.max(y1, by);
+  }
+  const L = Math.max(0.15, x1 - x0), W = Math.max(0.1, 0.75 * (y1 - y0));
+  return [L, W, Math.max(0.06, 0.35 * W)];
+}
+
+function buildTraverse(data) {
+  if (!Array.isArray(data.samples) || data.samples.length === 0) return;
+  trav.c = Object.fromEntries(data.columns.map((name, i) => [name, i]));
+  trav.samples = data.samples;
+  trav.feet = data.feet || [];
+  trav.run = data.run || {};
+  const run = trav.run, c = trav.c;
+  $('trav').hidden = false;
+  const reached = run.outcome === 'reached';
+  const info = $('trav-info');
+  info.textContent = `${run.robot?.name ?? 'robot'}: ${run.outcome}${run.detail ? ` (${run.detail})` : ''} at t = ${fmt(run.time_s, 1)} s; ` +
+    `L_trav ${fmt(run.L_trav_m, 2)} of L_path ${fmt(run.L_path_m, 2)} m, T = ${fmt(run.T, 3)}, slip ${fmt(run.slip_m, 2)} m, ` +
+    `peak roll ${fmt(run.peak_roll_deg, 1)}° pitch ${fmt(run.peak_pitch_deg, 1)}°, friction ${fmt(run.friction, 2)}`;
+  info.className = 'small ' + (reached ? 'ok' : 'error');
+  info.dataset.outcome = run.outcome;
+  $('trav-time').max = String(trav.samples.length - 1);
+  $('trav-note').textContent = `${data.dir}: ${data.samples_sent ?? trav.samples.length} of ${data.rows_total} samples` +
+    (data.stride > 1 ? ` (every ${data.stride}th, and the last)` : '') + `, ${trav.feet.length} feet/wheels`;
+
+  trav.planned = makeLine(data.path, TRAV_COLORS.planned, 3, 0.05);
+  trav.plannedPoints = data.path.length;
+  world.add(trav.planned);
+  const track = trav.samples.map((s) => [s[c.x], s[c.y], s[c.z]]);
+  if (track.length >= 2) {
+    trav.all = makeLine(track, TRAV_COLORS.track, 1.5, 0);
+    trav.all.material.opacity = 0.45;
+    world.add(trav.all);
+  }
+  const [L, W, H] = trunkSize(data);
+  trav.trunk = new THREE.Mesh(new THREE.BoxGeometry(L, W, H),
+    new THREE.MeshLambertMaterial({ color: TRAV_COLORS.trunk, emissive: 0x401028 }));
+  trav.trunk.renderOrder = 22;
+  overlay.add(trav.trunk);
+  const r = Math.max(0.03, 0.12 * W);
+  for (let k = 0; k < trav.feet.length; k++) {
+    const m = new THREE.Mesh(new THREE.SphereGeometry(r, 12, 8),
+      new THREE.MeshBasicMaterial({ color: TRAV_COLORS.air, depthTest: false, transparent: true }));
+    m.renderOrder = 23;
+    overlay.add(m);
+    trav.feetMeshes.push(m);
+  }
+  trav.path = data.path;
+  trav.ready = true;
+  travShow(0);
+  travFrame();
+}
+
+function travIndexAt(t) {
+  const tr = trav.samples, ti = trav.c.t;
+  let lo = 0, hi = tr.length - 1;
+  while (lo < hi) { const mid = (lo + hi + 1) >> 1; if (tr[mid][ti] <= t) lo = mid; else hi = mid - 1; }
+  return lo;
+}
+function travShow(i) {
+  const tr = trav.samples, c = trav.c;
+  i = Math.max(0, Math.min(tr.length - 1, i));
+  trav.index = i;
+  const s = tr[i];
+  trav.time = s[c.t];
+  $('trav-time').value = String(i);
+  trav.trunk.position.copy(toWorld(s[c.x], s[c.y], s[c.z]));
+  trav.trunk.rotation.set(s[c.roll_deg] * DEG, s[c.pitch_deg] * DEG, s[c.yaw_deg] * DEG, 'ZYX');
+  let touching = 0;
+  trav.feet.forEach((f, k) => {
+    const m = trav.feetMeshes[k], on = s[c[`${f}_contact`]] === 1;
+    m.position.copy(toWorld(s[c[`${f}_x`]], s[c[`${f}_y`]], s[c[`${f}_z`]]));
+    m.material.color.setHex(on ? TRAV_COLORS.contact : TRAV_COLORS.air);
+    touching += on ? 1 : 0;
+  });
+  disposeLine(trav.done);
+  trav.done = null;
+  if (i >= 1) {
+    trav.done = makeLine(tr.slice(0, i + 1).map((p) => [p[c.x], p[c.y], p[c.z]]), TRAV_COLORS.track, 3.5, 0);
+    world.add(trav.done);
+  }
+  const tEnd = tr[tr.length - 1][c.t];
+  $('trav-clock').textContent = `t = ${fmt(s[c.t], 2)} / ${fmt(tEnd, 2)} s`;
+  const v = (name, d) => (c[name] === undefined ? '–' : fmt(s[c[name]], d));
+  $('trav-state').textContent = `${s[c.t] < 0 ? 'settling ' : ''}x ${v('x', 2)} y ${v('y', 2)} z ${v('z', 2)} m  ` +
+    `roll ${v('roll_deg', 1)}° pitch ${v('pitch_deg', 1)}° yaw ${v('yaw_deg', 0)}°  speed ${v('speed', 2)} m/s  ` +
+    `s ${v('s', 2)} m  cross-track ${v('cross_track', 2)} m  feet in contact ${touching}/${trav.feet.length}`;
+  requestRender();
+}
+function travAdvance(dt) {
+  const tr = trav.samples, ti = trav.c.t, tEnd = tr[tr.length - 1][ti];
+  trav.time = Math.min(tEnd, trav.time + dt * Number($('trav-speed').value));
+  const i = travIndexAt(trav.time);
+  if (i !== trav.index) { const t = trav.time; travShow(i); trav.time = t; }
+  if (trav.time >= tEnd) travPlay(false);
+}
+function travPlay(on) {
+  trav.playing = on;
+  $('trav-play').textContent = on ? 'pause' : 'play';
+  if (on && trav.index >= trav.samples.length - 1) travShow(0);
+}
+/** both cameras on the run: the box of the planned path and the track, with a margin */
+function travFrame() {
+  const c = trav.c;
+  let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+  const grow = (x, y) => { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); };
+  for (const p of trav.path) grow(p[0], p[1]);
+  for (const s of trav.samples) grow(s[c.x], s[c.y]);
+  const size = Math.max(x1 - x0, y1 - y0) + 2, mx = (x0 + x1) / 2, my = (y0 + y1) / 2;
+  const target = toWorld(mx, my, heightAt(mx, my));
+  orbit.target.copy(target);
+  persp.position.set(target.x, target.y - 1.1 * size, target.z + 0.9 * size);
+  orbit.update();
+  pan2d.target.set(target.x, target.y, 0);
+  ortho.position.set(target.x, target.y, 10 * S.extent + 10);
+  ortho.zoom = Math.max(1, (ortho.top - ortho.bottom) / (1.1 * size));
+  ortho.updateProjectionMatrix();
+  pan2d.update();
+  requestRender();
+}
+$('trav-frame').addEventListener('click', travFrame);
+$('trav-time').addEventListener('input', (e) => { travPlay(false); travShow(Number(e.target.value)); });
+$('trav-play').addEventListener('click', () => travPlay(!trav.playing));
+api.traverse = {
+  get ready() { return trav.ready; },
+  get index() { return trav.index; },
+  get playing() { return trav.playing; },
+  get count() { return trav.samples.length; },
+  show: (i) => { travPlay(false); travShow(i); },
+  /** the sample at i as {column: value} */
+  sample: (i) => Object.fromEntries(Object.entries(trav.c).map(([k, j]) => [k, trav.samples[i][j]])),
+  /** the drawn trunk and feet, in map coordinates (z unscaled) */
+  drawn: () => ({
+    trunk: { x: trav.trunk.position.x + S.cx, y: trav.trunk.position.y + S.cy, z: trav.trunk.position.z / S.zScale + S.zBase },
+    yaw: trav.trunk.rotation.z, planned_points: trav.plannedPoints, track_points: trav.done ? trav.index + 1 : 0,
+    track_all: Boolean(trav.all), feet: trav.feetMeshes.map((m) => ({ x: m.position.x + S.cx, y: m.position.y + S.cy, contact: m.material.color.getHex() === TRAV_COLORS.contact })),
+  }),
+};
+
 // ---------- loading ----------
 async function getJson(url) {
   const res = await fetch(url, { headers: authHeaders() });
@@ -696,6 +857,9 @@ async function main() {
 
     if (S.info.sim) {
       try { buildSim(await getJson('api/sim')); } catch (e) { if (e.status !== 404) console.warn('sim:', e.message); }
+    }
+    if (S.info.traverse) {
+      try { buildTraverse(await timed('traverse_fetch', () => getJson('api/traverse'))); } catch (e) { console.warn('traverse:', e.message); }
     }
     const trunc = S.graph.truncated ? ` (edges truncated to ${S.graph.edges.length})` : '';
     setStatus(`ready${trunc}: click the terrain to set the start, then the goal`);
