@@ -14,7 +14,7 @@ gtest_discover_tests(trg_service_tests DISCOVERY_TIMEOUT 60)
 
 if(TRG_BUILD_APPS)
   add_executable(trg_io_tests test_io.cpp test_real_terrain.cpp test_render.cpp test_graph_file.cpp test_georef.cpp test_pointcloud.cpp test_bad_input.cpp
-                              test_atomic_file.cpp test_load_map.cpp)
+                              test_atomic_file.cpp test_load_map.cpp test_zones_io.cpp)
   target_link_libraries(trg_io_tests PRIVATE trg trg_io trg_render PkgConfig::CAIRO GDAL::GDAL nlohmann_json::nlohmann_json ZLIB::ZLIB
                                               GTest::gtest GTest::gtest_main)
   target_compile_definitions(trg_io_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

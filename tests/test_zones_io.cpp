@@ -1,0 +1,305 @@
+// Zones from files (issue 16): GeoJSON polygons in the map frame and in longitude/latitude on a
+// UTM map, raster masks, and every kind of bad input refused with one line naming it.
+#include <gdal_priv.h>
+#include <gtest/gtest.h>
+#include <ogr_spatialref.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <string>
+
+#include "trg/io.hpp"
+#include "trg/load_map.hpp"
+#include "trg/zones_io.hpp"
+
+using namespace trg;
+namespace fs = std::filesystem;
+
+namespace {
+std::string tmp_path(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("trg_zones_io_tests_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  return (dir / name).string();
+}
+
+std::string write(const std::string& name, const std::string& text) {
+  const std::string f = tmp_path(name);
+  std::ofstream(f) << text;
+  return f;
+}
+
+/// A GeoJSON Polygon feature collection with one ring.
+std::string polygon(const std::vector<std::pair<double, double>>& ring, const std::string& crs_member = "") {
+  std::string s = "{\"type\":\"FeatureCollection\"," + crs_member +
+                  "\"features\":[{\"type\":\"Feature\",\"properties\":{},\"geometry\":{\"type\":\"Polygon\",\"coordinates\":[[";
+  char buf[96];
+  for (std::size_t k = 0; k < ring.size(); ++k) {
+    std::snprintf(buf, sizeof buf, "%s[%.10f,%.10f]", k ? "," : "", ring[k].first, ring[k].second);
+    s += buf;
+  }
+  return s + "]]}}]}";
+}
+
+std::vector<std::pair<double, double>> square(double x0, double y0, double x1, double y1) {
+  return {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}, {x0, y0}};
+}
+
+const std::string kOlinda = std::string(TRG_DATA_DIR) + "/olinda_50m.tif";
+
+// Olinda (Brazil) in UTM zone 25 south (EPSG:32725), as test_georef.cpp places it
+constexpr double kEast = 295000.0, kNorth = 9116000.0;
+
+const std::string& utm_tif() {
+  static const std::string file = [] {
+    const ElevationMap m = io::load_raster(kOlinda);
+    GDALAllRegister();
+    const std::string f = tmp_path("olinda_utm25s.tif");
+    GDALDriver* drv = GetGDALDriverManager()->GetDriverByName("GTiff");
+    GDALDataset* ds = drv->Create(f.c_str(), m.cols(), m.rows(), 1, GDT_Float32, nullptr);
+    double gt[6] = {kEast, m.resolution(), 0.0, kNorth + m.rows() * m.resolution(), 0.0, -m.resolution()};
+    ds->SetGeoTransform(gt);
+    OGRSpatialReference srs;
+    srs.importFromEPSG(32725);
+    ds->SetSpatialRef(&srs);
+    EXPECT_EQ(ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, m.cols(), m.rows(), const_cast<float*>(m.heights().data()),
+                                             m.cols(), m.rows(), GDT_Float32, 0, 0),
+              CE_None);
+    GDALClose(ds);
+    return f;
+  }();
+  return file;
+}
+
+/// A one-band Byte GeoTIFF of `cols` x `rows` cells of `res` with north-west corner (x0, y1),
+/// value f(col, row); `epsg` 0: no CRS; no geotransform when res <= 0.
+std::string mask_tif(const std::string& name, int cols, int rows, double x0, double y1, double res, int epsg,
+                     const std::function<int(int, int)>& f, const char* wkt = nullptr) {
+  GDALAllRegister();
+  const std::string file = tmp_path(name);
+  GDALDataset* ds = GetGDALDriverManager()->GetDriverByName("GTiff")->Create(file.c_str(), cols, rows, 1, GDT_Byte, nullptr);
+  if (res > 0) {
+    double gt[6] = {x0, res, 0.0, y1, 0.0, -res};
+    ds->SetGeoTransform(gt);
+  }
+  OGRSpatialReference srs;
+  if (epsg) {
+    srs.importFromEPSG(epsg);
+    ds->SetSpatialRef(&srs);
+  } else if (wkt) {
+    srs.importFromWkt(wkt);
+    ds->SetSpatialRef(&srs);
+  }
+  std::vector<unsigned char> v(static_cast<std::size_t>(cols) * rows);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) v[static_cast<std::size_t>(r) * cols + c] = static_cast<unsigned char>(f(c, r));
+  EXPECT_EQ(ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, cols, rows, v.data(), cols, rows, GDT_Byte, 0, 0), CE_None);
+  GDALClose(ds);
+  return file;
+}
+
+/// The IoError message of `f` ("" when it does not throw one).
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const io::IoError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+bool in_zone(const ZoneMask& z, const ElevationMap& m, Point2 p, ZoneKind k) {
+  const Cell c = m.cell_of(p);
+  switch (k) {
+    case ZoneKind::KeepOut: return z.keep_out(c.row, c.col);
+    case ZoneKind::Allowed: return z.allowed(c.row, c.col);
+    case ZoneKind::Avoid: return z.avoid(c.row, c.col) > 0.0f;
+  }
+  return false;
+}
+}  // namespace
+
+TEST(ZonesIo, APolygonInTheMapFrameMarksTheCellsItTouches) {
+  const io::LoadedMap lm = io::load_map(kOlinda);
+  ASSERT_TRUE(lm.crs.empty());  // plain metres
+  // a square off the cell boundaries: [20.02, 29.98] covers cells 400..599 whole, touches none beyond
+  const std::string f = write("square.geojson", polygon(square(20.02, 20.02, 29.98, 29.98)));
+  const ZoneMask z = io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, f, 0.0}});
+  EXPECT_EQ(z.keep_out_cells(), 200u * 200u);
+  EXPECT_TRUE(in_zone(z, lm.map, {25.0, 25.0}, ZoneKind::KeepOut));
+  EXPECT_TRUE(in_zone(z, lm.map, {20.01, 29.99}, ZoneKind::KeepOut));  // touched corner cells count
+  EXPECT_FALSE(in_zone(z, lm.map, {19.99, 25.0}, ZoneKind::KeepOut));
+  EXPECT_FALSE(in_zone(z, lm.map, {25.0, 30.01}, ZoneKind::KeepOut));
+  // a sliver thinner than a cell still marks every cell it crosses (all touched)
+  const std::string thin = write("thin.geojson", polygon(square(10.01, 5.01, 39.99, 5.02)));
+  const ZoneMask t = io::load_zones(lm.map, lm.crs, {{ZoneKind::Avoid, thin, 2.5}});
+  EXPECT_EQ(t.avoid_cells(), 600u);
+  EXPECT_FLOAT_EQ(t.avoid(lm.map.cell_of({25.0, 5.015}).row, lm.map.cell_of({25.0, 5.015}).col), 2.5f);
+  // a MultiPolygon with a hole: the hole's cells stay out
+  const std::string holed = write("holed.geojson", R"({"type":"Feature","properties":{},"geometry":{"type":"MultiPolygon",
+    "coordinates":[[[[5.02,5.02],[14.98,5.02],[14.98,14.98],[5.02,14.98],[5.02,5.02]],[[8.02,8.02],[11.98,8.02],[11.98,11.98],[8.02,11.98],[8.02,8.02]]],
+                   [[[40.02,40.02],[44.98,40.02],[44.98,44.98],[40.02,44.98],[40.02,40.02]]]]}})");
+  const ZoneMask h = io::load_zones(lm.map, lm.crs, {{ZoneKind::Allowed, holed, 0.0}});
+  EXPECT_TRUE(h.has_allowed());
+  EXPECT_TRUE(in_zone(h, lm.map, {6.0, 6.0}, ZoneKind::Allowed));
+  EXPECT_FALSE(in_zone(h, lm.map, {10.0, 10.0}, ZoneKind::Allowed));
+  EXPECT_TRUE(in_zone(h, lm.map, {42.0, 42.0}, ZoneKind::Allowed));
+  // 200^2 cells less the hole's inside (its ring runs through cells 160 and 239, which stay touched), and 100^2
+  EXPECT_EQ(h.allowed_cells(), 200u * 200u - 78u * 78u + 100u * 100u);
+  // zones of several files add up on one mask
+  const ZoneMask both = io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, f, 0.0}, {ZoneKind::Avoid, thin, 2.5}});
+  EXPECT_EQ(both.keep_out_cells(), z.keep_out_cells());
+  EXPECT_EQ(both.avoid_cells(), t.avoid_cells());
+  EXPECT_NE(both.signature(), z.signature());
+  // the same from GeoJSON text
+  ZoneMask text(lm.map);
+  io::add_zone_geojson(text, lm.map, lm.crs, polygon(square(20.02, 20.02, 29.98, 29.98)), ZoneKind::KeepOut);
+  EXPECT_EQ(text.signature(), z.signature());
+}
+
+TEST(ZonesIo, ALonLatPolygonLandsWhereItsUtmSquareIsOnAUtmMap) {
+  const io::LoadedMap lm = io::load_map(utm_tif());
+  ASSERT_EQ(lm.crs.epsg, 32725);
+  const io::LonLatTransform tf(lm.crs);
+  // the UTM square [E+20, E+30] x [N+20, N+30] as a lon/lat ring (densified: a UTM square is not
+  // straight-sided in lon/lat, but over 10 m the difference is far below a cell)
+  std::vector<std::pair<double, double>> ring;
+  for (const auto& [x, y] : square(kEast + 20.0, kNorth + 20.0, kEast + 30.0, kNorth + 30.0)) {
+    const Point2 ll = tf.to_lonlat({x, y});
+    ring.emplace_back(ll.x, ll.y);
+  }
+  ASSERT_LT(ring[0].first, -34.0);  // Olinda: about 34.9 W, 8.0 S
+  ASSERT_LT(ring[0].second, -7.0);
+  const std::string f = write("lonlat.geojson", polygon(ring));  // RFC 7946: no crs member
+  const ZoneMask z = io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, f, 0.0}});
+  EXPECT_TRUE(in_zone(z, lm.map, {kEast + 25.0, kNorth + 25.0}, ZoneKind::KeepOut));
+  EXPECT_TRUE(in_zone(z, lm.map, {kEast + 20.1, kNorth + 29.9}, ZoneKind::KeepOut));
+  EXPECT_FALSE(in_zone(z, lm.map, {kEast + 19.8, kNorth + 25.0}, ZoneKind::KeepOut));
+  EXPECT_FALSE(in_zone(z, lm.map, {kEast + 25.0, kNorth + 30.2}, ZoneKind::KeepOut));
+  // 200 x 200 cells, and the touched cells of the boundary (corners land on cell edges up to PROJ's rounding)
+  EXPECT_GE(z.keep_out_cells(), 200u * 200u);
+  EXPECT_LE(z.keep_out_cells(), 202u * 202u);
+  // the same square in UTM coordinates with a crs member naming the map's CRS
+  const std::string utm = write("utm.geojson", polygon(square(kEast + 20.0, kNorth + 20.0, kEast + 30.0, kNorth + 30.0),
+                                                       R"("crs":{"type":"name","properties":{"name":"urn:ogc:def:crs:EPSG::32725"}},)"));
+  const ZoneMask u = io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, utm, 0.0}});
+  EXPECT_TRUE(in_zone(u, lm.map, {kEast + 25.0, kNorth + 25.0}, ZoneKind::KeepOut));
+  EXPECT_NEAR(static_cast<double>(u.keep_out_cells()), static_cast<double>(z.keep_out_cells()), 802.0);
+  // UTM coordinates without a crs member are not longitude/latitude: refused, with what to do
+  const std::string bare = write("bare.geojson", polygon(square(kEast + 20.0, kNorth + 20.0, kEast + 30.0, kNorth + 30.0)));
+  const std::string e = error_of([&] { io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, bare, 0.0}}); });
+  EXPECT_NE(e.find("not longitude/latitude"), std::string::npos) << e;
+  EXPECT_NE(e.find("crs"), std::string::npos) << e;
+  // ... unless the caller says they are map coordinates
+  io::ZoneLoadOptions map_frame;
+  map_frame.frame = io::ZoneFrame::Map;
+  const ZoneMask m = io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, bare, 0.0}}, map_frame);
+  EXPECT_EQ(m.signature(), u.signature());
+  // a lon/lat polygon elsewhere on Earth is wholly off the map
+  const std::string far = write("far.geojson", polygon(square(10.0, 50.0, 10.001, 50.001)));
+  const std::string e2 = error_of([&] { io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, far, 0.0}}); });
+  EXPECT_NE(e2.find("off the map"), std::string::npos) << e2;
+}
+
+TEST(ZonesIo, ARasterMaskIsResampledOntoTheMapsGrid) {
+  const io::LoadedMap lm = io::load_map(utm_tif());
+  // 0.5 m cells over the map's west half, nonzero in the block x in [E+10, E+15), y in (N+35, N+40]
+  const std::string f = mask_tif("mask.tif", 50, 100, kEast, kNorth + 50.0, 0.5, 32725, [](int c, int r) {
+    return (c >= 20 && c < 30 && r >= 20 && r < 30) ? 255 : 0;
+  });
+  const ZoneMask z = io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, f, 0.0}});
+  EXPECT_EQ(z.keep_out_cells(), 100u * 100u);
+  EXPECT_TRUE(in_zone(z, lm.map, {kEast + 12.5, kNorth + 37.5}, ZoneKind::KeepOut));
+  EXPECT_FALSE(in_zone(z, lm.map, {kEast + 15.1, kNorth + 37.5}, ZoneKind::KeepOut));
+  // the same mask in lon/lat degrees (EPSG:4326) is reprojected: roughly the same block
+  const io::LonLatTransform tf(lm.crs);
+  const Point2 nw = tf.to_lonlat({kEast, kNorth + 50.0}), se = tf.to_lonlat({kEast + 50.0, kNorth});
+  const int n = 500;
+  const double dx = (se.x - nw.x) / n, dy = (nw.y - se.y) / n;
+  ASSERT_GT(dx, 0);
+  const std::string g = mask_tif("mask4326.tif", n, n, nw.x, nw.y, dx, 4326, [&](int c, int r) {
+    const Point2 p = tf.from_lonlat({nw.x + (c + 0.5) * dx, nw.y - (r + 0.5) * dy});
+    return (p.x >= kEast + 10 && p.x < kEast + 15 && p.y > kNorth + 35 && p.y <= kNorth + 40) ? 1 : 0;
+  });
+  (void)dy;
+  // (square pixels in degrees: the rows cover the height up to the ratio of the two sizes)
+  const ZoneMask zg = io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, g, 0.0}});
+  EXPECT_TRUE(in_zone(zg, lm.map, {kEast + 12.5, kNorth + 37.5}, ZoneKind::KeepOut));
+  EXPECT_FALSE(in_zone(zg, lm.map, {kEast + 16.0, kNorth + 37.5}, ZoneKind::KeepOut));
+  EXPECT_NEAR(static_cast<double>(zg.keep_out_cells()), 1e4, 1500.0);
+  // without a geotransform: pixel for pixel, and only of the map's size
+  const std::string same = mask_tif("same.tif", 1000, 1000, 0, 0, 0.0, 0, [](int c, int r) { return c < 10 && r < 5; });
+  EXPECT_EQ(io::load_zones(lm.map, lm.crs, {{ZoneKind::Avoid, same, 1.0}}).avoid_cells(), 50u);
+  const std::string small = mask_tif("small.tif", 10, 10, 0, 0, 0.0, 0, [](int, int) { return 1; });
+  const std::string e = error_of([&] { io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, small, 0.0}}); });
+  EXPECT_NE(e.find("the map's size"), std::string::npos) << e;
+  // all zero on the map: nothing in the zone
+  const std::string zero = mask_tif("zero.tif", 10, 10, kEast, kNorth + 50.0, 0.5, 32725, [](int, int) { return 0; });
+  const std::string e2 = error_of([&] { io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, zero, 0.0}}); });
+  EXPECT_NE(e2.find("no cell"), std::string::npos) << e2;
+}
+
+TEST(ZonesIo, BadZonesAreRefusedWithOneLineNamingTheProblem) {
+  const io::LoadedMap lm = io::load_map(kOlinda);
+  const auto refused = [&](const std::string& file, const std::string& want, ZoneKind k = ZoneKind::KeepOut,
+                           double factor = 0.0, const io::ZoneLoadOptions& opt = {}) {
+    const std::string e = error_of([&] { io::load_zones(lm.map, lm.crs, {{k, file, factor}}, opt); });
+    EXPECT_NE(e.find(want), std::string::npos) << "wanted '" << want << "', got '" << e << "'";
+    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+    if (!e.empty()) EXPECT_NE(e.find(to_string(k)), std::string::npos) << e;
+  };
+  // a bow tie: self-intersecting
+  refused(write("bowtie.geojson", polygon({{10, 10}, {20, 20}, {20, 10}, {10, 20}, {10, 10}})), "not valid");
+  refused(write("empty.geojson", R"({"type":"Feature","properties":{},"geometry":{"type":"Polygon","coordinates":[]}})"), "empty");
+  refused(write("line.geojson", R"({"type":"Feature","properties":{},"geometry":{"type":"LineString","coordinates":[[1,1],[2,2]]}})"),
+          "LINESTRING");
+  refused(write("nofeature.geojson", R"({"type":"FeatureCollection","features":[]})"), "no polygon");
+  refused(write("off.geojson", polygon(square(100, 100, 110, 110))), "wholly off the map");
+  refused(tmp_path("missing.geojson"), "no such file");
+  refused(write("garbage.geojson", "{\"type\": \"Feat"), "neither polygons");
+  refused(fs::temp_directory_path().string(), "not a regular file");
+  // the avoid factor
+  const std::string sq = write("sq.geojson", polygon(square(20.02, 20.02, 29.98, 29.98)));
+  refused(sq, "avoid factor", ZoneKind::Avoid, 0.0);
+  refused(sq, "avoid factor", ZoneKind::Avoid, -1.0);
+  refused(sq, "avoid factor", ZoneKind::Avoid, std::nan(""));
+  refused(sq, "avoid factor", ZoneKind::Avoid, 1e7);
+  // hostile sizes: bounded before the work
+  io::ZoneLoadOptions tight;
+  tight.limits.max_vertices = 4;
+  refused(sq, "vertices", ZoneKind::KeepOut, 0.0, tight);
+  io::ZoneLoadOptions tiny;
+  tiny.limits.max_file_bytes = 100;
+  refused(sq, "bytes", ZoneKind::KeepOut, 0.0, tiny);
+  io::ZoneLoadOptions few;
+  few.limits.max_features = 1;
+  refused(write("two.geojson", R"({"type":"FeatureCollection","features":[
+    {"type":"Feature","properties":{},"geometry":{"type":"Polygon","coordinates":[[[1,1],[2,1],[2,2],[1,1]]]}},
+    {"type":"Feature","properties":{},"geometry":{"type":"Polygon","coordinates":[[[3,3],[4,3],[4,4],[3,3]]]}}]})"),
+          "features", ZoneKind::KeepOut, 0.0, few);
+  io::ZoneLoadOptions cells;
+  cells.limits.max_raster_cells = 100;
+  refused(mask_tif("big.tif", 20, 20, 0, 50, 2.5, 0, [](int, int) { return 1; }), "cells", ZoneKind::KeepOut, 0.0, cells);
+}
+
+TEST(ZonesIo, ACrsThatCannotBeTransformedIsRefused) {
+  const io::LoadedMap lm = io::load_map(utm_tif());
+  // an engineering (local) CRS has no relation PROJ knows to UTM
+  const char* local = R"(LOCAL_CS["site grid",LOCAL_DATUM["site",0],UNIT["metre",1],AXIS["X",EAST],AXIS["Y",NORTH]])";
+  const std::string f = mask_tif("local.tif", 10, 10, 0, 50, 1.0, 0, [](int, int) { return 1; }, local);
+  const std::string e = error_of([&] { io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, f, 0.0}}); });
+  EXPECT_NE(e.find("cannot transform"), std::string::npos) << e;
+}
+
+TEST(ZonesIo, AvoidSpecsAreFileColonFactor) {
+  const io::ZoneFile f = io::parse_avoid_spec("dir/meadow.geojson:2.5");
+  EXPECT_EQ(f.kind, ZoneKind::Avoid);
+  EXPECT_EQ(f.path, "dir/meadow.geojson");
+  EXPECT_DOUBLE_EQ(f.factor, 2.5);
+  EXPECT_EQ(io::parse_avoid_spec("a:b.geojson:1e3").path, "a:b.geojson");
+  for (const char* bad : {"meadow.geojson", "meadow.geojson:", ":2", "meadow.geojson:two", "m.geojson:0", "m.geojson:-1",
+                          "m.geojson:inf", "m.geojson:nan", "m.geojson:2000000", "m.geojson:2x"})
+    EXPECT_THROW(io::parse_avoid_spec(bad), io::IoError) << bad;
+}
