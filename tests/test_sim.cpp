@@ -288,11 +288,11 @@ TEST(Simulator, Fig5WallUnknownToThePriorIsDetouredAfterReplanning) {
   Simulator sim(sc.truth, sc.prior, params, sc.options);
   const SimResult r = sim.run();
   std::string log;
-  for (const SimEvent& e : r.events) log += std::to_string(e.t) + " " + e.kind + " " + e.detail + "\n";
-  EXPECT_TRUE(r.reached) << r.outcome << "\n" << log;
-  EXPECT_EQ(r.outcome, "goal_reached");
+  for (const SimEvent& e : r.events) log += std::to_string(e.t) + " " + trg::sim::to_string(e.kind) + " " + e.detail + "\n";
+  EXPECT_TRUE(r.reached) << trg::sim::to_string(r.outcome) << "\n" << log;
+  EXPECT_EQ(r.outcome, trg::sim::SimOutcome::GoalReached);
   const auto invalidated = std::find_if(r.events.begin(), r.events.end(), [](const SimEvent& e) {
-    return e.kind == "replan" && e.reason == trg::ReplanReason::PathInvalidated;
+    return e.kind == trg::sim::SimEventKind::Replan && e.reason == trg::ReplanReason::PathInvalidated;
   });
   ASSERT_NE(invalidated, r.events.end()) << log;
   // the wall was seen from the robot's sensor window, not known from the start
@@ -340,11 +340,11 @@ TEST(Simulator, ExploresFromNothingThroughFrontierSubGoals) {
   Simulator sim(truth, nothing, params, o);
   const SimResult r = sim.run([&](const trg::sim::SimFrame&) { ++frames; }, 5.0);
   std::string log;
-  for (const SimEvent& e : r.events) log += std::to_string(e.t) + " " + e.kind + " " + e.detail + "\n";
-  EXPECT_TRUE(r.reached) << r.outcome << "\n" << log;
+  for (const SimEvent& e : r.events) log += std::to_string(e.t) + " " + trg::sim::to_string(e.kind) + " " + e.detail + "\n";
+  EXPECT_TRUE(r.reached) << trg::sim::to_string(r.outcome) << "\n" << log;
   int subgoals = 0;
   for (const SimEvent& e : r.events)
-    if (e.kind == "subgoal") {
+    if (e.kind == trg::sim::SimEventKind::Subgoal) {
       ++subgoals;
       EXPECT_GE(e.node, 0);
       EXPECT_TRUE(e.was_frontier) << "t = " << e.t << ": " << e.detail;
@@ -373,8 +373,8 @@ TEST(Simulator, ReplansFromANonStandablePointOfItsPath) {
   Simulator sim(truth, nothing, trg::Params{}, o);
   const SimResult r = sim.run();
   std::string log;
-  for (const SimEvent& e : r.events) log += std::to_string(e.t) + " " + e.kind + " " + e.detail + "\n";
-  EXPECT_TRUE(r.reached) << r.outcome << "\n" << log;
+  for (const SimEvent& e : r.events) log += std::to_string(e.t) + " " + trg::sim::to_string(e.kind) + " " + e.detail + "\n";
+  EXPECT_TRUE(r.reached) << trg::sim::to_string(r.outcome) << "\n" << log;
 }
 
 TEST(Simulator, SameInputsGiveTheSameTrajectory) {
@@ -398,7 +398,7 @@ TEST(Simulator, SameInputsGiveTheSameTrajectory) {
     EXPECT_EQ(ra.events[i].kind, rb.events[i].kind);
     EXPECT_EQ(ra.events[i].detail, rb.events[i].detail);
   }
-  EXPECT_EQ(ra.outcome, "time_limit");
+  EXPECT_EQ(ra.outcome, trg::sim::SimOutcome::TimeLimit);
   EXPECT_GE(ra.replans, 2);  // the new goal, then the wall
 }
 

@@ -1,9 +1,9 @@
 // `trg bench paper --traversal physics`: the found paths travelled in MuJoCo on a thread pool.
 #include "bench_physics.hpp"
+#include "progress.hpp"
 
 #include <fmt/core.h>
 #include <fmt/format.h>
-#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <chrono>
@@ -51,7 +51,7 @@ PhysicsBench travel_physics(const ElevationMap& map, std::vector<eval::RunRecord
   for (std::size_t i = 0; i < records.size(); ++i)
     if (records[i].metrics.found && records[i].smoothed.size() >= 2) jobs.push_back(static_cast<int>(i));
   b.threads = physics::thread_count(threads, static_cast<int>(jobs.size()));
-  const bool tty = isatty(fileno(stderr));
+  Progress progress("physics");  // on a terminal one line rewritten, in a log a line every 10 s
   std::mutex mu;
   int done = 0;
   const auto t0 = Clock::now();
@@ -74,13 +74,9 @@ PhysicsBench travel_physics(const ElevationMap& map, std::vector<eval::RunRecord
     run.cpu_s = physics::thread_cpu_seconds() - c0;
     std::lock_guard<std::mutex> lock(mu);
     ++done;
-    if (tty) {
-      const double el = std::chrono::duration<double>(Clock::now() - t0).count();
-      fmt::print(stderr, "\rphysics   {}/{} travels on {} threads, {:.0f} s, about {:.0f} s left   ", done, jobs.size(), b.threads,
-                 el, el / done * (static_cast<double>(jobs.size()) - done));
-      if (done == static_cast<int>(jobs.size())) fmt::print(stderr, "\n");
-    }
+    progress.update(static_cast<double>(done) / jobs.size(), fmt::format("{}/{} travels on {} threads", done, jobs.size(), b.threads));
   });
+  progress.finish();
   b.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
   for (std::size_t i = 0; i < records.size(); ++i) {
     const PhysicsRun& run = b.runs[i];

@@ -717,8 +717,8 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   std::map<std::string, int> by_reason;
   int subgoals = 0;
   for (const auto& e : r.events) {
-    if (e.kind == "replan" && e.reason) ++by_reason[trg::to_string(*e.reason)];
-    subgoals += e.kind == "subgoal";
+    if (e.kind == trg::sim::SimEventKind::Replan && e.reason) ++by_reason[trg::to_string(*e.reason)];
+    subgoals += e.kind == trg::sim::SimEventKind::Subgoal;
   }
   std::string reasons;
   for (const auto& [k, n] : by_reason) reasons += fmt::format("{}{} {}", reasons.empty() ? "" : ", ", k, n);
@@ -726,7 +726,7 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   fmt::print("sim       prior {}, sensor {:.2f} m {}, speed {:.2f} m/s, start ({:.2f}, {:.2f}) goal ({:.2f}, {:.2f}), straight line {:.2f} m\n",
              so.prior, opt.sensor_radius, opt.circular_sensor ? "disc" : "square", opt.speed, opt.start.x, opt.start.y,
              opt.goal.x, opt.goal.y, std::hypot(opt.goal.x - opt.start.x, opt.goal.y - opt.start.y));
-  fmt::print("outcome   {} at t = {:.1f} s ({}), driven {:.2f} m, simulated in {:.2f} s\n", r.outcome, r.duration, ending,
+  fmt::print("outcome   {} at t = {:.1f} s ({}), driven {:.2f} m, simulated in {:.2f} s\n", trg::sim::to_string(r.outcome), r.duration, ending,
              r.distance_driven, wall_s);
   fmt::print("replans   {}{}{}, {} sub-goals\n", r.replans, reasons.empty() ? "" : ": ", reasons, subgoals);
   fmt::print("graph     {} nodes ({} valid, {} frontier, {} invalid), {} edges; {:.1f} % of the map known\n", gc.nodes, gc.valid,
@@ -742,7 +742,7 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
                     png = (out / "final.png").string(), figures = (out / "figures.png").string();
   write_trajectory_csv(csv, r);
   nlohmann::json j;
-  j["outcome"] = r.outcome;
+  j["outcome"] = trg::sim::to_string(r.outcome);
   j["reached"] = r.reached;
   j["duration_s"] = r.duration;
   j["distance_m"] = r.distance_driven;
@@ -782,8 +782,8 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   j["params"] = params_json(params);
   nlohmann::json events = nlohmann::json::array();
   for (const auto& e : r.events) {
-    nlohmann::json ej = {{"t", e.t}, {"kind", e.kind}, {"detail", e.detail}, {"where", {e.where.x, e.where.y}}};
-    if (e.kind == "subgoal") {
+    nlohmann::json ej = {{"t", e.t}, {"kind", trg::sim::to_string(e.kind)}, {"detail", e.detail}, {"where", {e.where.x, e.where.y}}};
+    if (e.kind == trg::sim::SimEventKind::Subgoal) {
       ej["node"] = e.node;
       ej["was_frontier"] = e.was_frontier;
     }
@@ -797,7 +797,7 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   trg::render::RenderOptions ro;
   ro.start = opt.start;
   ro.goal = opt.goal;
-  ro.title = fmt::format("trg sim: {} at t = {:.1f} s, {:.1f} m driven, {} replans (prior {})", r.outcome, r.duration,
+  ro.title = fmt::format("trg sim: {} at t = {:.1f} s, {:.1f} m driven, {} replans (prior {})", trg::sim::to_string(r.outcome), r.duration,
                          r.distance_driven, r.replans, so.prior);
   std::vector<trg::render::PathLayer> layers;
   layers.push_back(path_layer(r.driven, magenta, 3.0, fmt::format("driven: {:.1f} m", r.distance_driven)));
@@ -845,7 +845,7 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   fmt::print("\n");
   if (!r.reached) {
     std::fflush(stdout);  // the summary first, also when both go to one pipe
-    fmt::print(stderr, "error: goal not reached: {} ({})\n", r.outcome, ending);
+    fmt::print(stderr, "error: goal not reached: {} ({})\n", trg::sim::to_string(r.outcome), ending);
     return kNoPath;
   }
   return kOk;

@@ -232,6 +232,30 @@ Simulator::Simulator(const ElevationMap& truth, ElevationMap prior, const Params
       manager_(checked_prior(truth, std::move(prior), options), params),
       navigator_(manager_, params) {}
 
+const char* to_string(SimOutcome o) {
+  switch (o) {
+    case SimOutcome::None: return "";
+    case SimOutcome::GoalReached: return "goal_reached";
+    case SimOutcome::NoPath: return "no_path";
+    case SimOutcome::TimeLimit: return "time_limit";
+    case SimOutcome::Stuck: return "stuck";
+  }
+  return "?";
+}
+
+const char* to_string(SimEventKind k) {
+  switch (k) {
+    case SimEventKind::Replan: return "replan";
+    case SimEventKind::Subgoal: return "subgoal";
+    case SimEventKind::Build: return "build";
+    case SimEventKind::GoalReached: return "goal_reached";
+    case SimEventKind::NoPath: return "no_path";
+    case SimEventKind::TimeLimit: return "time_limit";
+    case SimEventKind::Stuck: return "stuck";
+  }
+  return "?";
+}
+
 SimResult Simulator::run(const std::function<void(const SimFrame&)>& on_frame, double frame_period) {
   if (ran_) throw std::logic_error("Simulator::run: a simulator runs once");
   ran_ = true;
@@ -245,10 +269,10 @@ SimResult Simulator::run(const std::function<void(const SimFrame&)>& on_frame, d
   double z = truth_->height_at(robot);
   if (std::isnan(z)) z = 0.0;
 
-  const auto event = [&](double t, std::string kind, std::string detail) -> SimEvent& {
+  const auto event = [&](double t, SimEventKind kind, std::string detail) -> SimEvent& {
     SimEvent e;
     e.t = t;
-    e.kind = std::move(kind);
+    e.kind = kind;
     e.detail = std::move(detail);
     e.where = robot;
     res.events.push_back(std::move(e));
@@ -258,7 +282,7 @@ SimResult Simulator::run(const std::function<void(const SimFrame&)>& on_frame, d
   // a prebuilt map: the global graph from the start before anything is sensed
   if (manager_.map().known(o.start)) {
     const BuildStatus b = manager_.build_from(o.start);
-    event(0.0, "build", std::string("graph built on the prior map from the start: ") + to_string(b) + ", " +
+    event(0.0, SimEventKind::Build, std::string("graph built on the prior map from the start: ") + to_string(b) + ", " +
                             std::to_string(manager_.graph().node_count()) + " nodes");
   }
   navigator_.set_goal(o.goal);
@@ -306,14 +330,14 @@ SimResult Simulator::run(const std::function<void(const SimFrame&)>& on_frame, d
       const bool retry_failed = reason == ReplanReason::NoPath && !cur.plan.found() && !had_path;
       had_path = cur.plan.found();
       if (reason && !retry_failed) {
-        SimEvent& e = event(t, "replan", to_string(*reason));
+        SimEvent& e = event(t, SimEventKind::Replan, to_string(*reason));
         e.reason = *reason;
         if (!cur.plan.found()) e.detail += ": no path (" + cur.plan.message + ")";
         ++res.replans;
       }
       if (cur.plan.found() && cur.to_subgoal) {
         if (cur.subgoal_node != last_subgoal) {
-          SimEvent& e = event(t, "subgoal", "node " + std::to_string(cur.subgoal_node));
+          SimEvent& e = event(t, SimEventKind::Subgoal, "node " + std::to_string(cur.subgoal_node));
           e.node = cur.subgoal_node;
           const Graph& g = manager_.graph();
           e.was_frontier = cur.subgoal_node >= 0 && cur.subgoal_node < g.node_count() &&
@@ -346,24 +370,24 @@ SimResult Simulator::run(const std::function<void(const SimFrame&)>& on_frame, d
     // end of the run?
     if (navigator_.goal_reached(robot)) {
       res.reached = true;
-      res.outcome = "goal_reached";
-      event(t, "goal_reached", "within " + num(params_.goal_tolerance) + " m of the goal");
+      res.outcome = SimOutcome::GoalReached;
+      event(t, SimEventKind::GoalReached, "within " + num(params_.goal_tolerance) + " m of the goal");
     } else if (no_path_since && t - *no_path_since > o.no_path_timeout - kTimeEps) {
-      res.outcome = "no_path";
-      event(t, "no_path", "no path for " + num(t - *no_path_since) + " s: " + cur.plan.message);
+      res.outcome = SimOutcome::NoPath;
+      event(t, SimEventKind::NoPath, "no path for " + num(t - *no_path_since) + " s: " + cur.plan.message);
     } else if (t + kTimeEps >= o.time_limit) {
-      res.outcome = "time_limit";
-      event(t, "time_limit", "time limit of " + num(o.time_limit) + " s");
+      res.outcome = SimOutcome::TimeLimit;
+      event(t, SimEventKind::TimeLimit, "time limit of " + num(o.time_limit) + " s");
     } else {
       if (std::hypot(robot.x - anchor.x, robot.y - anchor.y) > o.stuck_distance) {
         anchor = robot;
         anchor_t = t;
       } else if (t - anchor_t > o.stuck_timeout - kTimeEps) {
-        res.outcome = "stuck";
-        event(t, "stuck", "moved at most " + num(o.stuck_distance) + " m in " + num(t - anchor_t) + " s");
+        res.outcome = SimOutcome::Stuck;
+        event(t, SimEventKind::Stuck, "moved at most " + num(o.stuck_distance) + " m in " + num(t - anchor_t) + " s");
       }
     }
-    const bool done = !res.outcome.empty();
+    const bool done = res.outcome != SimOutcome::None;
 
     if (on_frame && (done || t + kTimeEps >= next_frame)) {
       while (next_frame <= t + kTimeEps) next_frame += frame_period;

@@ -71,11 +71,20 @@ ElevationMap sensor_window(const ElevationMap& truth, Point2 robot, double radiu
 /// `height` [m] (added to the terrain's height). Returns the number of cells raised.
 int add_wall(ElevationMap& map, Point2 a, Point2 b, double height, double thickness = 0.3);
 
+/// How a run ended (None while it runs).
+enum class SimOutcome { None, GoalReached, NoPath, TimeLimit, Stuck };
+/// The outcome's one name in every output: "goal_reached", "no_path", "time_limit", "stuck" ("" for None).
+const char* to_string(SimOutcome o);
+
+/// What kind of thing happened: a replan, a sub-goal chosen, the prior map's graph built, or the end.
+enum class SimEventKind { Replan, Subgoal, Build, GoalReached, NoPath, TimeLimit, Stuck };
+/// "replan", "subgoal", "build", "goal_reached", "no_path", "time_limit" or "stuck".
+const char* to_string(SimEventKind k);
+
 /// Something that happened during a run.
 struct SimEvent {
   double t = 0.0;
-  /// "replan", "subgoal", "build", "goal_reached", "no_path", "time_limit" or "stuck".
-  std::string kind;
+  SimEventKind kind = SimEventKind::Replan;
   /// replan: to_string(reason); subgoal: "node N"; otherwise a short explanation.
   std::string detail;
   Point2 where;  ///< the robot's position
@@ -108,8 +117,7 @@ struct SimTiming {
 /// What a run did.
 struct SimResult {
   bool reached = false;
-  /// "goal_reached", "no_path", "time_limit" or "stuck".
-  std::string outcome;
+  SimOutcome outcome = SimOutcome::None;
   double duration = 0.0;         ///< simulated time at the end [s]
   double distance_driven = 0.0;  ///< 2D length of the driven trajectory [m]
   int replans = 0;               ///< number of replan events
