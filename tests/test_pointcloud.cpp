@@ -1,12 +1,15 @@
 // Elevation maps from point clouds: the per-cell statistic, grid and extent, hole filling,
-// errors, .pcd/.ply files (PCL), and a cloud sampled from the bundled olinda terrain that
+// errors, the progressive morphological filter (analytic cases, density rule, options,
+// determinism, PCL's filter), .pcd/.ply files (PCL), and a cloud sampled from the bundled olinda terrain that
 // must give back the terrain and the same planned path.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <limits>
 #include <random>
@@ -18,6 +21,9 @@
 #include <pcl/io/ply_io.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
+#endif
+#ifdef TRG_HAVE_PCL_SEGMENTATION
+#include <pcl/segmentation/approximate_progressive_morphological_filter.h>
 #endif
 
 #include "trg/io.hpp"
@@ -487,3 +493,471 @@ TEST(PointCloudOlinda, PlannedPathMatchesThePathOnTheGeoTiff) {
   EXPECT_LT(dh, 2.0);    // the paths never more than 2 m apart
   EXPECT_NEAR(rm.metrics.normalised_risk, rt.metrics.normalised_risk, 0.25 * rt.metrics.normalised_risk);
 }
+
+// --- the progressive morphological filter ---------------------------------------------------
+
+namespace {
+
+// `per_cell` points in every cell of the res grid over [0, w] x [0, h] (uniform in the cell's
+// inner 90 %, so that no point lies near a cell border), z = f(x, y) + N(0, sigma), skipping
+// cells whose centre `hidden` holds (no ground return there).
+template <class F, class Hidden>
+std::vector<double> ground_cloud(double w, double h, double res, int per_cell, F f, Hidden hidden, unsigned seed,
+                                 double sigma = 0.003) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> in_cell(0.05, 0.95);
+  std::normal_distribution<double> noise(0.0, sigma);
+  std::vector<double> xyz;
+  const int cols = static_cast<int>(std::lround(w / res)), rows = static_cast<int>(std::lround(h / res));
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      if (hidden((c + 0.5) * res, (r + 0.5) * res)) continue;
+      for (int k = 0; k < per_cell; ++k) {
+        const double x = (c + in_cell(rng)) * res, y = (r + in_cell(rng)) * res;
+        xyz.insert(xyz.end(), {x, y, f(x, y) + noise(rng)});
+      }
+    }
+  return xyz;
+}
+template <class F>
+std::vector<double> plane_cloud(double w, double h, double res, int per_cell, F f, unsigned seed, double sigma = 0.003) {
+  return ground_cloud(w, h, res, per_cell, f, [](double, double) { return false; }, seed, sigma);
+}
+
+// `per_cell` points per cell of `box` (its corners on the res grid) at heights f(x, y) +
+// [lo, hi] (canopy, roofs, overhangs).
+template <class F>
+void add_above(std::vector<double>& xyz, const Box& box, double res, int per_cell, F f, double lo, double hi, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> in_cell(0.05, 0.95), up(lo, hi);
+  const int c0 = static_cast<int>(std::lround(box.x0 / res)), c1 = static_cast<int>(std::lround(box.x1 / res));
+  const int r0 = static_cast<int>(std::lround(box.y0 / res)), r1 = static_cast<int>(std::lround(box.y1 / res));
+  for (int r = r0; r < r1; ++r)
+    for (int c = c0; c < c1; ++c)
+      for (int k = 0; k < per_cell; ++k) {
+        const double px = (c + in_cell(rng)) * res, py = (r + in_cell(rng)) * res;
+        xyz.insert(xyz.end(), {px, py, f(px, py) + up(rng)});
+      }
+}
+
+io::PointCloudOptions morph(double res, int min_points = 0) {
+  io::PointCloudOptions o;
+  o.resolution = res;
+  o.min_points = min_points;
+  o.ground_method = io::GroundMethod::Morphological;
+  return o;
+}
+
+ElevationMap map_of(const std::vector<double>& xyz, const io::PointCloudOptions& o, io::PointCloudInfo* info = nullptr) {
+  return io::elevation_from_points(xyz.data(), xyz.size() / 3, o, info);
+}
+
+bool inside(const Box& b, Point2 p) { return p.x > b.x0 && p.x < b.x1 && p.y > b.y0 && p.y < b.y1; }
+
+}  // namespace
+
+// A gently tilted plane with a tree crown (1 x 1 m, 3-5 m up) and a flat roof (1.2 x 0.8 m,
+// 2.5 m up) over cells with no ground return. The filter drops every crown and roof point and
+// keeps every ground point, so those cells are unknown: no point measured the ground there, and
+// the filter classifies points, it does not invent heights (fill_holes can, from the
+// neighbours). Every other cell has exactly the height the ground points alone give. The
+// per-cell quantile, which cannot tell a cell of canopy from a cell of ground, puts the crown
+// and the roof into the map.
+TEST(PointCloudMorphological, CanopyAndRoofOverCellsWithoutGroundAreRemoved) {
+  const auto plane = [](double x, double y) { return 2.0 + 0.05 * x + 0.02 * y; };
+  const Box crown{3.0, 3.0, 4.0, 4.0}, roof{6.0, 6.0, 7.2, 6.8};
+  const auto hidden = [&](double x, double y) { return inside(crown, {x, y}) || inside(roof, {x, y}); };
+  const double res = 0.1;
+  std::vector<double> xyz = ground_cloud(10, 10, res, 4, plane, hidden, 11);
+  const std::size_t n_ground = xyz.size() / 3;
+  const ElevationMap only_ground = map_of(xyz, opts(res, 1));
+  add_above(xyz, crown, res, 8, plane, 3.0, 5.0, 12);
+  add_above(xyz, roof, res, 6, plane, 2.5, 2.5, 13);
+
+  io::PointCloudInfo info;
+  const ElevationMap m = map_of(xyz, morph(res), &info);
+  EXPECT_EQ(info.ground_method, io::GroundMethod::Morphological);
+  EXPECT_EQ(info.points, xyz.size() / 3);
+  EXPECT_EQ(info.ground_points, n_ground);  // every ground point, no crown or roof point
+  EXPECT_EQ(info.min_points, 1);            // 4 points in the median cell
+  ASSERT_EQ(m.rows(), only_ground.rows());
+  ASSERT_EQ(m.cols(), only_ground.cols());
+  int under = 0;
+  for (int r = 0; r < m.rows(); ++r)
+    for (int c = 0; c < m.cols(); ++c) {
+      const Point2 p = m.center_of({r, c});
+      if (hidden(p.x, p.y)) {
+        EXPECT_TRUE(std::isnan(m.at(r, c))) << "cell " << r << "," << c << " = " << m.at(r, c);
+        ++under;
+      } else {
+        EXPECT_EQ(m.at(r, c), only_ground.at(r, c)) << "cell " << r << "," << c;
+      }
+    }
+  EXPECT_EQ(under, 100 + 96);
+
+  // the quantile method takes crown and roof for ground
+  const ElevationMap q = map_of(xyz, opts(res, 1));
+  for (const Point2 p : {Point2{3.5, 3.5}, Point2{6.6, 6.4}}) EXPECT_GT(q.height_at(p), plane(p.x, p.y) + 2.4);
+
+  // fill_holes fills the two holes from the ground around them
+  io::PointCloudOptions filled = morph(res);
+  filled.fill_holes = 12;
+  const ElevationMap f = map_of(xyz, filled);
+  EXPECT_EQ(f.known_count(), static_cast<std::size_t>(f.rows()) * f.cols());
+  for (const Point2 p : {Point2{3.5, 3.5}, Point2{6.6, 6.4}}) EXPECT_NEAR(f.height_at(p), plane(p.x, p.y), 0.03);
+}
+
+// max_window bounds the objects the filter removes: a 3 m crown over no ground is wider than
+// the default 2 m window and stays; with a 4 m window it goes.
+TEST(PointCloudMorphological, ObjectsWiderThanTheLargestWindowStay) {
+  const auto flat = [](double, double) { return 0.0; };
+  const Box crown{4.0, 4.0, 7.0, 7.0};
+  const double res = 0.1;
+  std::vector<double> xyz = ground_cloud(12, 12, res, 3, flat, [&](double x, double y) { return inside(crown, {x, y}); }, 21);
+  const std::size_t n_ground = xyz.size() / 3;
+  add_above(xyz, crown, res, 5, flat, 3.0, 5.0, 22);
+  io::PointCloudInfo info;
+  const ElevationMap kept = map_of(xyz, morph(res), &info);
+  EXPECT_GT(kept.height_at({5.5, 5.5}), 2.9);
+  EXPECT_GT(info.ground_points, n_ground);
+  io::PointCloudOptions wide = morph(res);
+  wide.morphological.max_window = 4.0;
+  const ElevationMap removed = map_of(xyz, wide, &info);
+  EXPECT_TRUE(std::isnan(removed.height_at({5.5, 5.5})));
+  EXPECT_EQ(info.ground_points, n_ground);
+}
+
+// Planes of 20, 25 and 30 deg, rising along +x, -x, +y and -y, are kept whole: every point is
+// ground, every cell known, the map equals the quantile method's. An opening gives a plane back
+// (the border counts as cells without points, as a hole does, so the windows do not cut the
+// slope rising towards it), whatever `slope` says.
+TEST(PointCloudMorphological, SlopedPlanesAreKeptWhole) {
+  const double res = 0.1, w = 8.0;
+  for (const double deg : {20.0, 25.0, 30.0})
+    for (int dir = 0; dir < 4; ++dir)
+      for (const double slope : {1.0, 0.1}) {
+        SCOPED_TRACE(std::to_string(deg) + " deg, direction " + std::to_string(dir) + ", slope " + std::to_string(slope));
+        const double t = std::tan(deg * M_PI / 180.0);
+        const auto plane = [&](double x, double y) {
+          return dir == 0 ? t * x : dir == 1 ? t * (w - x) : dir == 2 ? t * y : t * (w - y);
+        };
+        const std::vector<double> xyz = plane_cloud(w, w, res, 4, plane, 31 + dir);
+        io::PointCloudOptions o = morph(res);
+        o.morphological.slope = slope;
+        io::PointCloudInfo info;
+        const ElevationMap m = map_of(xyz, o, &info);
+        EXPECT_EQ(info.ground_points, xyz.size() / 3);
+        EXPECT_EQ(m.known_count(), static_cast<std::size_t>(m.rows()) * m.cols());
+        expect_same_map(m, map_of(xyz, opts(res, 1)));
+      }
+}
+
+// Where `slope` matters: a ridge narrower than the largest window. The opening with half-width h
+// cuts a crest between flanks of gradient t by up to t h res, and dh_k = slope (w_k - w_(k-1))
+// res + initial_distance = slope h_k res + initial_distance makes up for exactly that when slope
+// >= t. Ridges of 20 and 25 deg (crest 3 m wide at the base... a tent over the whole map, x in
+// [0, 6]) are kept whole with the default slope 1; with slope 0.1 the crest loses ground points
+// and cells, and only the crest: the filter trusts no more slope than it is told.
+TEST(PointCloudMorphological, SlopeKeepsARidgeNarrowerThanTheWindow) {
+  const double res = 0.1, w = 6.0;
+  for (const double deg : {20.0, 25.0}) {
+    SCOPED_TRACE(std::to_string(deg) + " deg");
+    const double t = std::tan(deg * M_PI / 180.0);
+    const auto ridge = [&](double x, double) { return t * (w / 2 - std::abs(x - w / 2)); };
+    const std::vector<double> xyz = plane_cloud(w, 4.0, res, 4, ridge, 91);
+    io::PointCloudInfo info;
+    const ElevationMap m = map_of(xyz, morph(res), &info);
+    EXPECT_EQ(info.ground_points, xyz.size() / 3);
+    expect_same_map(m, map_of(xyz, opts(res, 1)));
+
+    io::PointCloudOptions flat = morph(res);
+    flat.morphological.slope = 0.1;
+    const ElevationMap cut = map_of(xyz, flat, &info);
+    EXPECT_LT(info.ground_points, xyz.size() / 3);
+    std::size_t lost = 0;
+    for (int r = 0; r < cut.rows(); ++r)
+      for (int c = 0; c < cut.cols(); ++c) {
+        if (!std::isnan(cut.at(r, c))) continue;
+        ++lost;
+        const Point2 p = cut.center_of({r, c});
+        EXPECT_LT(std::abs(p.x - w / 2), 0.5) << "lost cell " << r << "," << c << " away from the crest";
+      }
+    EXPECT_GT(lost, 0u);
+  }
+}
+
+// Ground features below the threshold stay: a 0.1 m kerb 0.4 m wide (narrower than every
+// window, lower than initial_distance) and a 0.3 m step to a wide terrace (the opening keeps
+// steps; it removes what is narrower than the window and higher than the threshold). A 0.6 m
+// wall as narrow as the kerb is removed (removed at the 5-cell window, whose threshold is 1 x
+// 0.2 + 0.15 = 0.35 m): its cells become unknown, not ground.
+TEST(PointCloudMorphological, LowKerbAndStepAreKeptANarrowWallIsNot) {
+  const double res = 0.1;
+  const auto ground = [](double x, double y) {
+    double z = x > 6.0 ? 0.3 : 0.0;                    // step up to the terrace at x = 6
+    if (x > 2.0 && x < 2.4 && y < 5.0) z += 0.10;      // kerb
+    if (x > 4.0 && x < 4.4 && y < 5.0) z += 0.60;      // narrow wall
+    return z;
+  };
+  const std::vector<double> xyz = plane_cloud(10, 8, res, 4, ground, 41);
+  const ElevationMap m = map_of(xyz, morph(res));
+  const ElevationMap all = map_of(xyz, opts(res, 1));
+  for (int r = 0; r < m.rows(); ++r)
+    for (int c = 0; c < m.cols(); ++c) {
+      const Point2 p = m.center_of({r, c});
+      if (p.x > 4.0 && p.x < 4.4 && p.y < 5.0)
+        EXPECT_TRUE(std::isnan(m.at(r, c))) << "wall cell " << r << "," << c << " = " << m.at(r, c);
+      else
+        EXPECT_EQ(m.at(r, c), all.at(r, c)) << "cell " << r << "," << c << " at (" << p.x << ", " << p.y << ")";
+    }
+  EXPECT_NEAR(m.height_at({2.2, 2.0}), 0.10, 0.01);  // the kerb
+  EXPECT_NEAR(m.height_at({8.0, 4.0}), 0.30, 0.01);  // the terrace
+  EXPECT_NEAR(m.height_at({4.2, 6.0}), 0.0, 0.01);   // past the wall's end
+}
+
+// Overhang and canopy points above cells that do have ground returns are never ground, however
+// wide the overhang: a 4 x 4 m slab 1-2 m up with 9 points per cell over 1 ground point per
+// cell. The quantile method (0.1 quantile of ten points interpolates between the ground point
+// and the lowest slab point) lifts those cells by most of a metre; the filter gives exactly the
+// ground-only map.
+TEST(PointCloudMorphological, OverhangOverGroundReturnsIsIgnored) {
+  const auto plane = [](double x, double y) { return 0.1 * x - 0.05 * y; };
+  const Box slab{3.0, 3.0, 7.0, 7.0};
+  const double res = 0.1;
+  std::vector<double> xyz = plane_cloud(10, 10, res, 1, plane, 51);
+  const ElevationMap only_ground = map_of(xyz, opts(res, 1));
+  add_above(xyz, slab, res, 9, plane, 1.0, 2.0, 52);
+  io::PointCloudInfo info;
+  const ElevationMap m = map_of(xyz, morph(res, 1), &info);
+  EXPECT_EQ(info.ground_points, 10000u);
+  expect_same_map(m, only_ground);
+  const ElevationMap q = map_of(xyz, opts(res, 1));
+  EXPECT_GT(q.height_at({5.05, 5.05}), plane(5.05, 5.05) + 0.5);
+}
+
+// min_points = 0 follows the density: floor(m / 4) clamped to [1, 3], m the points in the
+// median occupied cell. At 1, 2 and 5 points per cell a cell needs one point, at 20 three. The
+// 1-point cloud is a voxel-filtered map: min_points 3 (trg's old command-line default) leaves
+// it wholly unknown, the density's rule wholly known.
+TEST(PointCloudMorphological, MinPointsFollowsTheDensity) {
+  EXPECT_EQ(io::min_points_for_density(0.0), 1);
+  EXPECT_EQ(io::min_points_for_density(kNaN), 1);
+  EXPECT_EQ(io::min_points_for_density(3.9), 1);
+  EXPECT_EQ(io::min_points_for_density(7.9), 1);
+  EXPECT_EQ(io::min_points_for_density(8.0), 2);
+  EXPECT_EQ(io::min_points_for_density(12.0), 3);
+  EXPECT_EQ(io::min_points_for_density(1e9), 3);
+  const auto flat = [](double x, double) { return 0.02 * x; };
+  for (const auto& [d, expected] : std::vector<std::pair<int, int>>{{1, 1}, {2, 1}, {5, 1}, {20, 3}}) {
+    SCOPED_TRACE(std::to_string(d) + " points per cell");
+    std::vector<double> xyz = plane_cloud(4, 4, 0.1, d, flat, 61 + d);
+    for (const auto method : {io::GroundMethod::Morphological, io::GroundMethod::Quantile}) {
+      io::PointCloudOptions o = morph(0.1);
+      o.ground_method = method;
+      io::PointCloudInfo info;
+      const ElevationMap m = map_of(xyz, o, &info);
+      EXPECT_EQ(info.median_points_per_cell, d);
+      EXPECT_EQ(info.max_points_per_cell, static_cast<std::size_t>(d));
+      EXPECT_EQ(info.occupied_cells, 1600u);
+      EXPECT_EQ(info.min_points, expected);
+      EXPECT_EQ(m.known_count(), 1600u);
+    }
+    // a cell with fewer points than the rule asks is unknown; the others are not
+    if (d == 20) {
+      std::vector<double> sparse = xyz;
+      sparse.resize(sparse.size() - 3 * 18);  // the last cell keeps 2 of its 20 points
+      const ElevationMap m = map_of(sparse, morph(0.1));
+      EXPECT_EQ(m.known_count(), 1599u);
+    }
+    if (d == 1) EXPECT_EQ(map_of(xyz, morph(0.1, 3)).known_count(), 0u);
+  }
+}
+
+// Every option out of range is refused with a PointCloudOptionError that names the field (the
+// morphological ones for the Quantile method too: a typo must not pass unseen).
+TEST(PointCloudMorphological, OptionsOutOfRangeAreRefusedNamingTheField) {
+  const std::vector<double> xyz = {0, 0, 0, 1, 1, 0.1};
+  const double inf = std::numeric_limits<double>::infinity();
+  using Set = std::function<void(io::PointCloudOptions&)>;
+  const std::vector<std::pair<std::string, Set>> cases = {
+      {"resolution", [](auto& o) { o.resolution = 0; }},
+      {"resolution", [](auto& o) { o.resolution = -1; }},
+      {"resolution", [&](auto& o) { o.resolution = inf; }},
+      {"ground_method", [](auto& o) { o.ground_method = static_cast<io::GroundMethod>(7); }},
+      {"min_points", [](auto& o) { o.min_points = -1; }},
+      {"ground_quantile", [](auto& o) { o.ground_quantile = -0.01; }},
+      {"ground_quantile", [](auto& o) { o.ground_quantile = 1.01; }},
+      {"ground_quantile", [](auto& o) { o.ground_quantile = kNaN; }},
+      {"fill_holes", [](auto& o) { o.fill_holes = -1; }},
+      {"morphological.max_window", [](auto& o) { o.morphological.max_window = 0; }},
+      {"morphological.max_window", [&](auto& o) { o.morphological.max_window = inf; }},
+      {"morphological.max_window", [](auto& o) { o.morphological.max_window = kNaN; }},
+      {"morphological.slope", [](auto& o) { o.morphological.slope = -0.1; }},
+      {"morphological.slope", [&](auto& o) { o.morphological.slope = inf; }},
+      {"morphological.initial_distance", [](auto& o) { o.morphological.initial_distance = 0; }},
+      {"morphological.initial_distance", [](auto& o) { o.morphological.initial_distance = kNaN; }},
+      {"morphological.max_distance", [](auto& o) { o.morphological.max_distance = 0.1; }},  // < initial 0.15
+      {"morphological.max_distance", [&](auto& o) { o.morphological.max_distance = inf; }},
+      {"bounds", [](auto& o) { o.bounds = Box{1, 0, 0, 1}; }},
+      {"bounds", [](auto& o) { o.bounds = Box{0, 0, kNaN, 1}; }},
+  };
+  for (const auto method : {io::GroundMethod::Morphological, io::GroundMethod::Quantile})
+    for (const auto& [field, set] : cases) {
+      io::PointCloudOptions o = morph(0.1);
+      o.ground_method = method;
+      set(o);
+      SCOPED_TRACE(field + " (method " + io::to_string(method) + ")");
+      try {
+        map_of(xyz, o);
+        ADD_FAILURE() << "accepted";
+      } catch (const io::PointCloudOptionError& e) {
+        EXPECT_EQ(e.field(), field);
+        EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+      }
+    }
+  // and the check alone, before any point is read, agrees
+  io::PointCloudOptions o = morph(0.1);
+  o.morphological.slope = -1;
+  EXPECT_THROW(io::check_point_cloud_options(o), io::PointCloudOptionError);
+  EXPECT_NO_THROW(io::check_point_cloud_options(morph(0.1)));
+}
+
+// With require_known_cell, a map without a known cell says which option to change and to what,
+// and the advice works.
+TEST(PointCloudMorphological, NoKnownCellSaysWhatToChange) {
+  const std::vector<double> xyz = plane_cloud(2, 2, 0.1, 2, [](double, double) { return 0.0; }, 71);
+  for (const auto method : {io::GroundMethod::Morphological, io::GroundMethod::Quantile}) {
+    io::PointCloudOptions o = morph(0.1, 5);
+    o.ground_method = method;
+    EXPECT_EQ(map_of(xyz, o).known_count(), 0u);  // without require_known_cell: an unknown map
+    o.require_known_cell = true;
+    try {
+      map_of(xyz, o);
+      ADD_FAILURE() << "no error";
+    } catch (const io::PointCloudOptionError& e) {
+      const std::string msg = e.what();
+      EXPECT_EQ(e.field(), "min_points");
+      EXPECT_NE(msg.find("no cell has 5 or more"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("2 in the median cell"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("set min_points to 1 (or 0 to follow the cloud's density)"), std::string::npos) << msg;
+    }
+    o.min_points = 1;
+    EXPECT_EQ(map_of(xyz, o).known_count(), 400u);
+  }
+}
+
+// One cloud gives one map: the same call twice, and the points in another order, give the same
+// heights bit for bit and the same counts.
+TEST(PointCloudMorphological, Deterministic) {
+  const auto plane = [](double x, double y) { return 0.2 * x + 0.1 * std::sin(y); };
+  std::vector<double> xyz = plane_cloud(6, 6, 0.1, 3, plane, 81, 0.01);
+  add_above(xyz, {1, 1, 2, 2}, 0.1, 4, plane, 0.5, 3.0, 82);
+  add_above(xyz, {3, 3, 5, 4}, 0.1, 2, plane, 1.0, 1.5, 83);
+  io::PointCloudOptions o = morph(0.1);
+  o.fill_holes = 4;
+  io::PointCloudInfo a, b, c;
+  const ElevationMap m1 = map_of(xyz, o, &a), m2 = map_of(xyz, o, &b);
+  std::vector<std::size_t> order(xyz.size() / 3);
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::shuffle(order.begin(), order.end(), std::mt19937(84));
+  std::vector<double> shuffled;
+  for (const std::size_t i : order) shuffled.insert(shuffled.end(), {xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]});
+  const ElevationMap m3 = map_of(shuffled, o, &c);
+  for (const ElevationMap* m : {&m2, &m3}) {
+    ASSERT_EQ(m->heights().size(), m1.heights().size());
+    EXPECT_EQ(std::memcmp(m->heights().data(), m1.heights().data(), m1.heights().size() * sizeof(float)), 0);
+  }
+  for (const io::PointCloudInfo* i : {&b, &c}) {
+    EXPECT_EQ(i->ground_points, a.ground_points);
+    EXPECT_EQ(i->known_cells, a.known_cells);
+  }
+  EXPECT_LT(a.ground_points, xyz.size() / 3);
+}
+
+#ifdef TRG_HAVE_PCL_SEGMENTATION
+// The filter against PCL's ApproximateProgressiveMorphologicalFilter with the same parameters,
+// point by point, on a 10 x 10 m piece of olinda (5 cm cells, 3 ground points per cell, slopes up
+// to 30 deg) with tree crowns over no ground and a slab over ground. The grids coincide (a ground
+// point 10 um inside the piece's corner puts PCL's grid origin on trg's; every other point lies
+// inside its cell's inner 90 %). They differ only where trg
+// treats the border as cells without points, and in float rounding: both must call the same
+// points ground nearly everywhere, and trg must keep at least the ground PCL keeps.
+TEST(PointCloudMorphological, AgreesWithPclsApproximateFilter) {
+  const ElevationMap& m = olinda();
+  const double res = m.resolution(), x0 = 20.0, y0 = 20.0, side = 10.0;
+  const auto g = [&](double x, double y) { return surface(m, x0 + x, y0 + y); };
+  const auto crowns = std::vector<std::pair<Point2, double>>{{{2.0, 2.5}, 0.6}, {{6.5, 7.0}, 0.8}, {{8.0, 2.0}, 0.5}};
+  const auto in_crown = [&](double x, double y) {
+    for (const auto& [o, r] : crowns)
+      if (std::hypot(x - o.x, y - o.y) < r) return true;
+    return false;
+  };
+  std::vector<double> local = ground_cloud(side, side, res, 3, g, in_crown, 101, 0.005);
+  const std::size_t n_ground = local.size() / 3 + 1;
+  local.insert(local.end(), {1e-5, 1e-5, g(0.0, 0.0)});  // inside trg's corner cell, its (x, y) PCL's minimum
+  std::mt19937 rng(102);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), up(1.0, 4.0);
+  for (const auto& [o, r] : crowns)
+    for (int k = 0; k < static_cast<int>(6 * M_PI * r * r / (res * res)); ++k) {
+      const double x = o.x + r * u(rng), y = o.y + r * u(rng);
+      if (std::hypot(x - o.x, y - o.y) < r * 0.95) local.insert(local.end(), {x, y, g(x, y) + up(rng)});
+    }
+  add_above(local, {4.0, 5.0, 5.5, 6.0}, res, 4, g, 1.2, 1.8, 103);
+  std::vector<double> xyz = local;  // in olinda's frame
+  for (std::size_t i = 0; i < xyz.size(); i += 3) xyz[i] += x0, xyz[i + 1] += y0;
+  const std::size_t n = xyz.size() / 3;
+
+  io::PointCloudOptions o = morph(res, 1);
+  o.bounds = Box{x0, y0, x0 + side, y0 + side};
+  std::vector<std::uint8_t> ours;
+  io::PointCloudInfo info;
+  io::elevation_from_points(xyz.data(), n, o, &info, &ours);
+  ASSERT_EQ(ours.size(), n);
+
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  for (std::size_t i = 0; i < n; ++i)  // PCL's cells from its own minimum: the local frame keeps floats exact enough
+    cloud->push_back(pcl::PointXYZ(static_cast<float>(local[3 * i]), static_cast<float>(local[3 * i + 1]),
+                                   static_cast<float>(local[3 * i + 2])));
+  pcl::ApproximateProgressiveMorphologicalFilter<pcl::PointXYZ> f;
+  f.setInputCloud(cloud);
+  f.setCellSize(static_cast<float>(res));
+  f.setMaxWindowSize(33);  // windows 3, 5, 9, 17, 33 as trg's for 2 m at 5 cm
+  f.setSlope(static_cast<float>(o.morphological.slope));
+  f.setInitialDistance(static_cast<float>(o.morphological.initial_distance));
+  f.setMaxDistance(static_cast<float>(o.morphological.max_distance));
+  f.setBase(2.0f);
+  f.setExponential(true);
+  f.setNumberOfThreads(1);
+  pcl::Indices ground;
+  f.extract(ground);
+  std::vector<std::uint8_t> theirs(n, 0);
+  for (const auto i : ground) theirs[static_cast<std::size_t>(i)] = 1;
+
+  std::size_t both = 0, only_ours = 0, only_theirs = 0, either = 0, ours_ground = 0, pcl_true_ground = 0;
+  std::size_t interior_disagree = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    both += ours[i] && theirs[i];
+    only_ours += ours[i] && !theirs[i];
+    only_theirs += !ours[i] && theirs[i];
+    either += ours[i] || theirs[i];
+    ours_ground += ours[i] && i < n_ground;
+    pcl_true_ground += theirs[i] && i < n_ground;
+    const double x = local[3 * i], y = local[3 * i + 1];
+    const bool interior = x > 1.0 && y > 1.0 && x < side - 1.0 && y < side - 1.0;
+    if (interior && ours[i] != theirs[i]) ++interior_disagree;
+  }
+  std::printf("[ vs PCL APMF ] %zu points (%zu ground): both ground %zu, only trg %zu, only PCL %zu; "
+              "true ground kept: trg %zu, PCL %zu; disagreements over 1 m from the border %zu\n",
+              n, n_ground, both, only_ours, only_theirs, ours_ground, pcl_true_ground, interior_disagree);
+  EXPECT_EQ(info.ground_points, static_cast<std::size_t>(std::count(ours.begin(), ours.end(), 1)));
+  EXPECT_GT(static_cast<double>(both) / either, 0.995);   // the share of points both call ground
+  EXPECT_LT(only_theirs, n / 2000);                       // PCL keeps almost nothing trg drops
+  EXPECT_LT(interior_disagree, n / 5000);                 // away from the border they agree
+  EXPECT_GE(ours_ground, pcl_true_ground);
+  // no crown or slab point is ground for either
+  for (std::size_t i = n_ground; i < n; ++i) {
+    EXPECT_EQ(ours[i], 0) << "point " << i;
+    EXPECT_EQ(theirs[i], 0) << "point " << i;
+  }
+}
+#endif

@@ -31,6 +31,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <utility>
@@ -71,7 +72,9 @@ const char* to_string(GroundMethod m);
 /// squares of w_k = 2 * 2^k + 1 cells (3, 5, 9, 17, ...) while w_k <= max(3, max_window /
 /// resolution); a point is not ground when it lies `dh_k` or more above the opened surface at
 /// its cell in any round k: dh_0 = initial_distance, dh_k = min(max_distance, slope * (w_k -
-/// w_{k-1}) * resolution + initial_distance).
+/// w_{k-1}) * resolution + initial_distance). Unlike PCL's grid, beyond the map's border is
+/// treated as cells without points (as a hole inside the map is), so that a slope rising
+/// towards the border keeps its ground there.
 struct MorphologicalFilterOptions {
   /// Largest window [m]: objects narrower than this with no ground return under them are
   /// removed; ground features narrower than this that rise more than the threshold are lost
@@ -82,7 +85,7 @@ struct MorphologicalFilterOptions {
   double slope = 1.0;
   /// Height above the opened surface [m] within which a point is ground in the first round
   /// (3 x 3 cells): more than the noise and the relief inside a cell, less than the lowest
-  /// object to remove. Finite, >= 0.
+  /// object to remove. Positive and finite.
   double initial_distance = 0.15;
   /// Cap of the threshold [m]: a point this far above the opened surface is never ground.
   /// Finite, >= initial_distance.
@@ -119,8 +122,8 @@ struct PointCloudOptions {
   std::optional<Box> bounds;
   /// Refuse (IoError naming the size) maps of more cells than this, at most kMaxPointCloudCells:
   /// one stray point far away would otherwise make a huge, nearly empty map. A robot-side
-  /// caller sets its memory budget here (each cell costs about 8 bytes while binning, 16 with
-  /// the morphological filter).
+  /// caller sets its memory budget here (each cell costs about 8 bytes while binning, 28 with
+  /// the morphological filter, whose grid is padded by its largest half-window).
   double max_cells = 2.0e9;
   /// Throw an IoError when no cell gets a height, saying which option to change and to what
   /// (a map loader sets this; a robot integrating partial scans may not want it).
@@ -139,6 +142,11 @@ struct PointCloudInfo {
   GroundMethod ground_method = GroundMethod::Morphological;
 };
 
+/// Throws PointCloudOptionError (naming the field) when an option is out of range, as
+/// elevation_from_points() does before it reads a point: a caller can check options before it
+/// reads a file. The filter's fields are checked whatever the ground method.
+void check_point_cloud_options(const PointCloudOptions& options);
+
 /// The min_points that min_points = 0 stands for, from the median number of points in the
 /// occupied cells: floor(median / 4) clamped to [1, 3].
 int min_points_for_density(double median_points_per_cell);
@@ -152,9 +160,10 @@ inline constexpr double kMaxPointCloudCells = 2.0e9;
 /// negative fill_holes, invalid bounds, bounds containing no point, or a map of more than
 /// kMaxPointCloudCells cells (the message names the size), a filter parameter out of range
 /// (the message names the field), and, with require_known_cell, a map without a known cell.
-/// Fills `info` when given. Does not need PCL.
+/// Fills `info` when given, and `is_ground` (n flags in the points' order: 1 = taken as ground,
+/// 0 = above the ground, skipped or off the map) when given. Does not need PCL.
 ElevationMap elevation_from_points(const double* xyz, std::size_t n, const PointCloudOptions& options,
-                                   PointCloudInfo* info = nullptr);
+                                   PointCloudInfo* info = nullptr, std::vector<std::uint8_t>* is_ground = nullptr);
 /// The same from a vector of points (Point3 is three doubles, so this is the array overload;
 /// an std::vector<Eigen::Vector3d> can be passed as `reinterpret_cast<const double*>(v.data())`
 /// with n = v.size(), since Eigen::Vector3d is three packed doubles). The public API does

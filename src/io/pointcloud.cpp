@@ -31,7 +31,7 @@ std::string fmt_count(double v) {
   return s.str();
 }
 
-void validate(const PointCloudOptions& o) {
+void validate(const PointCloudOptions& o) {  // check_point_cloud_options()
   if (!(std::isfinite(o.resolution) && o.resolution > 0.0))
     throw PointCloudOptionError("resolution", "point cloud: resolution must be a positive number of metres (got " + fmt_num(o.resolution) + ")");
   if (o.ground_method != GroundMethod::Quantile && o.ground_method != GroundMethod::Morphological)
@@ -44,20 +44,21 @@ void validate(const PointCloudOptions& o) {
     throw PointCloudOptionError("ground_quantile", "point cloud: ground_quantile must be in [0, 1] (got " + fmt_num(o.ground_quantile) + ")");
   if (o.fill_holes < 0)
     throw PointCloudOptionError("fill_holes", "point cloud: fill_holes must be 0 (off) or a number of cells (got " + std::to_string(o.fill_holes) + ")");
-  if (o.ground_method == GroundMethod::Morphological) {
-    const MorphologicalFilterOptions& f = o.morphological;
-    if (!(std::isfinite(f.max_window) && f.max_window > 0.0))
-      throw PointCloudOptionError("morphological.max_window", "point cloud: morphological.max_window must be a positive number of metres (got " +
-                    fmt_num(f.max_window) + ")");
-    if (!(std::isfinite(f.slope) && f.slope >= 0.0))
-      throw PointCloudOptionError("morphological.slope", "point cloud: morphological.slope must be a finite rise over run >= 0 (got " + fmt_num(f.slope) + ")");
-    if (!(std::isfinite(f.initial_distance) && f.initial_distance >= 0.0))
-      throw PointCloudOptionError("morphological.initial_distance", "point cloud: morphological.initial_distance must be a finite height >= 0 m (got " +
-                    fmt_num(f.initial_distance) + ")");
-    if (!(std::isfinite(f.max_distance) && f.max_distance >= f.initial_distance))
-      throw PointCloudOptionError("morphological.max_distance", "point cloud: morphological.max_distance must be finite and at least initial_distance = " +
-                    fmt_num(f.initial_distance) + " m (got " + fmt_num(f.max_distance) + ")");
-  }
+  // the filter's fields are checked for either method: a wrong value must not pass unseen
+  const MorphologicalFilterOptions& f = o.morphological;
+  if (!(std::isfinite(f.max_window) && f.max_window > 0.0))
+    throw PointCloudOptionError("morphological.max_window", "point cloud: morphological.max_window must be a positive number of metres (got " +
+                  fmt_num(f.max_window) + ")");
+  if (!(std::isfinite(f.slope) && f.slope >= 0.0))
+    throw PointCloudOptionError("morphological.slope", "point cloud: morphological.slope must be a finite rise over run >= 0 (got " + fmt_num(f.slope) + ")");
+  // > 0: a point is ground when it lies less than the threshold above the opened surface, and
+  // the lowest point of a cell lies 0 above it at best
+  if (!(std::isfinite(f.initial_distance) && f.initial_distance > 0.0))
+    throw PointCloudOptionError("morphological.initial_distance", "point cloud: morphological.initial_distance must be a positive height in metres (got " +
+                  fmt_num(f.initial_distance) + ")");
+  if (!(std::isfinite(f.max_distance) && f.max_distance >= f.initial_distance))
+    throw PointCloudOptionError("morphological.max_distance", "point cloud: morphological.max_distance must be finite and at least initial_distance = " +
+                  fmt_num(f.initial_distance) + " m (got " + fmt_num(f.max_distance) + ")");
   if (o.bounds) {
     const Box& b = *o.bounds;
     if (!(std::isfinite(b.x0) && std::isfinite(b.y0) && std::isfinite(b.x1) && std::isfinite(b.y1)) || b.x1 < b.x0 ||
@@ -198,24 +199,47 @@ void open_grid(std::vector<float>& a, int rows, int cols, int h, std::vector<flo
 
 // Per cell the height below which a point is ground: the least over the filter's rounds of the
 // opened surface plus the round's threshold (+inf where no round judged the cell). `lowest` is
-// the per-cell minimum (NaN for cells without points); it is used up.
-std::vector<float> ground_ceiling(std::vector<float> lowest, int rows, int cols, double res,
+// the per-cell minimum (NaN for cells without points).
+//
+// The rounds run on the grid padded by P cells without data on every side, P the largest
+// half-width (so the ring beyond the map is what a hole inside it is: cells without points that
+// take eroded values from the data next to them). Clipping the windows at the map's border
+// instead (PCL's grid, Zhang et al.) cuts every slope that rises towards the border by up to
+// slope x half-width, so that the uphill border of a steep map loses its ground. P is halved
+// while the padded grid would hold more than 4 x the cells + 4 M (windows wider than the map).
+std::vector<float> ground_ceiling(const std::vector<float>& lowest, int rows, int cols, double res,
                                   const MorphologicalFilterOptions& f) {
-  std::vector<float> ceiling(lowest.size(), kInf), t;
   const double max_cells = std::max(3.0, f.max_window / res);
   const int whole = std::max(rows, cols);  // a half-width reaching this covers the map
+  std::vector<int> half;                   // 1, 2, 4, ...: windows 3, 5, 9, 17, ... cells
+  for (int k = 0; k <= 30; ++k) {
+    const int h = 1 << k;
+    if (k > 0 && 2 * h + 1 > max_cells) break;
+    half.push_back(h);
+    if (h >= whole) break;  // the window already covers the map: more rounds change nothing
+  }
+  const double cells = static_cast<double>(rows) * cols;
+  int pad = std::min(half.back(), whole);
+  while (pad > 0 && (rows + 2.0 * pad) * (cols + 2.0 * pad) > 4.0 * cells + 4e6) pad /= 2;
+  const int prow = rows + 2 * pad, pcol = cols + 2 * pad;
+  std::vector<float> surface(static_cast<std::size_t>(prow) * pcol, std::numeric_limits<float>::quiet_NaN()), t;
+  for (int r = 0; r < rows; ++r)
+    std::copy_n(lowest.data() + static_cast<std::size_t>(r) * cols, cols,
+                surface.data() + static_cast<std::size_t>(r + pad) * pcol + pad);
+  std::vector<float> ceiling(lowest.size(), kInf);
   int previous_w = 0;
-  for (int k = 0;; ++k) {
-    const int h = 1 << k;  // half-widths 1, 2, 4, ...: windows 3, 5, 9, 17, ... cells
-    const int w = 2 * h + 1;
-    if (k > 0 && w > max_cells) break;
+  for (std::size_t k = 0; k < half.size(); ++k) {
+    const int w = 2 * half[k] + 1;
     const double dh =
         k == 0 ? f.initial_distance : std::min(f.max_distance, f.slope * (w - previous_w) * res + f.initial_distance);
-    open_grid(lowest, rows, cols, h, t);  // the next round opens this round's surface
-    for (std::size_t c = 0; c < lowest.size(); ++c)
-      if (!std::isnan(lowest[c])) ceiling[c] = std::min(ceiling[c], static_cast<float>(lowest[c] + dh));
+    open_grid(surface, prow, pcol, half[k], t);  // the next round opens this round's surface
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < cols; ++c) {
+        const float v = surface[static_cast<std::size_t>(r + pad) * pcol + pad + c];
+        float& top = ceiling[static_cast<std::size_t>(r) * cols + c];
+        if (!std::isnan(v)) top = std::min(top, static_cast<float>(v + dh));
+      }
     previous_w = w;
-    if (h >= whole || k >= 30) break;  // the window already covers the map: more rounds change nothing
   }
   return ceiling;
 }
@@ -247,7 +271,8 @@ double count_of_rank(const std::vector<std::size_t>& hist, std::vector<std::uint
 
 // The work for any point source: get(i, x, y, z) reads point i.
 template <class Get>
-ElevationMap from_points(std::size_t n, const PointCloudOptions& o, PointCloudInfo* info, Get get) {
+ElevationMap from_points(std::size_t n, const PointCloudOptions& o, PointCloudInfo* info, std::vector<std::uint8_t>* is_ground,
+                         Get get) {
   validate(o);
   if (n == 0) throw IoError("point cloud: no points");
   const double res = o.resolution;
@@ -353,7 +378,7 @@ ElevationMap from_points(std::size_t n, const PointCloudOptions& o, PointCloudIn
       std::vector<float> lowest(cells, std::numeric_limits<float>::quiet_NaN());
       for (std::size_t c = 0; c < cells; ++c)
         if (start[c + 1] > start[c]) lowest[c] = *std::min_element(zs.data() + start[c], zs.data() + start[c + 1]);
-      ceiling = ground_ceiling(std::move(lowest), rows, cols, res, o.morphological);
+      ceiling = ground_ceiling(lowest, rows, cols, res, o.morphological);
     }
 
     // per cell: the ground_quantile quantile of the ground points (linear interpolation between
@@ -371,6 +396,14 @@ ElevationMap from_points(std::size_t n, const PointCloudOptions& o, PointCloudIn
       ground += count;
       most_ground = std::max(most_ground, count);
       h[c] = count < static_cast<std::size_t>(min_points) ? nan : quantile_in_place(b, count, o.ground_quantile);
+    }
+    if (is_ground) {  // the same test per point, in the points' order
+      is_ground->assign(n, 0);
+      for (std::size_t i = 0; i < n; ++i) {
+        double z;
+        const std::size_t c = cell_index(i, z);
+        if (c < cells) (*is_ground)[i] = !morph || static_cast<float>(z) < ceiling[c];
+      }
     }
     if (o.fill_holes > 0) fill_small_holes(map, o.fill_holes);
     const std::size_t known = map.known_count();
@@ -418,14 +451,17 @@ const char* to_string(GroundMethod m) {
   return "unknown";
 }
 
+void check_point_cloud_options(const PointCloudOptions& options) { validate(options); }
+
 int min_points_for_density(double median_points_per_cell) {
   if (!(median_points_per_cell >= 4.0)) return 1;
   return static_cast<int>(std::min(3.0, std::floor(median_points_per_cell / 4.0)));
 }
 
-ElevationMap elevation_from_points(const double* xyz, std::size_t n, const PointCloudOptions& options, PointCloudInfo* info) {
+ElevationMap elevation_from_points(const double* xyz, std::size_t n, const PointCloudOptions& options, PointCloudInfo* info,
+                                   std::vector<std::uint8_t>* is_ground) {
   if (n > 0 && xyz == nullptr) throw IoError("point cloud: null point array");
-  return from_points(n, options, info, [xyz](std::size_t i, double& x, double& y, double& z) {
+  return from_points(n, options, info, is_ground, [xyz](std::size_t i, double& x, double& y, double& z) {
     x = xyz[3 * i];
     y = xyz[3 * i + 1];
     z = xyz[3 * i + 2];
@@ -434,7 +470,7 @@ ElevationMap elevation_from_points(const double* xyz, std::size_t n, const Point
 
 ElevationMap elevation_from_points(const std::vector<Point3>& points, const PointCloudOptions& options,
                                    PointCloudInfo* info) {
-  return from_points(points.size(), options, info, [&points](std::size_t i, double& x, double& y, double& z) {
+  return from_points(points.size(), options, info, nullptr, [&points](std::size_t i, double& x, double& y, double& z) {
     x = points[i].x;
     y = points[i].y;
     z = points[i].z;
