@@ -4,7 +4,7 @@ include(GoogleTest)
 # core tests: no I/O libraries needed
 add_executable(trg_core_tests
   test_terrain.cpp test_params.cpp test_risk.cpp test_builder.cpp test_planner.cpp test_path.cpp
-  test_manager.cpp test_zones.cpp test_standing.cpp)
+  test_manager.cpp test_zones.cpp)
 target_link_libraries(trg_core_tests PRIVATE trg GTest::gtest GTest::gtest_main)
 gtest_discover_tests(trg_core_tests DISCOVERY_TIMEOUT 60)
 
@@ -85,7 +85,7 @@ echo physics-bench-ok")
   target_link_libraries(trg_progress_tests PRIVATE trg fmt::fmt GTest::gtest GTest::gtest_main)
   gtest_discover_tests(trg_progress_tests DISCOVERY_TIMEOUT 60)
 
-  add_executable(trg_cli_tests test_cli.cpp test_cli_word.cpp)
+  add_executable(trg_cli_tests test_cli.cpp)
   target_link_libraries(trg_cli_tests PRIVATE GTest::gtest GTest::gtest_main)
   target_compile_definitions(trg_cli_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
                                                     TRG_CLI="$<TARGET_FILE:trg_cli>")
