@@ -6,6 +6,8 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstring>
+#include <iterator>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -302,4 +304,100 @@ TEST(ZonesIo, AvoidSpecsAreFileColonFactor) {
   for (const char* bad : {"meadow.geojson", "meadow.geojson:", ":2", "meadow.geojson:two", "m.geojson:0", "m.geojson:-1",
                           "m.geojson:inf", "m.geojson:nan", "m.geojson:2000000", "m.geojson:2x"})
     EXPECT_THROW(io::parse_avoid_spec(bad), io::IoError) << bad;
+}
+
+// ---- graph files record the zones (format version 2) ----------------------------------------
+#include <zlib.h>
+
+#include "trg/builder.hpp"
+#include "trg/graph_file.hpp"
+
+namespace {
+std::string slurp(const std::string& f) {
+  std::ifstream in(f, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+void put_u32(std::string& b, std::size_t at, std::uint32_t v) { std::memcpy(b.data() + at, &v, 4); }
+}  // namespace
+
+TEST(ZonesGraphFile, AGraphFileRecordsItsZonesAndAvoidFactorsAndReadsVersionOneAsWithout) {
+  const io::LoadedMap lm = io::load_map(kOlinda);
+  const ElevationMap& map = lm.map;
+  const Params p;
+  const std::string keep = write("gf_keep.geojson", polygon(square(20.0, 20.0, 30.0, 30.0)));
+  const std::string soft = write("gf_soft.geojson", polygon(square(5.0, 5.0, 45.0, 15.0)));
+  const ZoneMask z = io::load_zones(map, lm.crs, {{ZoneKind::KeepOut, keep, 0.0}, {ZoneKind::Avoid, soft, 2.0}});
+  const BuildResult b = GraphBuilder(map, p, &z).build({10, 40});
+  ASSERT_EQ(b.status, BuildStatus::Ok);
+  int with_avoid = 0;
+  for (const Edge& e : b.graph.edges()) with_avoid += e.alive && e.avoid > 0.0f;
+  ASSERT_GT(with_avoid, 100);
+  const std::string f = tmp_path("zoned.trg");
+  io::save_graph(f, b.graph, p, map, {}, z.signature());
+  io::GraphFile g = io::load_graph(f);
+  EXPECT_EQ(g.version, 2u);
+  EXPECT_EQ(g.zones, z.signature());
+  ASSERT_EQ(g.graph.edge_count(), b.graph.edge_count());
+  for (int e = 0; e < b.graph.edge_count(); ++e) EXPECT_EQ(g.graph.edge(e).avoid, b.graph.edge(e).avoid);
+  // the same zones: used as it is; other zones or none: refused, naming both, unless re-checked
+  EXPECT_TRUE(io::fit_graph_to_map(g, map, false, f, &z).same_map);
+  const ZoneMask only_keep = io::load_zones(map, lm.crs, {{ZoneKind::KeepOut, keep, 0.0}});
+  std::string msg;
+  try {
+    io::fit_graph_to_map(g, map, false, f, &only_keep);
+  } catch (const io::MapMismatchError& e) {
+    msg = e.what();
+  }
+  EXPECT_NE(msg.find("with zones of signature"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("--allow-map-mismatch"), std::string::npos) << msg;
+  EXPECT_THROW(io::fit_graph_to_map(g, map, false, f, nullptr), io::MapMismatchError);
+  // re-checked against the keep-out only: the avoid factors go, the keep-out stays honoured
+  const io::MapFit fit = io::fit_graph_to_map(g, map, true, f, &only_keep);
+  EXPECT_FALSE(fit.same_map);
+  EXPECT_GT(fit.recheck.edges_reweighted, 100);
+  EXPECT_EQ(g.zones, only_keep.signature());
+  for (const Edge& e : g.graph.edges()) EXPECT_TRUE(!e.alive || e.avoid == 0.0f);
+  // a graph with a larger keep-out than it was built with drops what the new zone forbids
+  const std::string bigger = write("gf_big.geojson", polygon(square(15.0, 15.0, 35.0, 35.0)));
+  const ZoneMask big = io::load_zones(map, lm.crs, {{ZoneKind::KeepOut, bigger, 0.0}});
+  io::GraphFile g2 = io::load_graph(f);
+  const io::MapFit fit2 = io::fit_graph_to_map(g2, map, true, f, &big);
+  EXPECT_GT(fit2.recheck.nodes_dropped, 50);
+  const RiskModel risk(map, p, &big);
+  for (const Node& n : g2.graph.nodes())
+    if (n.state != NodeState::Invalid) EXPECT_TRUE(risk.evaluate_node({n.p.x, n.p.y}).stable);
+
+  // version 1 (no zone signature, no avoid factors): the same file without them, resealed
+  const BuildResult plain = GraphBuilder(map, p).build({10, 40});
+  const std::uint64_t marker = 0x0123456789abcdefull;
+  const std::string f1 = tmp_path("v1.trg");
+  io::save_graph(f1, plain.graph, p, map, {}, marker);
+  std::string bytes = slurp(f1);
+  const std::size_t at = bytes.find(std::string(reinterpret_cast<const char*>(&marker), 8));
+  ASSERT_NE(at, std::string::npos);
+  ASSERT_EQ(bytes[at + 8], 0);  // no avoid array
+  bytes.erase(at, 9);
+  put_u32(bytes, 8, 1);
+  const std::uint64_t payload = bytes.size() - 32;
+  std::memcpy(bytes.data() + 16, &payload, 8);
+  put_u32(bytes, 24, static_cast<std::uint32_t>(crc32(0, reinterpret_cast<const Bytef*>(bytes.data() + 32), payload)));
+  put_u32(bytes, 28, static_cast<std::uint32_t>(crc32(0, reinterpret_cast<const Bytef*>(bytes.data()), 28)));
+  const io::GraphFile v1 = io::parse_graph(bytes, "v1");
+  EXPECT_EQ(v1.version, 1u);
+  EXPECT_EQ(v1.zones, 0u);
+  EXPECT_EQ(v1.graph.live_edge_count(), plain.graph.live_edge_count());
+  for (const Edge& e : v1.graph.edges()) EXPECT_EQ(e.avoid, 0.0f);
+  // a damaged avoid factor is refused: the last f32 of the zoned file set to -1
+  std::string dam = slurp(f);
+  const float neg = -1.0f;
+  std::memcpy(dam.data() + dam.size() - 4, &neg, 4);
+  put_u32(dam, 24, static_cast<std::uint32_t>(crc32(0, reinterpret_cast<const Bytef*>(dam.data() + 32), dam.size() - 32)));
+  put_u32(dam, 28, static_cast<std::uint32_t>(crc32(0, reinterpret_cast<const Bytef*>(dam.data()), 28)));
+  std::string err;
+  try {
+    io::parse_graph(dam, "dam");
+  } catch (const io::IoError& e) {
+    err = e.what();
+  }
+  EXPECT_NE(err.find("avoid factor"), std::string::npos) << err;
 }

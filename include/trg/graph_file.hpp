@@ -12,11 +12,14 @@
 #include "trg/manager.hpp"
 #include "trg/params.hpp"
 #include "trg/terrain.hpp"
+#include "trg/zones.hpp"
 
 namespace trg::io {
 
 /// Version of the graph file format this build writes; it reads this version and older ones.
-inline constexpr std::uint32_t kGraphFileVersion = 1;
+/// 2: the zones' signature (ZoneMask::signature) and the edges' avoid factors; a version 1 file
+/// reads as built without zones.
+inline constexpr std::uint32_t kGraphFileVersion = 2;
 
 /// What identifies the map a graph was built on: grid, placement and a CRC-32 of the heights.
 struct MapSignature {
@@ -38,6 +41,7 @@ struct GraphFile {
   MapSignature map;
   std::string writer;                 ///< program and version that wrote the file
   std::uint32_t version = 0;          ///< format version of the file
+  std::uint64_t zones = 0;            ///< signature of the zones it was built with (0: none)
   std::vector<std::string> warnings;  ///< parameters the file lacks or this build does not know
 };
 
@@ -48,8 +52,9 @@ using FileProgress = std::function<void(double fraction)>;
 
 /// Writes `graph` with the parameters and the signature of `map` to `path` (binary, see
 /// docs/graph-file.md), atomically (AtomicFile). Throws IoError.
+/// `zones_signature`: ZoneMask::signature() of the zones it was built with (0: none).
 void save_graph(const std::string& path, const Graph& graph, const Params& params, const ElevationMap& map,
-                const FileProgress& progress = {});
+                const FileProgress& progress = {}, std::uint64_t zones_signature = 0);
 
 /// Reads a graph file. Refuses, with an IoError naming the file and the problem, anything that
 /// is not exactly a graph file this build can read: another program's file, a file from a newer
@@ -89,7 +94,14 @@ struct MapFit {
 /// stability, the edge conditions and risk) and what fails there is dropped, so that no plan
 /// crosses what this map has (a wall the other map lacked). `source` names the file. Throws
 /// ParamError when the file's r_robot is below this map's resolution.
+/// The same rule for zones: a file built with other zones than `zones` (nullptr: none; by
+/// signature) is refused with a MapMismatchError naming both, unless `allow_mismatch`: then it
+/// is re-checked against the map and the zones (nodes and edges they forbid are dropped; ground
+/// a zone of the file kept free of nodes stays so) and file.zones becomes theirs.
 MapFit fit_graph_to_map(GraphFile& file, const ElevationMap& map, bool allow_mismatch,
-                        const std::string& source = "graph");
+                        const std::string& source = "graph", const ZoneMask* zones = nullptr);
+
+/// "without zones" or "with zones of signature 0123456789abcdef".
+std::string describe_zones(std::uint64_t signature);
 
 }  // namespace trg::io

@@ -46,7 +46,9 @@ struct RecheckStats {
 /// nodes left without an edge turn Invalid (eq. 2). Frontier nodes stay Frontier when they pass.
 /// The same checks GraphManager::update makes in its window, over the whole map. Throws
 /// ParamError when the parameters do not fit the map (r_robot below its resolution).
-RecheckStats recheck_graph(Graph& graph, const ElevationMap& map, const Params& params);
+/// With `zones` (on the map's grid), nodes and edges they forbid are dropped too and the
+/// edges' avoid factors are theirs.
+RecheckStats recheck_graph(Graph& graph, const ElevationMap& map, const Params& params, const ZoneMask* zones = nullptr);
 
 /// Keeps the TRG of a robot that sees its terrain through a moving local window.
 class GraphManager {

@@ -66,9 +66,9 @@ bool GraphManager::outward_uncovered(int i, Point2 robot, Point2* outward) const
   return !covered(u, i);
 }
 
-RecheckStats recheck_graph(Graph& graph, const ElevationMap& map, const Params& params) {
+RecheckStats recheck_graph(Graph& graph, const ElevationMap& map, const Params& params, const ZoneMask* zones) {
   RecheckStats st;
-  const RiskModel risk(map, params);
+  const RiskModel risk(map, params, zones);
   std::vector<char> was_valid(graph.node_count(), 0);
   // nodes (eq. 1): an unstable node loses its edges
   for (int i = 0; i < graph.node_count(); ++i) {

@@ -359,7 +359,8 @@ Params get_params(Reader& r, std::vector<std::string>& warnings) {
 
 /// What the payload holds besides the arrays, encoded.
 std::string encode_prefix(const GraphData& d, const std::vector<Node>& nodes, const std::vector<Edge>& edges,
-                          std::size_t free_slots, const Params& params, const ElevationMap& map) {
+                          std::size_t free_slots, const Params& params, const ElevationMap& map,
+                          std::uint64_t zones_signature, bool with_avoid) {
   Writer w;
   w.put_string(std::string("trg ") + TRG_VERSION);
   put_params(w, params);
@@ -371,6 +372,9 @@ std::string encode_prefix(const GraphData& d, const std::vector<Node>& nodes, co
   w.put<double>(s.y_max);
   w.put<std::int64_t>(s.known_cells);
   w.put<std::uint32_t>(s.heights_crc32);
+  // version 2: the zones' signature, and whether the edges' avoid factors follow the arrays
+  w.put<std::uint64_t>(zones_signature);
+  w.put<std::uint8_t>(with_avoid ? 1 : 0);
   w.put<double>(d.index_x_min);
   w.put<double>(d.index_y_min);
   w.put<double>(d.bucket_size);
@@ -386,7 +390,7 @@ std::string encode_prefix(const GraphData& d, const std::vector<Node>& nodes, co
 /// scratch space the records are encoded in.
 template <class Sink>
 void emit_arrays(const std::vector<Node>& nodes, const std::vector<Edge>& edges, const std::vector<int>& next_half,
-                 const std::vector<int>& free_edges, std::vector<char>& buf, Sink&& sink) {
+                 const std::vector<int>& free_edges, const std::vector<float>& avoid, std::vector<char>& buf, Sink&& sink) {
   buf.resize(std::min(kChunk, std::max(nodes.size() * kNodeBytes, edges.size() * kEdgeBytes)));
   const std::size_t node_batch = kChunk / kNodeBytes, edge_batch = kChunk / kEdgeBytes;
   for (std::size_t i = 0; i < nodes.size(); i += node_batch) {
@@ -405,6 +409,10 @@ void emit_arrays(const std::vector<Node>& nodes, const std::vector<Edge>& edges,
     const std::size_t n = a->size() * sizeof(int);
     for (std::size_t off = 0; off < n; off += 4 * kChunk) sink(p + off, std::min(4 * kChunk, n - off));
   }
+  // version 2, when any edge has one: the avoid factors, f32 per edge (IEEE, little-endian)
+  const char* p = reinterpret_cast<const char*>(avoid.data());
+  const std::size_t n = avoid.size() * sizeof(float);
+  for (std::size_t off = 0; off < n; off += 4 * kChunk) sink(p + off, std::min(4 * kChunk, n - off));
 }
 
 /// A file's header, checked.
@@ -464,6 +472,13 @@ void decode_payload(Reader& r, GraphFile& f, GraphData& d) {
   f.map.y_max = r.get<double>();
   f.map.known_cells = r.get<std::int64_t>();
   f.map.heights_crc32 = r.get<std::uint32_t>();
+  bool with_avoid = false;
+  if (f.version >= 2) {
+    f.zones = r.get<std::uint64_t>();
+    const auto flag = r.get<std::uint8_t>();
+    if (flag > 1) r.fail("the avoid flag is neither 0 nor 1");
+    with_avoid = flag == 1;
+  }
   if (f.map.rows <= 0 || f.map.cols <= 0 || !(f.map.resolution > 0.0) || !std::isfinite(f.map.resolution) ||
       !std::isfinite(f.map.x_min) || !std::isfinite(f.map.y_max))
     r.fail("the recorded map size, resolution or origin is not valid");
@@ -493,6 +508,15 @@ void decode_payload(Reader& r, GraphFile& f, GraphData& d) {
   r.copy_to(reinterpret_cast<char*>(d.next_half.data()), d.next_half.size() * sizeof(int));
   size_array(d.free_edges, r.count(n_free, 4, "free edge slots"));
   r.copy_to(reinterpret_cast<char*>(d.free_edges.data()), d.free_edges.size() * sizeof(int));
+  if (with_avoid) {
+    std::vector<float> avoid;
+    size_array(avoid, r.count(d.edges.size(), 4, "avoid factors"));
+    r.copy_to(reinterpret_cast<char*>(avoid.data()), avoid.size() * sizeof(float));
+    for (std::size_t e = 0; e < avoid.size(); ++e) {
+      if (!(avoid[e] >= 0.0f && avoid[e] <= 1e6f)) r.fail("edge " + std::to_string(e) + "'s avoid factor is not in [0, 1e6]");
+      d.edges[e].avoid = avoid[e];
+    }
+  }
   if (r.remaining() != 0) r.fail(std::to_string(r.remaining()) + " bytes left over after the graph");
 }
 
@@ -546,28 +570,49 @@ std::string describe(const MapSignature& s) {
   return buf;
 }
 
-MapFit fit_graph_to_map(GraphFile& file, const ElevationMap& map, bool allow_mismatch, const std::string& source) {
+MapFit fit_graph_to_map(GraphFile& file, const ElevationMap& map, bool allow_mismatch, const std::string& source,
+                        const ZoneMask* zones) {
   MapFit fit;
   fit.mismatch = map_mismatch(file.map, map);
-  if (fit.mismatch.empty()) return fit;
+  const std::uint64_t want = zones ? zones->signature() : 0;
+  if (fit.mismatch.empty() && file.zones == want) return fit;
   fit.same_map = false;
-  if (!allow_mismatch)
-    throw MapMismatchError("graph file '" + source + "' was built on another map (" + describe(file.map) +
-                           "), not on this one (" + describe(MapSignature::of(map)) + "): " + fit.mismatch);
-  fit.recheck = recheck_graph(file.graph, map, file.params);
+  if (!allow_mismatch) {
+    if (!fit.mismatch.empty())
+      throw MapMismatchError("graph file '" + source + "' was built on another map (" + describe(file.map) +
+                             "), not on this one (" + describe(MapSignature::of(map)) + "): " + fit.mismatch);
+    throw MapMismatchError("graph file '" + source + "' was built " + describe_zones(file.zones) + ", not " +
+                           describe_zones(want) + " as given now: build it again with these zones, or re-check it "
+                           "(--allow-map-mismatch)");
+  }
+  if (fit.mismatch.empty()) fit.mismatch = "built " + describe_zones(file.zones) + ", used " + describe_zones(want);
+  fit.recheck = recheck_graph(file.graph, map, file.params, zones);
+  file.zones = want;
   return fit;
 }
 
+std::string describe_zones(std::uint64_t signature) {
+  if (signature == 0) return "without zones";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "with zones of signature %016llx", static_cast<unsigned long long>(signature));
+  return buf;
+}
+
 void save_graph(const std::string& path, const Graph& graph, const Params& params, const ElevationMap& map,
-                const FileProgress& progress) {
+                const FileProgress& progress, std::uint64_t zones_signature) {
   // Graph gives no view of its half-edge links and free slots: data() copies them (and the
   // nodes and edges, which are encoded from the graph itself).
   const GraphData d = graph.data();
   const std::vector<Node>& nodes = graph.nodes();
   const std::vector<Edge>& edges = graph.edges();
-  const std::string prefix = encode_prefix(d, nodes, edges, d.free_edges.size(), params, map);
+  std::vector<float> avoid;  // written only when an edge has a factor
+  if (std::any_of(edges.begin(), edges.end(), [](const Edge& e) { return e.avoid != 0.0f; })) {
+    avoid.resize(edges.size());
+    for (std::size_t e = 0; e < edges.size(); ++e) avoid[e] = edges[e].avoid;
+  }
+  const std::string prefix = encode_prefix(d, nodes, edges, d.free_edges.size(), params, map, zones_signature, !avoid.empty());
   const std::uint64_t payload_size = prefix.size() + nodes.size() * kNodeBytes + edges.size() * kEdgeBytes +
-                                     (d.next_half.size() + d.free_edges.size()) * sizeof(int);
+                                     (d.next_half.size() + d.free_edges.size()) * sizeof(int) + avoid.size() * sizeof(float);
   // progress: the checksum pass 0-30 %, the writing pass 30-90 %, fsync and rename the rest
   std::uint64_t done = 0;
   const auto report = [&](double from, double share) {
@@ -575,7 +620,7 @@ void save_graph(const std::string& path, const Graph& graph, const Params& param
   };
   std::vector<char> buf;
   std::uint32_t crc = crc32_of(prefix.data(), prefix.size());
-  emit_arrays(nodes, edges, d.next_half, d.free_edges, buf, [&](const char* p, std::size_t n) {
+  emit_arrays(nodes, edges, d.next_half, d.free_edges, avoid, buf, [&](const char* p, std::size_t n) {
     crc = crc32_update(crc, p, n);
     done += n;
     report(0.0, 0.3);
@@ -595,7 +640,7 @@ void save_graph(const std::string& path, const Graph& graph, const Params& param
   out.write(prefix);
   done = prefix.size();
   std::uint64_t written = prefix.size();
-  emit_arrays(nodes, edges, d.next_half, d.free_edges, buf, [&](const char* p, std::size_t n) {
+  emit_arrays(nodes, edges, d.next_half, d.free_edges, avoid, buf, [&](const char* p, std::size_t n) {
     out.write(p, n);
     written += n;
     done = written;
