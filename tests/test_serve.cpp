@@ -29,6 +29,7 @@
 #include "serve/traverse_replay.hpp"
 #include "terrains.hpp"
 #include "trg/io.hpp"
+#include "trg/render.hpp"
 #include "trg/trg.hpp"
 
 using namespace trg;
@@ -675,6 +676,132 @@ TEST(Serve, BrokenTraverseDirectoriesAreRefusedAtStartNamingTheFileAndLine) {
   lim.max_run_bytes = 100;
   EXPECT_THROW(serve::load_traverse(dir.string(), lim), serve::TraverseError);
   fs::remove_all(dir);
+}
+
+// ---- graph tiles and boxes (level of detail) --------------------------------------------------
+
+namespace {
+/// Width and height from a PNG's IHDR; {0, 0} when the bytes are not a PNG.
+std::pair<int, int> png_size(const std::string& b) {
+  if (b.size() < 24 || b.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0 || b.compare(12, 4, "IHDR") != 0) return {0, 0};
+  const auto be32 = [&](std::size_t at) {
+    return (static_cast<unsigned char>(b[at]) << 24) | (static_cast<unsigned char>(b[at + 1]) << 16) |
+           (static_cast<unsigned char>(b[at + 2]) << 8) | static_cast<unsigned char>(b[at + 3]);
+  };
+  return {be32(16), be32(20)};
+}
+std::string tile_of(const service::PlanningService& s, const Box& box) {
+  return s.with_manager([&](const GraphManager& m) { return render::graph_tile_png(m.graph(), box, 256, 256); });
+}
+}  // namespace
+
+TEST(Serve, GraphTilesArePngsOfTheCurrentGraphCachedPerRevision) {
+  // a 12 m flat prior, then a wall the robot sees: the graph changes, so must the tiles
+  const ElevationMap truth = test::wall(1.0, 6.0, 0.4, 12.0, 0.05, 3.0, 1e9);
+  auto svc = std::make_shared<service::PlanningService>(test::flat(12.0, 0.05), Params{});
+  ASSERT_EQ(svc->build_from({2, 6}), BuildStatus::Ok);
+  Running srv(svc, Params{});
+  const json info = get(srv.port, "/api/info").j();
+  EXPECT_EQ(info["tiles"]["size_px"], 256);
+  EXPECT_EQ(info["tiles"]["max_zoom"], 1);  // 12 m / 256 px = 4.7 cm at zoom 0, 2.3 cm (under half a cell) at zoom 1
+  EXPECT_DOUBLE_EQ(info["tiles"]["side"].get<double>(), 12.0);
+  EXPECT_DOUBLE_EQ(info["tiles"]["y_max"].get<double>(), 12.0);
+
+  Answer a = get(srv.port, "/api/tiles/0/0/0.png");
+  ASSERT_EQ(a.status, 200) << a.body;
+  EXPECT_EQ(a.field("content-type"), "image/png");
+  EXPECT_EQ(png_size(a.body), std::make_pair(256, 256));
+  EXPECT_EQ(a.field("x-tile-cache"), "miss");
+  EXPECT_EQ(a.body, tile_of(*svc, {0, 0, 12, 12}));  // the whole square
+  const std::string rev0 = a.field("x-graph-revision");
+  EXPECT_EQ(rev0, std::to_string(info["graph"]["revision"].get<std::uint64_t>()));
+  const Answer again = get(srv.port, "/api/tiles/0/0/0.png");
+  EXPECT_EQ(again.field("x-tile-cache"), "hit");
+  EXPECT_EQ(again.body, a.body);
+  // zoom 1: x from the west, y from the north
+  const Answer ne = get(srv.port, "/api/tiles/1/1/0.png"), sw = get(srv.port, "/api/tiles/1/0/1.png");
+  ASSERT_EQ(ne.status, 200);
+  EXPECT_EQ(ne.body, tile_of(*svc, {6, 6, 12, 12}));
+  EXPECT_EQ(sw.body, tile_of(*svc, {0, 0, 6, 6}));
+  EXPECT_NE(ne.body, sw.body);
+
+  // out of bounds or malformed: 400 saying what the tiles are
+  for (const std::string bad : {"/api/tiles/2/0/0.png", "/api/tiles/1/2/0.png", "/api/tiles/1/0/2.png", "/api/tiles/0/0/0",
+                                "/api/tiles/0/0/0.jpg", "/api/tiles/a/0/0.png", "/api/tiles/-1/0/0.png", "/api/tiles/0/0/0/0.png",
+                                "/api/tiles/0//0.png", "/api/tiles/99999999/0/0.png", "/api/tiles/0/0/+0.png", "/api/tiles/"}) {
+    const Answer r = get(srv.port, bad);
+    EXPECT_EQ(r.status, 400) << bad << " -> " << r.body;
+    EXPECT_NE(r.body.find("/api/tiles/Z/X/Y.png"), std::string::npos) << bad << " -> " << r.body;
+  }
+  EXPECT_EQ(call(srv.port, "POST", "/api/tiles/0/0/0.png", "{}").status, 405);
+
+  // the robot sees the wall: a new revision, a new tile, the one of the new graph
+  svc->update(test::window_of(truth, {6, 6}, 6.0), {6, 6});
+  a = get(srv.port, "/api/tiles/0/0/0.png");
+  ASSERT_EQ(a.status, 200);
+  EXPECT_EQ(a.field("x-tile-cache"), "miss");
+  EXPECT_GT(std::stoull(a.field("x-graph-revision")), std::stoull(rev0));
+  EXPECT_NE(a.body, again.body);
+  EXPECT_EQ(a.body, tile_of(*svc, {0, 0, 12, 12}));
+  EXPECT_EQ(get(srv.port, "/api/tiles/1/1/0.png").body, tile_of(*svc, {6, 6, 12, 12}));
+}
+
+TEST(Serve, TheTileCacheKeepsItsByteBudget) {
+  auto svc = small_service();
+  const std::size_t one = tile_of(*svc, {0, 0, 5, 5}).size();
+  serve::ServerOptions o;
+  o.tile_cache_bytes = one + one / 2;  // room for about one tile
+  Running srv(svc, Params{}, o);
+  ASSERT_EQ(get(srv.port, "/api/info").j()["tiles"]["max_zoom"], 1);
+  EXPECT_EQ(get(srv.port, "/api/tiles/1/0/1.png").field("x-tile-cache"), "miss");
+  EXPECT_EQ(get(srv.port, "/api/tiles/1/0/1.png").field("x-tile-cache"), "hit");
+  EXPECT_EQ(get(srv.port, "/api/tiles/1/1/1.png").field("x-tile-cache"), "miss");  // the first one dropped for it
+  EXPECT_EQ(get(srv.port, "/api/tiles/1/0/1.png").field("x-tile-cache"), "miss");
+  o.tile_cache_bytes = 0;  // nothing kept
+  Running none(svc, Params{}, o);
+  EXPECT_EQ(get(none.port, "/api/tiles/0/0/0.png").field("x-tile-cache"), "miss");
+  EXPECT_EQ(get(none.port, "/api/tiles/0/0/0.png").field("x-tile-cache"), "miss");
+}
+
+TEST(Serve, GraphInABoxGivesTheEdgesWithAnEndInItAndTheirNodes) {
+  auto svc = small_service();
+  Running srv(svc, Params{});
+  const Box box{2, 3, 4.5, 6};
+  Answer r = get(srv.port, "/api/graph?box=2,3,4.5,6");
+  ASSERT_EQ(r.status, 200) << r.body;
+  const json j = r.j();
+  // the same count straight from the graph
+  long long expect = 0, nodes_in = 0;
+  svc->with_manager([&](const GraphManager& m) {
+    const Graph& g = m.graph();
+    for (int n = 0; n < g.node_count(); ++n) nodes_in += box.contains({g.node(n).p.x, g.node(n).p.y});
+    for (int e = 0; e < g.edge_count(); ++e) {
+      const Edge& ed = g.edge(e);
+      if (!ed.alive) continue;
+      const Point3 a = g.node(ed.a).p, b = g.node(ed.b).p;
+      expect += box.contains({a.x, a.y}) || box.contains({b.x, b.y});
+    }
+    return 0;
+  });
+  ASSERT_GT(expect, 100);
+  EXPECT_EQ(j["edges_in_box"], expect);
+  EXPECT_EQ(j["nodes_in_box"], nodes_in);
+  EXPECT_EQ(j["truncated"], false);
+  ASSERT_EQ(j["edges"].size(), static_cast<std::size_t>(expect));
+  const json& nodes = j["nodes"];
+  for (const json& e : j["edges"]) {
+    const json &a = nodes.at(e[0].get<std::size_t>()), &b = nodes.at(e[1].get<std::size_t>());
+    EXPECT_TRUE(box.contains({a[0], a[1]}) || box.contains({b[0], b[1]})) << e;
+    EXPECT_GE(e[2].get<double>(), 0.0);
+  }
+  EXPECT_LT(nodes.size(), static_cast<std::size_t>(svc->info().nodes));  // not the whole node list
+  r = get(srv.port, "/api/graph?box=2,3,4.5,6&max_edges=7");
+  EXPECT_EQ(r.j()["edges"].size(), 7u);
+  EXPECT_EQ(r.j()["truncated"], true);
+  for (const std::string bad : {"box=1,2,3", "box=1,2,3,4,5", "box=3,2,1,4", "box=a,b,c,d", "box=0,0,nan,1", "box=1,1,2,2&offset=3"}) {
+    const Answer b = get(srv.port, "/api/graph?" + bad);
+    EXPECT_EQ(b.status, 400) << bad << " -> " << b.body;
+  }
 }
 
 TEST(Serve, ConcurrentPlanRequestsAllSucceed) {

@@ -26,6 +26,8 @@
 #include <filesystem>
 #include <fstream>
 #include <list>
+#include <unordered_map>
+#include <array>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -36,6 +38,7 @@
 
 #include "serve/http_rules.hpp"
 #include "serve/traverse_replay.hpp"
+#include "trg/render.hpp"
 
 namespace trg::serve {
 
@@ -68,6 +71,7 @@ struct Reply {
   std::string body;
   std::string type = kJson;
   std::vector<std::pair<http::field, std::string>> fields;
+  std::vector<std::pair<std::string, std::string>> extra;  ///< fields without a Beast name
   bool close = false;  ///< close the connection after this answer
 };
 
@@ -185,7 +189,111 @@ bool is_json_type(std::string_view ct) {
   return beast::iequals(t, "application/json");
 }
 
-enum class Route { Info, Terrain, Graph, Plan, Sim, Traverse, Static, NotFound };
+enum class Route { Info, Terrain, Graph, Plan, Sim, Traverse, Tile, Static, NotFound };
+
+// ---- graph tiles (level of detail for big graphs) ----------------------------------------------
+// Level z splits the square of side `side` whose north-west corner is the map's into 2^z x 2^z
+// tiles of kTilePx pixels; tile (x, y) counts columns from the west and rows from the north.
+constexpr int kTilePx = 256;
+constexpr int kMaxTileZoom = 16;
+
+struct TileScheme {
+  double x0 = 0, y1 = 0, side = 1;  // the square: [x0, x0 + side] x [y1 - side, y1]
+  int max_zoom = 0;
+  Box box(int z, int x, int y) const {
+    const double ts = side / static_cast<double>(1u << z);
+    return {x0 + x * ts, y1 - (y + 1) * ts, x0 + (x + 1) * ts, y1 - y * ts};
+  }
+};
+
+/// The scheme of a map: the deepest level is the first whose pixels are at most half a cell.
+TileScheme tile_scheme(const ElevationMap& map) {
+  TileScheme t;
+  t.x0 = map.x_min();
+  t.y1 = map.y_max();
+  t.side = std::max({map.x_max() - map.x_min(), map.y_max() - map.y_min(), 1e-3});
+  while (t.max_zoom < kMaxTileZoom && t.side / (static_cast<double>(1u << t.max_zoom) * kTilePx) > 0.5 * map.resolution()) ++t.max_zoom;
+  return t;
+}
+
+/// z, x, y of "/api/tiles/Z/X/Y.png"; HttpError 400 naming what is wrong otherwise.
+std::array<int, 3> parse_tile_path(std::string_view path, int max_zoom) {
+  std::string_view rest = path.substr(std::string_view("/api/tiles/").size());
+  const auto bad = [&](const std::string& why) {
+    return HttpError(http::status::bad_request, "tile '" + excerpt(path) + "': " + why + " (GET /api/tiles/Z/X/Y.png, Z in 0.." +
+                                                    std::to_string(max_zoom) + ", X and Y in 0..2^Z - 1)");
+  };
+  if (rest.size() < 4 || rest.substr(rest.size() - 4) != ".png") throw bad("the name must end in .png");
+  rest.remove_suffix(4);
+  std::array<int, 3> v{};
+  for (int k = 0; k < 3; ++k) {
+    const std::size_t slash = rest.find('/');
+    const std::string_view f = k < 2 ? rest.substr(0, slash) : rest;
+    if ((k < 2 && slash == std::string_view::npos) || f.empty() || f.size() > 6 ||
+        !std::all_of(f.begin(), f.end(), [](char c) { return c >= '0' && c <= '9'; }))
+      throw bad("Z, X and Y must be whole numbers");
+    v[k] = std::stoi(std::string(f));
+    if (k < 2) rest.remove_prefix(slash + 1);
+  }
+  if (v[0] > max_zoom) throw bad("zoom " + std::to_string(v[0]) + " is beyond this map's deepest level");
+  const int n = 1 << v[0];
+  if (v[1] >= n || v[2] >= n) throw bad("X and Y must be below " + std::to_string(n) + " at zoom " + std::to_string(v[0]));
+  return v;
+}
+
+/// PNG tiles of one graph revision, least recently used dropped past a byte budget.
+class TileCache {
+ public:
+  explicit TileCache(std::size_t max_bytes) : max_bytes_(max_bytes) {}
+  std::shared_ptr<const std::string> get(std::uint64_t lineage, std::uint64_t rev, std::uint64_t key) {
+    std::lock_guard lock(m_);
+    if (!same(lineage, rev)) return nullptr;
+    const auto it = index_.find(key);
+    if (it == index_.end()) return nullptr;
+    lru_.splice(lru_.begin(), lru_, it->second);
+    return it->second->second;
+  }
+  void put(std::uint64_t lineage, std::uint64_t rev, std::uint64_t key, std::shared_ptr<const std::string> png) {
+    std::lock_guard lock(m_);
+    if (!same(lineage, rev)) {  // another revision: the old tiles are of no use
+      lru_.clear();
+      index_.clear();
+      bytes_ = 0;
+      lineage_ = lineage;
+      rev_ = rev;
+    }
+    if (png->size() > max_bytes_ || index_.count(key)) return;
+    bytes_ += png->size();
+    lru_.emplace_front(key, std::move(png));
+    index_[key] = lru_.begin();
+    while (bytes_ > max_bytes_) {
+      bytes_ -= lru_.back().second->size();
+      index_.erase(lru_.back().first);
+      lru_.pop_back();
+    }
+  }
+
+ private:
+  bool same(std::uint64_t lineage, std::uint64_t rev) const { return lineage == lineage_ && rev == rev_; }
+  std::mutex m_;
+  std::size_t max_bytes_, bytes_ = 0;
+  std::uint64_t lineage_ = ~0ull, rev_ = ~0ull;
+  std::list<std::pair<std::uint64_t, std::shared_ptr<const std::string>>> lru_;
+  std::unordered_map<std::uint64_t, decltype(lru_)::iterator> index_;
+};
+
+std::uint64_t tile_key(const std::array<int, 3>& t) {
+  return (static_cast<std::uint64_t>(t[0]) << 48) | (static_cast<std::uint64_t>(t[1]) << 24) | static_cast<std::uint64_t>(t[2]);
+}
+
+Reply tile_reply(std::shared_ptr<const std::string> png, std::uint64_t rev, bool hit) {
+  Reply r;
+  r.body = *png;
+  r.type = "image/png";
+  r.extra.emplace_back("X-Graph-Revision", std::to_string(rev));
+  r.extra.emplace_back("X-Tile-Cache", hit ? "hit" : "miss");
+  return r;
+}
 
 }  // namespace
 
@@ -196,6 +304,8 @@ struct Server::Impl {
   ServerOptions opt;
   std::string sim_json;  // empty: no sim
   std::optional<TraverseReplay> traverse;  // --traverse: checked at start, never changed
+  TileScheme tiles;
+  std::unique_ptr<TileCache> tile_cache;
   std::string web_root;  // canonical web directory; empty: none
   std::string no_page_why;
   rules::HostPolicy hosts{"127.0.0.1", {}};
@@ -254,7 +364,10 @@ struct Server::Impl {
                          {"z_min", std::isfinite(lo) ? json(lo) : json(nullptr)},
                          {"z_max", std::isfinite(hi) ? json(hi) : json(nullptr)},
                          {"known_fraction", cells > 0 ? map.known_count() / cells : 0.0}}},
-                       {"graph", {{"nodes", m.graph().node_count()}, {"edges", m.graph().live_edge_count()}, {"source", opt.graph_source}}},
+                       {"graph", {{"nodes", m.graph().node_count()}, {"edges", m.graph().live_edge_count()}, {"source", opt.graph_source},
+                                  {"revision", m.graph().revision()}}},
+                       {"tiles", {{"url", "api/tiles/{z}/{x}/{y}.png"}, {"size_px", kTilePx}, {"max_zoom", tiles.max_zoom},
+                                  {"x_min", tiles.x0}, {"y_max", tiles.y1}, {"side", tiles.side}}},
                        {"params", p},
                        {"sim", !sim_json.empty()},
                        {"traverse", traverse.has_value()}});
@@ -294,7 +407,26 @@ struct Server::Impl {
     bool paged = false;     // offset/limit given: a page of the live edges, not a subsample
     long long max_edges = 300000, offset = 0, limit = kMaxEdgesPerAnswer;
     long long node_offset = 0, node_limit = kMaxNodesPerAnswer;
+    std::optional<Box> box;  // box=x0,y0,x1,y1: the edges with an end in it, their nodes only
   };
+
+  /// "x0,y0,x1,y1" (finite, x0 < x1, y0 < y1); HttpError 400 otherwise.
+  static Box box_param(const std::string& v) {
+    double b[4];
+    std::size_t at = 0;
+    for (int k = 0; k < 4; ++k) {
+      const std::size_t end = k < 3 ? v.find(',', at) : v.size();
+      const std::string f = end == std::string::npos ? std::string() : v.substr(at, end - at);
+      char* e = nullptr;
+      b[k] = std::strtod(f.c_str(), &e);
+      if (f.empty() || *e != '\0' || !std::isfinite(b[k]) || std::abs(b[k]) > 1e9)
+        throw HttpError(http::status::bad_request, "query parameter box must be x0,y0,x1,y1 (four finite numbers in metres), got '" + excerpt(v) + "'");
+      at = end + 1;
+    }
+    if (at <= v.size()) throw HttpError(http::status::bad_request, "query parameter box has more than four numbers: '" + excerpt(v) + "'");
+    if (!(b[0] < b[2]) || !(b[1] < b[3])) throw HttpError(http::status::bad_request, "query parameter box needs x0 < x1 and y0 < y1, got '" + excerpt(v) + "'");
+    return {b[0], b[1], b[2], b[3]};
+  }
 
   static GraphQuery graph_query(std::string_view q) {
     GraphQuery g;
@@ -305,12 +437,67 @@ struct Server::Impl {
     g.node_offset = int_param(q, "node_offset", 0, 0, INT_MAX);
     g.node_limit = int_param(q, "node_limit", kMaxNodesPerAnswer, 0, kMaxNodesPerAnswer);
     g.paged = has_offset || has_limit;
+    if (const std::optional<std::string> b = rules::query_param(q, "box")) {
+      if (g.paged) throw HttpError(http::status::bad_request, "give either box (the edges in a box) or offset/limit, not both");
+      g.box = box_param(*b);
+    }
     if (g.paged && has_max)
       throw HttpError(http::status::bad_request, "give either max_edges (a subsample) or offset/limit (a page of the edges), not both");
     return g;
   }
 
+  /// The live edges with an end in q.box (at most q.max_edges of them, in the order found) and
+  /// the nodes they join; i, j index this answer's node list.
+  std::string graph_box(const GraphQuery& q) const {
+    return service->with_manager([&](const GraphManager& m) {
+      const Graph& g = m.graph();
+      const Box& b = *q.box;
+      std::unordered_map<int, int> local;
+      std::vector<int> nodes;
+      const auto id = [&](int n) {
+        const auto [it, fresh] = local.emplace(n, static_cast<int>(nodes.size()));
+        if (fresh) nodes.push_back(n);
+        return it->second;
+      };
+      std::string edges;
+      char buf[160];
+      long long in_box = 0, written = 0, nodes_in_box = 0;
+      g.for_each_node_in_box(b.x0, b.y0, b.x1, b.y1, [&](int n) {
+        ++nodes_in_box;
+        g.for_each_edge(n, [&](int e, int other) {
+          const Edge& ed = g.edge(e);
+          if (!ed.alive) return;
+          const Point3& o = g.node(other).p;
+          if (b.contains({o.x, o.y}) && other < n) return;  // both ends inside: once
+          ++in_box;
+          if (written >= q.max_edges) return;
+          const int i = id(n), j = id(other);
+          std::snprintf(buf, sizeof buf, "%s[%d,%d,%.4f]", written ? "," : "", i, j, ed.w);
+          edges += buf;
+          ++written;
+        });
+        if (written < q.max_edges) id(n);  // nodes without edges too, while there is room
+      });
+      std::string out = "{\"nodes\":[";
+      out.reserve(nodes.size() * 40 + edges.size() + 256);
+      for (std::size_t k = 0; k < nodes.size(); ++k) {
+        const Node& n = g.node(nodes[k]);
+        std::snprintf(buf, sizeof buf, "%s[%.3f,%.3f,%.3f,%d]", k ? "," : "", n.p.x, n.p.y, n.p.z, static_cast<int>(n.state));
+        out += buf;
+      }
+      out += "],\"edges\":[" + edges;
+      std::snprintf(buf, sizeof buf, "],\"truncated\":%s,\"box\":[%.6f,%.6f,%.6f,%.6f],\"edges_in_box\":%lld,\"nodes_in_box\":%lld,",
+                    written < in_box ? "true" : "false", b.x0, b.y0, b.x1, b.y1, in_box, nodes_in_box);
+      out += buf;
+      std::snprintf(buf, sizeof buf, "\"edges_total\":%lld,\"nodes_total\":%d,\"revision\":%llu}", static_cast<long long>(g.live_edge_count()),
+                    g.node_count(), static_cast<unsigned long long>(g.revision()));
+      out += buf;
+      return out;
+    });
+  }
+
   std::string graph(const GraphQuery& q) const {
+    if (q.box) return graph_box(q);
     return service->with_manager([&](const GraphManager& m) {
       const Graph& g = m.graph();
       const long long live = g.live_edge_count(), nodes = g.node_count();
@@ -354,6 +541,26 @@ struct Server::Impl {
       std::snprintf(buf, sizeof buf, "\"nodes_total\":%lld,\"node_offset\":%lld,\"next_node_offset\":%s}", nodes, n0, next_node.c_str());
       out += buf;
       return out;
+    });
+  }
+
+  /// One tile of the current graph (cached per revision).
+  Reply tile(const std::array<int, 3>& t) {
+    const std::uint64_t key = tile_key(t);
+    return service->with_manager([&](const GraphManager& m) {
+      const Graph& g = m.graph();
+      if (auto png = tile_cache->get(g.lineage(), g.revision(), key)) return tile_reply(png, g.revision(), true);
+      auto png = std::make_shared<const std::string>(render::graph_tile_png(g, tiles.box(t[0], t[1], t[2]), kTilePx, kTilePx));
+      tile_cache->put(g.lineage(), g.revision(), key, png);
+      return tile_reply(png, g.revision(), false);
+    });
+  }
+
+  /// The cached tile of the current revision, or nullptr (then it is made on the pool).
+  std::shared_ptr<const std::string> cached_tile(const std::array<int, 3>& t, std::uint64_t* rev) {
+    return service->with_manager([&](const GraphManager& m) {
+      *rev = m.graph().revision();
+      return tile_cache->get(m.graph().lineage(), *rev, tile_key(t));
     });
   }
 
@@ -558,6 +765,7 @@ struct Server::Impl::Session : std::enable_shared_from_this<Session> {
     if (path == "/api/plan") return Route::Plan;
     if (path == "/api/sim") return Route::Sim;
     if (path == "/api/traverse") return Route::Traverse;
+    if (path.rfind("/api/tiles/", 0) == 0) return Route::Tile;
     if (path == "/api" || path.rfind("/api/", 0) == 0) return Route::NotFound;
     return Route::Static;
   }
@@ -654,22 +862,29 @@ struct Server::Impl::Session : std::enable_shared_from_this<Session> {
       case Route::Terrain:
       case Route::Graph:
       case Route::Plan:
+      case Route::Tile:
         break;
     }
     // the heavy ones: parameters checked here, the work on the pool
-    std::function<std::string()> job;
+    std::function<Reply()> job;
     try {
       if (r == Route::Terrain) {
         const int side = static_cast<int>(int_param(query, "max_side", 512, 16, kMaxTerrainSide));
-        job = [&s = srv, side] { return s.terrain(side); };
+        job = [&s = srv, side] { return json_reply(s.terrain(side)); };
       } else if (r == Route::Graph) {
         const Impl::GraphQuery q = Impl::graph_query(query);
-        job = [&s = srv, q] { return s.graph(q); };
+        job = [&s = srv, q] { return json_reply(s.graph(q)); };
       } else if (r == Route::Traverse) {
         const auto n = static_cast<std::size_t>(int_param(query, "max_samples", kDefaultTraverseSamples, 2, kMaxTraverseSamples));
-        job = [&s = srv, n] { return traverse_json(*s.traverse, n); };
+        job = [&s = srv, n] { return json_reply(traverse_json(*s.traverse, n)); };
+      } else if (r == Route::Tile) {
+        const std::array<int, 3> t = parse_tile_path(path, srv.tiles.max_zoom);
+        std::uint64_t rev = 0;
+        // a tile made before is answered here; a new one is drawn on the pool
+        if (auto png = srv.cached_tile(t, &rev)) return send(tile_reply(png, rev, true));
+        job = [&s = srv, t] { return s.tile(t); };
       } else {
-        job = [&s = srv, body = std::move(parser->get().body())] { return s.plan(body); };
+        job = [&s = srv, body = std::move(parser->get().body())] { return json_reply(s.plan(body)); };
       }
     } catch (const HttpError& e) {
       return send(error_reply(e.status, e.what()));
@@ -683,10 +898,14 @@ struct Server::Impl::Session : std::enable_shared_from_this<Session> {
       return send(std::move(busy));
     }
     heavy_slot = true;
-    const char* what = r == Route::Plan ? "plan" : r == Route::Graph ? "graph" : r == Route::Traverse ? "traverse" : "terrain";
+    const char* what = r == Route::Plan    ? "plan"
+                       : r == Route::Graph   ? "graph"
+                       : r == Route::Traverse ? "traverse"
+                       : r == Route::Tile    ? "tile"
+                                             : "terrain";
     auto work = [self = shared_from_this(), job = std::move(job), what, guard = asio::make_work_guard(srv.ioc)]() mutable {
       if (self->srv.opt.before_heavy) self->srv.opt.before_heavy(what);
-      Reply reply = guarded([&] { return json_reply(job()); });
+      Reply reply = guarded([&] { return job(); });
       asio::post(self->stream.get_executor(), [self, reply = std::move(reply)]() mutable { self->send(std::move(reply)); });
     };
     if (r == Route::Plan)
@@ -705,6 +924,7 @@ struct Server::Impl::Session : std::enable_shared_from_this<Session> {
       m.set(http::field::content_type, r->type);
       m.set(http::field::cache_control, "no-store");
       for (const auto& [f, v] : r->fields) m.set(f, v);
+      for (const auto& [f, v] : r->extra) m.set(f, v);
     }
     m.keep_alive(keep_alive);
   }
@@ -944,6 +1164,8 @@ Server::Server(std::shared_ptr<service::PlanningService> service, const Params& 
       m.no_page_why = "'" + o.web_dir + "' is not a directory";
     if (m.web_root == "/") m.web_root.clear(), m.no_page_why = "the web directory may not be '/'";
   }
+  m.tiles = m.service->with_manager([](const GraphManager& g) { return tile_scheme(g.map()); });
+  m.tile_cache = std::make_unique<TileCache>(o.tile_cache_bytes);
   m.info();  // computed once now (a scan of the map), then again only when the graph changes
   m.pool.emplace(static_cast<std::size_t>(o.workers));
   m.big_lane.emplace(m.pool->get_executor());

@@ -31,6 +31,7 @@ struct ServerOptions {
   std::string traverse_dir;        ///< a `trg traverse --out` directory to replay; empty: none
   std::string map_name;            ///< shown in /api/info
   std::string graph_source = "built";
+  std::size_t tile_cache_bytes = 64u << 20;  ///< PNG tiles of the current graph revision kept (least recently used dropped)
   std::size_t max_body_bytes = 1 << 20;  ///< larger request bodies get 413, whatever their transfer coding
   std::size_t max_header_bytes = 16 << 10;  ///< larger request heads (request line + fields) get 431
 
@@ -55,7 +56,7 @@ struct ServerOptions {
   /// Unset: the lines go to stderr. Called from the server's threads.
   std::function<void(const std::string&)> log;
   /// For tests: called on a worker thread before each plan/graph/terrain answer is computed,
-  /// with "plan", "graph" or "terrain".
+  /// with "plan", "graph", "terrain", "traverse" or "tile".
   std::function<void(const std::string&)> before_heavy;
 };
 

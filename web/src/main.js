@@ -285,6 +285,242 @@ function buildGraph(g) {
   world.add(nodePoints);
 }
 
+// ---------- level of detail for big graphs (tiles from the server, real edges when zoomed in) ----------
+// A graph with more than TILE_EDGES live edges is not fetched whole: the server draws it as PNG
+// tiles (/api/tiles/z/x/y.png, per pixel, white to red by w) that are draped over the terrain, a
+// coarse level over the whole map and a finer one over the view; once the view holds fewer than
+// about BOX_EDGES edges (estimated from the graph's density), those edges and their nodes are
+// fetched (/api/graph?box=...) and drawn as lines and points. #lod says which.
+const TILE_EDGES = Number(params.get('tile_edges') || 300000);
+const BOX_EDGES = Number(params.get('box_edges') || 150000);
+const TILE_PX = 256;
+const lod = {
+  mode: 'all', z: 0, base: null, detail: null, baseZ: 0, tilesLoaded: 0, detailTiles: 0, shown: 0, shownNodes: 0,
+  busy: 0, pending: false, seq: 0, timer: null, key: '', boxAnswer: null,
+};
+
+function setLodLine(text) { $('lod').textContent = text; }
+const num = (v) => Number(v).toLocaleString('en-US');
+
+/** a drape over the known terrain whose texture is a canvas covering the tile square */
+function makeDrape(canvasPx, renderOrder) {
+  const T = S.info.tiles, src = terrainMeshes[0].geometry;
+  const g = new THREE.BufferGeometry();
+  const pos = src.getAttribute('position');
+  g.setAttribute('position', pos);
+  g.setIndex(src.getIndex());
+  const uv = new Float32Array(pos.count * 2);
+  for (let i = 0; i < pos.count; i++) {
+    uv[2 * i] = (pos.getX(i) + S.cx - T.x_min) / T.side;
+    uv[2 * i + 1] = (pos.getY(i) + S.cy - (T.y_max - T.side)) / T.side;
+  }
+  g.setAttribute('uv', new THREE.BufferAttribute(uv, 2));
+  const canvas = document.createElement('canvas');
+  canvas.width = canvasPx.w; canvas.height = canvasPx.h;
+  const tex = new THREE.CanvasTexture(canvas);
+  tex.colorSpace = THREE.SRGBColorSpace;
+  tex.minFilter = THREE.LinearFilter;
+  tex.generateMipmaps = false;
+  tex.wrapS = tex.wrapT = THREE.ClampToEdgeWrapping;
+  const mat = new THREE.MeshBasicMaterial({
+    map: tex, transparent: true, depthWrite: false, polygonOffset: true, polygonOffsetFactor: -2, polygonOffsetUnits: -4,
+  });
+  const mesh = new THREE.Mesh(g, mat);
+  mesh.renderOrder = renderOrder;
+  world.add(mesh);
+  return { mesh, canvas, ctx: canvas.getContext('2d'), tex };
+}
+
+/** one tile as an ImageBitmap; retried on 503 (the server draws a few at a time) */
+async function fetchTile(z, x, y) {
+  const url = `api/tiles/${z}/${x}/${y}.png?v=${S.info.graph.revision ?? 0}`;
+  for (let attempt = 0; attempt < 8; attempt++) {
+    const res = await fetch(url, { headers: authHeaders() });
+    if (res.status === 503) { await new Promise((r) => setTimeout(r, 500 * (attempt + 1))); continue; }
+    if (!res.ok) throw new Error(`tile ${z}/${x}/${y}: HTTP ${res.status}`);
+    return createImageBitmap(await res.blob());
+  }
+  throw new Error(`tile ${z}/${x}/${y}: the server stayed busy`);
+}
+/** fetches tiles [z, x, y, px, py] three at a time and draws each on ctx at (px, py) */
+async function drawTiles(list, ctx, tex, seq) {
+  lod.busy++;
+  try {
+    let next = 0;
+    const worker = async () => {
+      while (next < list.length) {
+        const [z, x, y, px, py] = list[next++];
+        const img = await fetchTile(z, x, y);
+        if (seq !== undefined && seq !== lod.seq) return; // the view moved on
+        ctx.drawImage(img, px, py);
+        tex.needsUpdate = true;
+        lod.tilesLoaded++;
+        requestRender();
+      }
+    };
+    await Promise.all([worker(), worker(), worker()]);
+  } finally {
+    lod.busy--;
+  }
+}
+
+async function setupTiles() {
+  const T = S.info.tiles;
+  lod.mode = 'tiles';
+  lod.baseZ = Math.min(T.max_zoom, 2);
+  const n = 1 << lod.baseZ;
+  lod.base = makeDrape({ w: n * TILE_PX, h: n * TILE_PX }, 1);
+  // the detail canvas: up to 4 x 4 tiles and a transparent pixel all round (clamped uv outside the window stays clear)
+  lod.detail = makeDrape({ w: 4 * TILE_PX + 2, h: 4 * TILE_PX + 2 }, 2);
+  lod.detail.mesh.visible = false;
+  const list = [];
+  for (let y = 0; y < n; y++) for (let x = 0; x < n; x++) list.push([lod.baseZ, x, y, x * TILE_PX, y * TILE_PX]);
+  setLodLine(`graph of ${num(S.info.graph.edges)} edges: loading ${list.length} risk tiles…`);
+  await drawTiles(list, lod.base.ctx, lod.base.tex);
+  describeLod();
+  orbit.addEventListener('change', scheduleLod);
+  pan2d.addEventListener('change', scheduleLod);
+}
+
+/** the map box the camera sees (roughly, for the perspective view: around the orbit target) */
+function viewBox() {
+  let c, hw, hh;
+  if (camera === ortho) {
+    c = pan2d.target;
+    hw = (ortho.right - ortho.left) / 2 / ortho.zoom; hh = (ortho.top - ortho.bottom) / 2 / ortho.zoom;
+  } else {
+    c = orbit.target;
+    hh = persp.position.distanceTo(orbit.target) * Math.tan((persp.fov * Math.PI) / 360);
+    hw = hh * persp.aspect;
+  }
+  const m = S.info.map;
+  return [Math.max(m.x_min, c.x + S.cx - hw), Math.max(m.y_min, c.y + S.cy - hh), Math.min(m.x_max, c.x + S.cx + hw), Math.min(m.y_max, c.y + S.cy + hh)];
+}
+
+function scheduleLod() {
+  clearTimeout(lod.timer);
+  lod.pending = true;
+  lod.timer = setTimeout(() => {
+    lod.pending = false;
+    updateLod().catch((e) => setLodLine(`level of detail: ${e.message}`));
+  }, 250);
+}
+
+function disposeGraph() {
+  for (const obj of [edgeLines, nodePoints]) {
+    if (!obj) continue;
+    world.remove(obj);
+    obj.traverse((o) => { o.geometry?.dispose(); o.material?.dispose(); });
+  }
+  edgeLines = nodePoints = null;
+}
+
+async function updateLod() {
+  if (lod.mode === 'all') return;
+  const T = S.info.tiles, m = S.info.map;
+  const [x0, y0, x1, y1] = viewBox();
+  if (!(x1 > x0 && y1 > y0)) return;
+  const share = ((x1 - x0) * (y1 - y0)) / ((m.x_max - m.x_min) * (m.y_max - m.y_min));
+  const estimate = S.info.graph.edges * share;
+  const seq = ++lod.seq;
+  if (estimate <= BOX_EDGES) {
+    // the edges themselves, in the view and a margin around it
+    const mx = 0.15 * (x1 - x0), my = 0.15 * (y1 - y0);
+    const box = [x0 - mx, y0 - my, x1 + mx, y1 + my].map((v) => v.toFixed(3));
+    const key = `box ${box}`;
+    if (key === lod.key) return;
+    lod.busy++;
+    try {
+      const g = await getJson(`api/graph?box=${box.join(',')}&max_edges=${Math.min(1000000, 2 * BOX_EDGES)}`);
+      if (seq !== lod.seq) return;
+      disposeGraph();
+      buildGraph(g);
+      edgeLines.visible = $('show-edges').checked;
+      nodePoints.visible = $('show-nodes').checked;
+      lod.detail.mesh.visible = false;
+      lod.mode = 'edges';
+      lod.key = key;
+      lod.shown = g.edges.length;
+      lod.shownNodes = g.nodes.length;
+      lod.boxAnswer = { box: g.box, edges_in_box: g.edges_in_box, truncated: g.truncated };
+    } finally {
+      lod.busy--;
+    }
+  } else {
+    const w = Math.max(x1 - x0, y1 - y0);
+    let z = Math.max(0, Math.min(T.max_zoom, Math.ceil(Math.log2((2 * T.side) / w))));
+    const range = (zz) => {
+      const ts = T.side / (1 << zz), n = 1 << zz;
+      const c0 = Math.max(0, Math.floor((x0 - T.x_min) / ts)), c1 = Math.min(n - 1, Math.floor((x1 - T.x_min) / ts));
+      const r0 = Math.max(0, Math.floor((T.y_max - y1) / ts)), r1 = Math.min(n - 1, Math.floor((T.y_max - y0) / ts));
+      return { ts, c0, c1, r0, r1 };
+    };
+    let r = range(z);
+    while (z > 0 && (r.c1 - r.c0 + 1 > 4 || r.r1 - r.r0 + 1 > 4)) r = range(--z);
+    const key = `tiles ${z} ${r.c0} ${r.c1} ${r.r0} ${r.r1}`;
+    if (key === lod.key) return;
+    disposeGraph();
+    lod.mode = 'tiles';
+    lod.key = key;
+    lod.z = z;
+    lod.shown = lod.shownNodes = 0;
+    if (z <= lod.baseZ) {
+      lod.detail.mesh.visible = false;
+      lod.detailTiles = 0;
+    } else {
+      const D = lod.detail, px = r.ts / TILE_PX;
+      D.ctx.clearRect(0, 0, D.canvas.width, D.canvas.height);
+      // the window: the tiles and one pixel all round, mapped from the square's uv
+      const wx0 = T.x_min + r.c0 * r.ts - px, wy1 = T.y_max - r.r0 * r.ts + px;
+      const ww = D.canvas.width * px, wh = D.canvas.height * px;
+      const wy0 = wy1 - wh;
+      D.tex.repeat.set(T.side / ww, T.side / wh);
+      D.tex.offset.set(-(wx0 - T.x_min) / ww, (T.y_max - T.side - wy0) / wh);
+      D.tex.needsUpdate = true;
+      const list = [];
+      for (let y = r.r0; y <= r.r1; y++) for (let x = r.c0; x <= r.c1; x++) list.push([z, x, y, 1 + (x - r.c0) * TILE_PX, 1 + (y - r.r0) * TILE_PX]);
+      lod.detailTiles = list.length;
+      D.mesh.visible = $('show-edges').checked;
+      await drawTiles(list, D.ctx, D.tex, seq);
+    }
+  }
+  if (seq === lod.seq) describeLod();
+  requestRender();
+}
+
+function describeLod() {
+  const g = S.info.graph;
+  if (lod.mode === 'all') {
+    const trunc = S.graph && S.graph.truncated ? ` (a subsample: every ${S.graph.edge_stride}th, ${num(S.graph.edges.length)} drawn)` : '';
+    setLodLine(`graph: all ${num(g.edges)} edges and ${num(g.nodes)} nodes${trunc}`);
+  } else if (lod.mode === 'edges') {
+    const b = lod.boxAnswer;
+    setLodLine(`graph of ${num(g.edges)} edges: the ${num(lod.shown)} edges and ${num(lod.shownNodes)} nodes in view ` +
+      `(x ${fmt(b.box[0], 1)}..${fmt(b.box[2], 1)}, y ${fmt(b.box[1], 1)}..${fmt(b.box[3], 1)} m)${b.truncated ? `, capped from ${num(b.edges_in_box)}` : ''}; risk tiles elsewhere`);
+  } else {
+    const T = S.info.tiles, z = Math.max(lod.z, lod.baseZ), cm = (100 * T.side) / (1 << z) / TILE_PX;
+    setLodLine(`graph of ${num(g.edges)} edges: risk tiles, white safe to red risky (zoom ${z}, ${fmt(cm, 1)} cm per pixel` +
+      `${lod.detailTiles ? `, ${lod.detailTiles} tiles in view` : ''}); zoom in to under ~${num(BOX_EDGES)} edges in view for the edges and nodes`);
+  }
+}
+
+/** 2D top view centred on (x, y), `size` metres across the shorter side (tests and automation) */
+function zoomTo(x, y, size) {
+  if (camera !== ortho) { $('view2d').checked = true; setView2d(true); }
+  pan2d.target.set(x - S.cx, y - S.cy, 0);
+  ortho.position.set(x - S.cx, y - S.cy, 10 * S.extent + 10);
+  ortho.zoom = Math.min(ortho.right - ortho.left, ortho.top - ortho.bottom) / size;
+  ortho.updateProjectionMatrix();
+  pan2d.update();
+  if (lod.base) scheduleLod();
+  requestRender();
+}
+api.lod = {
+  get mode() { return lod.mode; }, get z() { return lod.z; }, get tiles() { return lod.tilesLoaded; },
+  get detailTiles() { return lod.detailTiles; }, get shown() { return lod.shown; }, get busy() { return lod.busy > 0 || lod.pending; },
+  get box() { return lod.boxAnswer; }, viewBox, zoomTo, update: () => updateLod(),
+};
+
 // ---------- paths and markers ----------
 function makeLine(points, color, width, lift = 0.06) {
   const flat = [];
@@ -480,7 +716,12 @@ $('btn-clear').addEventListener('click', () => {
   $('metrics').innerHTML = '<div class="small">no plan yet</div>';
   setStatus('cleared: click the terrain to set the start');
 });
-$('show-edges').addEventListener('change', (e) => { if (edgeLines) edgeLines.visible = e.target.checked; requestRender(); });
+$('show-edges').addEventListener('change', (e) => {
+  if (edgeLines) edgeLines.visible = e.target.checked;
+  if (lod.base) lod.base.mesh.visible = e.target.checked;
+  if (lod.detail) lod.detail.mesh.visible = e.target.checked && lod.mode === 'tiles' && lod.detailTiles > 0;
+  requestRender();
+});
 $('show-nodes').addEventListener('change', (e) => { if (nodePoints) nodePoints.visible = e.target.checked; requestRender(); });
 $('zscale').addEventListener('change', (e) => { setZScale(Number(e.target.value)); });
 $('view2d').addEventListener('change', (e) => setView2d(e.target.checked));
@@ -497,6 +738,7 @@ function setView2d(on) {
   camera = on ? ortho : persp;
   orbit.enabled = !on;
   pan2d.enabled = on;
+  if (lod.base) scheduleLod();
   requestRender();
 }
 function resetCameras() {
@@ -850,9 +1092,15 @@ async function main() {
     timed('terrain_build', () => buildTerrain(S.terrain));
     requestRender();
 
-    setStatus('loading graph…');
-    S.graph = await timed('graph_fetch', () => getJson(`api/graph?max_edges=${MAX_EDGES}`));
-    timed('graph_build', () => buildGraph(S.graph));
+    if ((gi.edges ?? 0) > TILE_EDGES && S.info.tiles && terrainMeshes.length) {
+      setStatus('loading graph tiles…');
+      await timed('tiles', () => setupTiles());
+    } else {
+      setStatus('loading graph…');
+      S.graph = await timed('graph_fetch', () => getJson(`api/graph?max_edges=${MAX_EDGES}`));
+      timed('graph_build', () => buildGraph(S.graph));
+      describeLod();
+    }
     requestRender();
 
     if (S.info.sim) {
@@ -861,7 +1109,7 @@ async function main() {
     if (S.info.traverse) {
       try { buildTraverse(await timed('traverse_fetch', () => getJson('api/traverse'))); } catch (e) { console.warn('traverse:', e.message); }
     }
-    const trunc = S.graph.truncated ? ` (edges truncated to ${S.graph.edges.length})` : '';
+    const trunc = S.graph && S.graph.truncated ? ` (edges truncated to ${S.graph.edges.length})` : '';
     setStatus(`ready${trunc}: click the terrain to set the start, then the goal`);
     api.ready = true;
   } catch (e) {
