@@ -2,7 +2,7 @@
 // terrain. Generates a deterministic synthetic terrain of S m x S m, builds the graph over it from
 // a corner, plans a long path across it, runs local updates of a 10 m x 10 m window along the path
 // (the truth there has walls the prior map lacks) and reports time and peak memory per phase.
-// App layer: single-threaded like the core, so that the figures are the core's.
+// App layer: the build on --threads (the core's Parallel hook), everything else on one thread, so that the figures are the core's.
 #include "bench_scale.hpp"
 #include "progress.hpp"
 
@@ -317,8 +317,9 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
   if (ec) throw io::IoError("cannot create '" + o.out + "': " + ec.message());
 
   fmt::print("scale     {} m x {} m at {} m, seed {}; max_nodes = {} (set by --max-nodes; the Params default is {}); "
-             "single-threaded\n",
-             o.size, o.size, o.resolution, o.seed, params.max_nodes, Params{}.max_nodes);
+             "build on {}, the rest on one thread\n",
+             o.size, o.size, o.resolution, o.seed, params.max_nodes, Params{}.max_nodes,
+             o.threads == 1 ? std::string("one thread") : o.threads == 0 ? std::string("one thread per core") : fmt::format("{} threads", o.threads));
   fmt::print("          at start: {}\n", rss_note());
   std::fflush(stdout);
 
