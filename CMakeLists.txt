@@ -32,7 +32,8 @@ add_library(trg
   src/core/path.cpp
   src/core/manager.cpp
   src/core/navigator.cpp
-  src/core/zones.cpp)
+  src/core/zones.cpp
+  src/core/standing.cpp)
 add_library(trg::trg ALIAS trg)
 target_include_directories(trg PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -7,4 +7,5 @@
 #include "trg/path.hpp"
 #include "trg/planner.hpp"
 #include "trg/risk.hpp"
+#include "trg/standing.hpp"
 #include "trg/terrain.hpp"
