@@ -215,16 +215,96 @@ TEST(RenderPng, HighRiskEdgesDrawnOnTop) {
   EXPECT_LT(crossing.b, 30);
 }
 
+// in black and white, so that neither is a path colour nor a risk colour: the start a white
+// disc in a black ring (radius 6 px at 400 px), the goal a black diamond
 TEST(RenderPng, StartAndGoalMarkers) {
   const Image img(render_reference("markers.png"));
   ASSERT_TRUE(img.ok());
-  const Rgb start = img.at(40, 160);
-  EXPECT_GT(start.b, 200);
-  EXPECT_LT(start.r, 80);
-  const Rgb goal = img.at(320, 140);
-  EXPECT_GT(goal.r, 200);
-  EXPECT_LT(goal.g, 40);
-  EXPECT_LT(goal.b, 40);
+  const Rgb start = img.at(40, 160), ring = img.at(46, 160);
+  EXPECT_GT(std::min({start.r, start.g, start.b}), 240);
+  EXPECT_LT(std::max({ring.r, ring.g, ring.b}), 60);
+  for (const Point2 d : {Point2{0, 0}, Point2{4, 0}, Point2{0, -4}}) {
+    const Rgb goal = img.at(320 + static_cast<int>(d.x), 140 + static_cast<int>(d.y));
+    EXPECT_LT(std::max({goal.r, goal.g, goal.b}), 30) << d.x << "," << d.y;
+  }
+  EXPECT_GT(spread(img.at(320 + 9, 140 - 9)), 25) << "terrain off the diamond's corner";
+}
+
+// the legend lists the path, then the start and goal with their markers (top-left box: rows
+// of 14.6 px from v = 10.5); the risk bar spans w in [0, 1] and turns fully red at w_full_red
+TEST(RenderPng, LegendHoldsStartAndGoalAndTheRiskBarGoesToOne) {
+  const Image img(render_reference("legend.png"));
+  ASSERT_TRUE(img.ok());
+  const double row = 1.5 * 13.0 * 0.75, y0 = 6.0 + 4.5 + 0.5 * row, swatch_u = 6.0 + 4.5 + 9.0;
+  const Rgb path_swatch = img.at(static_cast<int>(swatch_u), static_cast<int>(y0));
+  EXPECT_GT(path_swatch.g, 150);
+  EXPECT_LT(path_swatch.r, 60);
+  const Rgb start_centre = img.at(static_cast<int>(swatch_u), static_cast<int>(y0 + row));
+  const Rgb goal_centre = img.at(static_cast<int>(swatch_u), static_cast<int>(y0 + 2 * row));
+  EXPECT_GT(std::min({start_centre.r, start_centre.g, start_centre.b}), 200);
+  EXPECT_LT(std::max({goal_centre.r, goal_centre.g, goal_centre.b}), 40);
+  // without a start and goal the legend has one row: the same pixel is the box's white
+  RenderOptions o = reference_options();
+  o.start.reset();
+  o.goal.reset();
+  const std::string file = temp_file("legend_none.png");
+  render_png(file, reference_map(), nullptr, reference_paths(), o);
+  const Image none(file);
+  const Rgb empty = none.at(static_cast<int>(swatch_u), static_cast<int>(y0 + 2 * row));
+  EXPECT_FALSE(std::max({empty.r, empty.g, empty.b}) < 40) << "a goal marker without a goal";
+
+  // the risk bar (ui = 0.75): a box 7.5 px from the bottom-right corner, the bar 120 px wide with
+  // 4.5 + 10.8 px on each side; with w_full_red = 0.5 the bar is red from its middle to its right
+  // end (w = 1), pink at w = 0.1
+  const double font = 9.0, bar_w = 120.0, box_w = bar_w + 2.0 * (4.5 + 1.2 * font);
+  const double x0 = 400 - 7.5 - box_w + 4.5 + 1.2 * font;
+  const double box_h = 2.0 * 4.5 + 1.3 * font + 7.5 + 3.0 + 1.3 * font, bar_v = 200 - 7.5 - box_h + 4.5 + 1.3 * font + 3.75;
+  const Rgb mid = img.at(static_cast<int>(x0 + 0.6 * bar_w), static_cast<int>(bar_v));
+  const Rgb end = img.at(static_cast<int>(x0 + 0.95 * bar_w), static_cast<int>(bar_v));
+  const Rgb low = img.at(static_cast<int>(x0 + 0.1 * bar_w), static_cast<int>(bar_v));
+  EXPECT_GT(mid.r, 240);
+  EXPECT_LT(mid.g, 30);
+  EXPECT_GT(end.r, 240);
+  EXPECT_LT(end.g, 30);
+  EXPECT_GT(low.g, 150) << "w = 0.1 is a fifth of the way to full red";
+  EXPECT_GT(low.r, 240);
+}
+
+// axes along the bottom and left edges: ticks every 2 m (x 12, 14, 16, 18 at u = 80, 160, 240,
+// 320; y 22, 24 at v = 120, 40); away from the edges the picture is the one without axes
+TEST(RenderPng, AxesMarkTheMapsMetres) {
+  const ElevationMap map = reference_map();
+  RenderOptions o = reference_options();
+  o.title.clear();
+  o.start.reset();
+  o.goal.reset();
+  const std::string with = temp_file("axes_on.png"), without = temp_file("axes_off.png");
+  render_png(with, map, nullptr, {}, o);
+  o.axes = false;
+  render_png(without, map, nullptr, {}, o);
+  const Image a(with), b(without);
+  ASSERT_TRUE(a.ok() && b.ok());
+  for (const int u : {80, 160, 240, 320}) {
+    const Rgb t = a.at(u, 198);
+    EXPECT_LT(std::max({t.r, t.g, t.b}), 60) << "x tick at u = " << u;
+    const Rgb between = a.at(u + 20, 198), plain = b.at(u + 20, 198);
+    EXPECT_EQ(between.r, plain.r) << "no tick between ticks";
+  }
+  for (const int v : {120}) {
+    const Rgb t = a.at(1, v);
+    EXPECT_LT(std::max({t.r, t.g, t.b}), 60) << "y tick at v = " << v;
+  }
+  int differ_inside = 0, differ_band = 0;
+  for (int v = 0; v < 200; ++v)
+    for (int u = 0; u < 400; ++u) {
+      const Rgb p = a.at(u, v), q = b.at(u, v);
+      const bool same = p.r == q.r && p.g == q.g && p.b == q.b;
+      // labels ("12 m" up to 30 px wide, 14 px high) and the scale bar, moved up above them
+      const bool band = v >= 200 - 30 || u < 40 || (u < 110 && v >= 150);
+      if (!same) (band ? differ_band : differ_inside) += 1;
+    }
+  EXPECT_EQ(differ_inside, 0);
+  EXPECT_GT(differ_band, 200) << "tick labels drawn";
 }
 
 TEST(RenderPng, DrawsNodesByState) {

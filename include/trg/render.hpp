@@ -47,8 +47,12 @@ struct RenderOptions {
   bool draw_nodes = false;
   /// Edge weights at or above this value are drawn fully red (white at w = 0).
   double w_full_red = 0.5;
+  /// Start (a white disc in a black ring) and goal (a black diamond), also in the legend with
+  /// their coordinates.
   std::optional<Point2> start, goal;
   std::string title;
+  /// Axes along the bottom and left edges with the map's coordinates in metres.
+  bool axes = true;
   GraphDrawing graph_drawing = GraphDrawing::Automatic;
   /// Called now and then with the share of the picture done, in [0, 1] (a progress display).
   /// It may throw to abandon the picture (an earlier file stays as it was).
@@ -64,7 +68,8 @@ struct RenderInfo {
 };
 
 /// Draws a hillshade of the map (unknown cells hatched grey), the graph's edges coloured
-/// white-to-red by w, the paths, start and goal, a scale bar and a colour legend, and writes a
+/// white-to-red by w, the paths, start and goal, axes in metres, a legend of the paths, start and
+/// goal, a scale bar and the edge-risk colour bar over w in [0, 1], and writes a
 /// PNG. `graph` may be null. Throws std::runtime_error (trg::io::IoError) naming the file if it
 /// cannot be written. Pictures are written atomically (trg/atomic_file.hpp): on any error a good
 /// earlier file under the name stays as it was. Big graphs are drawn per pixel (GraphDrawing).

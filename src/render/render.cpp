@@ -519,16 +519,40 @@ void draw_path(cairo_t* cr, const PathLayer& layer, const View& view) {
   cairo_stroke(cr);
 }
 
-/// A filled circle with a white outline (start and goal).
-void draw_marker(cairo_t* cr, Point2 p, const Colour& fill, const View& view) {
-  if (!std::isfinite(p.x) || !std::isfinite(p.y)) return;
+/// The start and goal markers, in black and white so that no path colour and no risk colour is
+/// one of them: the start a white disc in a black ring, the goal a black diamond in a white
+/// outline. `u`, `v` the centre [px], `size` its radius [px].
+enum class Marker { Start, Goal };
+
+void draw_marker_at(cairo_t* cr, Marker m, double u, double v, double size, const View& view) {
   cairo_new_path(cr);
-  cairo_arc(cr, view.u(p.x), view.v(p.y), std::max(5.0, 8.0 * view.ui), 0.0, 2.0 * kPi);
-  set_colour(cr, fill);
-  cairo_fill_preserve(cr);
-  cairo_set_source_rgb(cr, 1.0, 1.0, 1.0);
-  cairo_set_line_width(cr, std::max(1.5, 2.5 * view.ui));
-  cairo_stroke(cr);
+  if (m == Marker::Start) {
+    cairo_arc(cr, u, v, size, 0.0, 2.0 * kPi);
+    cairo_set_source_rgb(cr, 1.0, 1.0, 1.0);
+    cairo_fill_preserve(cr);
+    cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
+    cairo_set_line_width(cr, std::max(2.0, 0.45 * size));
+    cairo_stroke(cr);
+  } else {
+    const double r = 1.25 * size;
+    cairo_move_to(cr, u, v - r);
+    cairo_line_to(cr, u + r, v);
+    cairo_line_to(cr, u, v + r);
+    cairo_line_to(cr, u - r, v);
+    cairo_close_path(cr);
+    cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
+    cairo_fill_preserve(cr);
+    cairo_set_source_rgb(cr, 1.0, 1.0, 1.0);
+    cairo_set_line_width(cr, std::max(1.5, 2.0 * view.ui));
+    cairo_stroke(cr);
+  }
+}
+
+double marker_size(const View& view) { return std::max(5.0, 8.0 * view.ui); }
+
+void draw_marker(cairo_t* cr, Point2 p, Marker m, const View& view) {
+  if (!std::isfinite(p.x) || !std::isfinite(p.y)) return;
+  draw_marker_at(cr, m, view.u(p.x), view.v(p.y), marker_size(view), view);
 }
 
 // ---- overlays --------------------------------------------------------------------------------
@@ -577,8 +601,16 @@ void draw_title(cairo_t* cr, const std::string& title, const View& view) {
   halo_text(cr, x, 8.0 * view.ui - ext.y_bearing, title, view);
 }
 
-/// Legend box in the top-left corner: a colour swatch and the label of each labelled path.
-void draw_path_legend(cairo_t* cr, const std::vector<PathLayer>& paths, const View& view) {
+/// "start (x, y)" in the legend.
+std::string point_label(const char* what, Point2 p) {
+  char text[96];
+  std::snprintf(text, sizeof text, "%s (%.2f, %.2f)", what, p.x, p.y);
+  return text;
+}
+
+/// Legend box in the top-left corner: a colour swatch and the label of each labelled path, then
+/// the start and goal markers with their coordinates.
+void draw_path_legend(cairo_t* cr, const std::vector<PathLayer>& paths, const RenderOptions& o, const View& view) {
   const double font = 13.0 * view.ui, pad = 6.0 * view.ui, row = 1.5 * font;
   const double swatch = 24.0 * view.ui, gap = 6.0 * view.ui;
   select_font(cr, font);
@@ -589,6 +621,13 @@ void draw_path_legend(cairo_t* cr, const std::vector<PathLayer>& paths, const Vi
       text_w = std::max(text_w, text_advance(cr, p.label));
       ++rows;
     }
+  std::vector<std::pair<Marker, std::string>> markers;
+  if (o.start && std::isfinite(o.start->x) && std::isfinite(o.start->y)) markers.push_back({Marker::Start, point_label("start", *o.start)});
+  if (o.goal && std::isfinite(o.goal->x) && std::isfinite(o.goal->y)) markers.push_back({Marker::Goal, point_label("goal", *o.goal)});
+  for (const auto& [m, label] : markers) {
+    text_w = std::max(text_w, text_advance(cr, label));
+    ++rows;
+  }
   if (rows == 0) return;
   const double x0 = 8.0 * view.ui, y0 = 8.0 * view.ui;
   panel(cr, x0, y0, 2.0 * pad + swatch + gap + text_w, 2.0 * pad + rows * row, view);
@@ -607,6 +646,13 @@ void draw_path_legend(cairo_t* cr, const std::vector<PathLayer>& paths, const Vi
     cairo_show_text(cr, p.label.c_str());
     y += row;
   }
+  for (const auto& [m, label] : markers) {
+    draw_marker_at(cr, m, x0 + pad + 0.5 * swatch, y, 0.3 * row, view);
+    cairo_move_to(cr, x0 + pad + swatch + gap, y + 0.35 * font);
+    cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
+    cairo_show_text(cr, label.c_str());
+    y += row;
+  }
 }
 
 /// The value of the 1-2-5 series (..., 0.5, 1, 2, 5, 10, ...) closest in ratio to `target` > 0:
@@ -621,11 +667,15 @@ double round_125(double target) {
   return best;
 }
 
-/// Scale bar in the bottom-left corner, about a fifth of the image width long.
-void draw_scale_bar(cairo_t* cr, const View& view) {
+/// The height of the band along the bottom edge that the x axis's ticks and labels take [px].
+double axis_band(const View& view) { return 6.0 * view.ui + 2.0 * view.ui + 11.0 * view.ui; }
+
+/// Scale bar in the bottom-left corner, about a fifth of the image width long (above the x axis's
+/// labels when there are axes).
+void draw_scale_bar(cairo_t* cr, const View& view, bool axes) {
   const double metres = round_125(view.width / 5.0 / view.scale);
   const double len = metres * view.scale, bar_h = 6.0 * view.ui;
-  const double x0 = 10.0 * view.ui, y0 = view.height - 10.0 * view.ui - bar_h;
+  const double x0 = 10.0 * view.ui, y0 = view.height - 10.0 * view.ui - bar_h - (axes ? axis_band(view) : 0.0);
   cairo_new_path(cr);
   cairo_rectangle(cr, x0, y0, len, bar_h);
   cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
@@ -639,17 +689,28 @@ void draw_scale_bar(cairo_t* cr, const View& view) {
   halo_text(cr, x0, y0 - 5.0 * view.ui, label, view);
 }
 
-/// White -> red gradient bar in the bottom-right corner explaining the edge colours.
+/// The edge colours' key in the bottom-right corner: a bar over the whole range of w, [0, 1]
+/// (up to w_full_red when that is more), white to red up to w_full_red and red beyond it, with
+/// ticks at 0, w_full_red and 1.
 void draw_risk_legend(cairo_t* cr, double w_full_red, const View& view) {
-  const double font = 12.0 * view.ui, pad = 6.0 * view.ui;
-  const double bar_w = 120.0 * view.ui, bar_h = 10.0 * view.ui;
-  const double box_w = bar_w + 2.0 * pad, box_h = 2.0 * pad + bar_h + 1.6 * font;
+  const double font = 12.0 * view.ui, pad = 6.0 * view.ui, tick = 4.0 * view.ui;
+  const double bar_w = 160.0 * view.ui, bar_h = 10.0 * view.ui, side = 1.2 * font;  // room for the end labels
+  const double box_w = bar_w + 2.0 * (pad + side), box_h = 2.0 * pad + 1.3 * font + bar_h + tick + 1.3 * font;
   const double bx = view.width - 10.0 * view.ui - box_w, by = view.height - 10.0 * view.ui - box_h;
   panel(cr, bx, by, box_w, box_h, view);
+  const bool graded = std::isfinite(w_full_red) && w_full_red > 0.0;
+  const double w_max = graded ? std::max(1.0, w_full_red) : 1.0;
+  const double t_red = graded ? w_full_red / w_max : 0.0;  // where the bar turns fully red
 
-  const double x0 = bx + pad, y0 = by + pad;
+  select_font(cr, font, true);
+  cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
+  cairo_move_to(cr, bx + pad, by + pad + font);
+  cairo_show_text(cr, "edge risk w");
+
+  const double x0 = bx + pad + side, y0 = by + pad + 1.3 * font;
   PatternPtr ramp(cairo_pattern_create_linear(x0, 0.0, x0 + bar_w, 0.0));
-  cairo_pattern_add_color_stop_rgb(ramp.get(), 0.0, 1.0, 1.0, 1.0);
+  cairo_pattern_add_color_stop_rgb(ramp.get(), 0.0, 1.0, t_red > 0.0 ? 1.0 : 0.0, t_red > 0.0 ? 1.0 : 0.0);
+  cairo_pattern_add_color_stop_rgb(ramp.get(), t_red, 1.0, 0.0, 0.0);
   cairo_pattern_add_color_stop_rgb(ramp.get(), 1.0, 1.0, 0.0, 0.0);
   cairo_new_path(cr);
   cairo_rectangle(cr, x0, y0, bar_w, bar_h);
@@ -659,15 +720,20 @@ void draw_risk_legend(cairo_t* cr, double w_full_red, const View& view) {
   cairo_set_line_width(cr, std::max(1.0, 0.8 * view.ui));
   cairo_stroke(cr);
 
-  char right[48];
-  std::snprintf(right, sizeof right, "w >= %g", w_full_red);
   select_font(cr, font);
-  const double baseline = y0 + bar_h + 1.2 * font;
-  cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
-  cairo_move_to(cr, x0, baseline);
-  cairo_show_text(cr, "w = 0");
-  cairo_move_to(cr, x0 + bar_w - text_advance(cr, right), baseline);
-  cairo_show_text(cr, right);
+  std::vector<double> ticks = {0.0, w_max};
+  if (graded && w_full_red < w_max) ticks.insert(ticks.begin() + 1, w_full_red);
+  for (const double w : ticks) {
+    const double u = x0 + bar_w * w / w_max;
+    cairo_new_path(cr);
+    cairo_move_to(cr, u, y0 + bar_h);
+    cairo_line_to(cr, u, y0 + bar_h + tick);
+    cairo_stroke(cr);
+    char text[32];
+    std::snprintf(text, sizeof text, "%g", w);
+    cairo_move_to(cr, u - 0.5 * text_advance(cr, text), y0 + bar_h + tick + 1.0 * font);
+    cairo_show_text(cr, text);
+  }
 }
 
 /// An ARGB32 image surface of w x h pixels; throws std::runtime_error when cairo cannot make it.
@@ -943,6 +1009,42 @@ void draw_chart_panel(cairo_t* cr, const Panel& spec, const Axis& xa, const Axis
 }
 }  // namespace
 
+/// Axes along the bottom (x) and left (y) edges: ticks every 1, 2 or 5 x 10^k m (about six
+/// across the longer side) and their coordinates in metres, in the map's frame.
+void draw_axes(cairo_t* cr, const ElevationMap& map, const View& view) {
+  const double step = round_125(std::max(map.x_max() - map.x_min(), map.y_max() - map.y_min()) / 6.0);
+  const double font = 11.0 * view.ui, tick = 6.0 * view.ui, gap = 2.0 * view.ui;
+  select_font(cr, font);
+  cairo_set_line_width(cr, std::max(1.0, view.ui));
+  const auto tick_line = [&](double u0, double v0, double u1, double v1) {
+    cairo_new_path(cr);
+    cairo_move_to(cr, u0, v0);
+    cairo_line_to(cr, u1, v1);
+    cairo_set_source_rgba(cr, 1.0, 1.0, 1.0, 0.9);
+    cairo_set_line_width(cr, std::max(1.0, view.ui) + 2.0 * view.ui);
+    cairo_stroke_preserve(cr);
+    cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
+    cairo_set_line_width(cr, std::max(1.0, view.ui));
+    cairo_stroke(cr);
+  };
+  const double h = view.height, w = view.width;
+  const auto crisp = [](double p) { return std::floor(p) + 0.5; };  // a 1 px line on one pixel column / row
+  for (double x = std::ceil(map.x_min() / step - 1e-9) * step; x <= map.x_max() + 1e-9 * step; x += step) {
+    const double u = crisp(view.u(x));
+    const std::string text = tick_label(x, step) + " m";
+    const double tw = text_advance(cr, text);
+    if (u - 0.5 * tw < 2.0 || u + 0.5 * tw > w - 2.0) continue;  // no label cut by the picture's edge
+    tick_line(u, h, u, h - tick);
+    halo_text(cr, u - 0.5 * tw, h - tick - gap, text, view);
+  }
+  for (double y = std::ceil(map.y_min() / step - 1e-9) * step; y <= map.y_max() + 1e-9 * step; y += step) {
+    const double v = crisp(view.v(y));
+    if (v - 0.5 * font < 2.0 || v + 0.5 * font > h - axis_band(view)) continue;  // clear of the x axis
+    tick_line(0.0, v, tick, v);
+    halo_text(cr, tick + gap, v + 0.35 * font, tick_label(y, step) + " m", view);
+  }
+}
+
 RenderInfo render_png(const std::string& file, const ElevationMap& map, const Graph* graph,
                       const std::vector<PathLayer>& paths, const RenderOptions& options) {
   if (map.empty()) throw std::invalid_argument("render_png: the elevation map is empty");
@@ -998,12 +1100,13 @@ RenderInfo render_png(const std::string& file, const ElevationMap& map, const Gr
   }
   report(0.8);
   for (const PathLayer& layer : paths) draw_path(cr, layer, view);
-  if (options.start) draw_marker(cr, *options.start, {0.1, 0.35, 0.95}, view);
-  if (options.goal) draw_marker(cr, *options.goal, {0.9, 0.05, 0.05}, view);
+  if (options.start) draw_marker(cr, *options.start, Marker::Start, view);
+  if (options.goal) draw_marker(cr, *options.goal, Marker::Goal, view);
 
+  if (options.axes) draw_axes(cr, map, view);
   if (!options.title.empty()) draw_title(cr, options.title, view);
-  draw_path_legend(cr, paths, view);
-  draw_scale_bar(cr, view);
+  draw_path_legend(cr, paths, options, view);
+  draw_scale_bar(cr, view, options.axes);
   if (edges) draw_risk_legend(cr, options.w_full_red, view);
 
   write_png(surface.get(), cr, file, "render_png");
