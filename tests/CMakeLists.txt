@@ -92,6 +92,13 @@ echo physics-bench-ok")
   add_dependencies(trg_cli_tests trg_cli)
   gtest_discover_tests(trg_cli_tests DISCOVERY_TIMEOUT 60)
 
+  # the ground options for point clouds, end to end
+  add_executable(trg_cli_ground_tests test_cli_ground.cpp)
+  target_link_libraries(trg_cli_ground_tests PRIVATE GTest::gtest GTest::gtest_main)
+  target_compile_definitions(trg_cli_ground_tests PRIVATE TRG_CLI="$<TARGET_FILE:trg_cli>")
+  add_dependencies(trg_cli_ground_tests trg_cli)
+  gtest_discover_tests(trg_cli_ground_tests DISCOVERY_TIMEOUT 60)
+
   # the Python module: pytest, and the example end to end (Debian's python3, numpy, matplotlib)
   if(TARGET trg_python)
     add_test(NAME Python.Pytest COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)

@@ -61,6 +61,8 @@ struct MapOptions {
   std::optional<int> band;        // rasters
   std::optional<int> min_points;  // point clouds (unset: the library's default)
   std::optional<int> fill_holes;
+  std::string ground;  // point clouds: morphological | quantile (empty: the library's default)
+  std::optional<double> ground_quantile, ground_window, ground_slope, ground_threshold, ground_max_threshold;
   std::string z_range;  // "ZMIN,ZMAX" for PNG heightmaps
   std::string config;
   std::optional<std::uint64_t> seed;
@@ -78,6 +80,23 @@ void add_map_options(CLI::App* app, MapOptions& o) {
       ->check(CLI::Range(1, 1000000));
   app->add_option("--fill-holes", o.fill_holes, "point clouds: fill unknown holes up to this many cells across (default 0: off)")
       ->check(CLI::Range(0, 1000));
+  app->add_option("--ground", o.ground,
+                  "point clouds: how ground points are found: morphological (default; a progressive morphological filter "
+                  "drops canopy, roofs and overhangs) or quantile (every point of a cell)")
+      ->check(CLI::IsMember({"morphological", "quantile"}, CLI::ignore_case));
+  app->add_option("--ground-quantile", o.ground_quantile, "point clouds: a cell's height is this quantile of its ground points (default 0.1)")
+      ->check(CLI::Range(0.0, 1.0));
+  app->add_option("--ground-window", o.ground_window,
+                  "point clouds, morphological: largest window [m] (default 2); wider objects over no ground stay")
+      ->check(CLI::PositiveNumber);
+  app->add_option("--ground-slope", o.ground_slope, "point clouds, morphological: the slope (rise/run) ground may have (default 1)")
+      ->check(CLI::NonNegativeNumber);
+  app->add_option("--ground-threshold", o.ground_threshold,
+                  "point clouds, morphological: height [m] above the opened ground within which a point is ground (default 0.15)")
+      ->check(CLI::PositiveNumber);
+  app->add_option("--ground-max-threshold", o.ground_max_threshold,
+                  "point clouds, morphological: the threshold's cap [m] as the windows grow (default 0.5)")
+      ->check(CLI::PositiveNumber);
   app->add_option("--z-range", o.z_range, "ZMIN,ZMAX [m]: map an 8/16-bit heightmap's value range onto these heights");
   app->add_option("--config", o.config, "parameters YAML (field names of trg::Params)")->check(CLI::ExistingFile);
   app->add_option("--seed", o.seed, "seed of the random sampling (overrides the config)");
@@ -176,6 +195,12 @@ trg::io::LoadedMap load_map(const MapOptions& o, const std::string& file = {}) {
   lo.band = o.band;
   if (o.min_points) lo.cloud.min_points = *o.min_points;
   if (o.fill_holes) lo.cloud.fill_holes = *o.fill_holes;
+  if (!o.ground.empty()) lo.cloud.ground_method = trg::io::parse_ground_method(o.ground);
+  if (o.ground_quantile) lo.cloud.ground_quantile = *o.ground_quantile;
+  if (o.ground_window) lo.cloud.morphological.max_window = *o.ground_window;
+  if (o.ground_slope) lo.cloud.morphological.slope = *o.ground_slope;
+  if (o.ground_threshold) lo.cloud.morphological.initial_distance = *o.ground_threshold;
+  if (o.ground_max_threshold) lo.cloud.morphological.max_distance = *o.ground_max_threshold;
   if (!o.z_range.empty()) {
     const trg::Point2 z = parse_xy(o.z_range, "--z-range");
     lo.z_range = std::pair{z.x, z.y};
@@ -185,6 +210,14 @@ trg::io::LoadedMap load_map(const MapOptions& o, const std::string& file = {}) {
   } catch (const trg::io::MapOptionError& e) {
     const std::string& f = e.field();
     throw CLI::ValidationError(f == "z_range" ? "--z-range" : f == "band" ? "--band" : "--resolution", e.what());
+  } catch (const trg::io::PointCloudOptionError& e) {  // a cloud option out of range, or one the cloud does not fit
+    static const std::map<std::string, std::string> option = {
+        {"resolution", "--resolution"}, {"min_points", "--min-points"}, {"fill_holes", "--fill-holes"},
+        {"ground_method", "--ground"}, {"ground_quantile", "--ground-quantile"},
+        {"morphological.max_window", "--ground-window"}, {"morphological.slope", "--ground-slope"},
+        {"morphological.initial_distance", "--ground-threshold"}, {"morphological.max_distance", "--ground-max-threshold"}};
+    const auto it = option.find(e.field());
+    throw CLI::ValidationError(it == option.end() ? "--map" : it->second, e.what());
   }
 }
 

@@ -71,7 +71,11 @@ struct LoadedMap {
   int bands = 0;  ///< rasters: bands in the file
   /// Georeferenced rasters loaded with a resolution: the file's own cell size [m] (0: not resampled).
   double resampled_from = 0.0;
-  /// One line each on how the file was read, for the user ("band 2 of 3", "resampled ...").
+  /// Point clouds: what the cloud held and how its ground was found (the method, the min_points
+  /// used, the ground points); empty for rasters.
+  std::optional<PointCloudInfo> cloud;
+  /// One line each on how the file was read, for the user ("band 2 of 3", "resampled ...",
+  /// "ground: morphological filter ..., min_points 1 (from ...)").
   std::vector<std::string> notes;
 };
 
@@ -79,10 +83,13 @@ struct LoadedMap {
 /// Throws MapOptionError (naming the field) for options that do not fit the file: a point cloud
 /// without a resolution, or with a z range or a band; an integer raster without a geotransform
 /// and without a z range; a band the file does not have; a resolution that is not a positive
-/// number, or one that would resample to more than max_cells cells. Throws IoError naming the
+/// number, or one that would resample to more than max_cells cells. Throws PointCloudOptionError
+/// (naming the PointCloudOptions field, before the file is read) for a point-cloud option out of
+/// range, and, after, when no cell of the cloud has min_points ground points (saying what to set
+/// min_points to). Throws IoError naming the
 /// file (and what to change, where something can) for everything else: no such file, not a
-/// raster or point cloud, a map on which no height is known (a point cloud in which no cell
-/// has min_points points), and every error of load_raster() and load_point_cloud().
+/// raster or point cloud, a raster on which no height is known, and every error of
+/// load_raster() and load_point_cloud().
 LoadedMap load_map(const std::string& path, const MapLoadOptions& options = {});
 
 }  // namespace trg::io

@@ -66,6 +66,10 @@ enum class GroundMethod {
 
 /// "Quantile" or "Morphological".
 const char* to_string(GroundMethod m);
+/// "morphological" or "quantile" (any case) -> the method; anything else throws
+/// PointCloudOptionError("ground_method") listing the two. For command lines, bindings and ROS
+/// parameters.
+GroundMethod parse_ground_method(const std::string& name);
 
 /// The progressive morphological filter (Zhang et al. 2003; PCL's
 /// ApproximateProgressiveMorphologicalFilter is the same filter on its own grid). Windows are
@@ -108,8 +112,10 @@ struct PointCloudOptions {
   /// points per cell, 3 from 12 points per cell on). Must be >= 0.
   int min_points = 0;
   /// Quantile of the z values of a cell's ground points taken as its height, in [0, 1]: 0 =
-  /// lowest, 0.5 = median. The default 0.1 ignores up to 90 % of a cell's points lying above
-  /// the ground (canopy, overhangs) while still discarding a low outlier in cells of 10+ points.
+  /// lowest, 0.5 = median. The default 0.1 discards a low outlier in cells of 10+ points. It is
+  /// no defence against points above the ground by itself (the interpolation mixes the next
+  /// order statistic in, and a cell of one or two points has no low quantile to speak of): the
+  /// morphological filter removes those first.
   double ground_quantile = 0.1;
   /// Fill unknown regions (8-connected groups of unknown cells) whose bounding box is at most
   /// `fill_holes` cells wide and high and that do not touch the map's edge, from their known

@@ -107,11 +107,22 @@ LoadedMap load_cloud(const std::string& path, const MapLoadOptions& o) {
   PointCloudOptions pc = o.cloud;
   pc.resolution = *o.resolution;
   pc.max_cells = std::min(pc.max_cells, o.max_cells);
-  out.map = load_point_cloud(path, pc);
-  if (out.map.known_count() == 0)
-    throw IoError("map '" + path + "': no cell has " +
-                  (pc.min_points > 0 ? std::to_string(pc.min_points) + " or more" : std::string("enough")) +
-                  " ground points; lower the points a cell needs (min_points) or use larger cells (resolution)");
+  pc.require_known_cell = true;  // no known cell: a PointCloudOptionError saying what to change
+  check_point_cloud_options(pc);  // before the file is read
+  PointCloudInfo info;
+  out.map = load_point_cloud(path, pc, &info);
+  out.cloud = info;
+  std::string ground = pc.ground_method == GroundMethod::Morphological
+                           ? "ground: morphological filter (windows up to " + num(pc.morphological.max_window) + " m, slope " +
+                                 num(pc.morphological.slope) + ", threshold " + num(pc.morphological.initial_distance) + "-" +
+                                 num(pc.morphological.max_distance) + " m): "
+                           : std::string("ground: per-cell quantile (no filter): ");
+  char share[32];
+  std::snprintf(share, sizeof share, "%.1f", info.points ? 100.0 * static_cast<double>(info.ground_points) / static_cast<double>(info.points) : 0.0);
+  ground += std::to_string(info.ground_points) + " of " + std::to_string(info.points) + " points (" + share +
+            " %) ground, height their " + num(pc.ground_quantile) + " quantile; min_points " + std::to_string(info.min_points) +
+            (pc.min_points > 0 ? std::string(" (set)") : " (from the density: " + num(info.median_points_per_cell) + " points in the median cell)");
+  out.notes.push_back(ground);
   return out;
 }
 

@@ -3,6 +3,7 @@
 // filling. No PCL here (file loading is in pointcloud_pcl.cpp), so bindings and ROS nodes can
 // use it.
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <iomanip>
@@ -452,6 +453,14 @@ const char* to_string(GroundMethod m) {
 }
 
 void check_point_cloud_options(const PointCloudOptions& options) { validate(options); }
+
+GroundMethod parse_ground_method(const std::string& name) {
+  std::string n = name;
+  for (char& c : n) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (n == "morphological") return GroundMethod::Morphological;
+  if (n == "quantile") return GroundMethod::Quantile;
+  throw PointCloudOptionError("ground_method", "point cloud: the ground method must be morphological or quantile (got '" + name + "')");
+}
 
 int min_points_for_density(double median_points_per_cell) {
   if (!(median_points_per_cell >= 4.0)) return 1;
