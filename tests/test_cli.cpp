@@ -172,14 +172,14 @@ TEST(Cli, UtmMapTakesLonLatAndWritesThemBack) {
   // in the map's CRS (metres)
   CliRun r = trg("plan --map " + utm + " --start 295005,9116025 --goal 295045,9116005 --out " + tmp("utm.csv"));
   ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_EQ(slurp(tmp("utm.csv")).rfind("x,y,z,s,w\n295005.0000,9116025.0000", 0), 0u) << slurp(tmp("utm.csv")).substr(0, 80);
+  EXPECT_EQ(slurp(tmp("utm.csv")).rfind("x,y,z,s,w,r_lon,r_lat,slope_deg,zone,margin\n295005.0000,9116025.0000", 0), 0u) << slurp(tmp("utm.csv")).substr(0, 80);
   // the same points as lon/lat (from `gdaltransform -s_srs EPSG:32725 -t_srs EPSG:4326`)
   const std::string ll = std::string("--start -34.8598740,-7.9928937 --goal -34.8595121,-7.9930761");
   r = trg("plan --map " + utm + " --lonlat " + ll + " --out " + tmp("ll.csv") + " --out " + tmp("ll.geojson"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(has(r, "UTM zone 25S")) << r.out;
   const std::string csv = slurp(tmp("ll.csv"));
-  EXPECT_EQ(csv.rfind("lon,lat,z,s,w\n-34.85987", 0), 0u) << csv.substr(0, 80);
+  EXPECT_EQ(csv.rfind("lon,lat,z,s,w,r_lon,r_lat,slope_deg,zone,margin\n-34.85987", 0), 0u) << csv.substr(0, 80);
   EXPECT_EQ(slurp(tmp("ll.geojson")).find("\"crs\""), std::string::npos);  // RFC 7946: lon/lat, no crs member
   // a map without a CRS cannot take lon/lat
   r = trg("plan --map " + kMap + " --lonlat --start 5,5 --goal 45,45");

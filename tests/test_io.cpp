@@ -175,7 +175,7 @@ TEST(Export, PathCsvJsonAndGeoJsonCarryThePathAndMetrics) {
   std::ifstream csv(tmp("p.csv"));
   std::string line;
   std::getline(csv, line);
-  EXPECT_EQ(line, "x,y,z,s,w");
+  EXPECT_EQ(line, "x,y,z,s,w,r_lon,r_lat,slope_deg,zone,margin");  // the plan's per-segment risk after w
   int rows = 0;
   double last_s = 0;
   while (std::getline(csv, line)) {

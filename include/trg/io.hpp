@@ -96,12 +96,19 @@ Params parse_params_yaml(const std::string& text, std::vector<std::string>* warn
 
 /// Writes the path as CSV: x,y,z,s (cumulative 3D distance [m]) and w (risk of the segment that
 /// ends at the point; 0 for the first point). With frame.lonlat the first columns are lon,lat.
-void write_path_csv(const std::string& file, const Path& path, const OutputFrame& frame = {});
-/// Writes the plan as JSON: status, metrics, raw and smoothed paths, and the frame ("crs").
+/// With `risk` (PlanResult::risk, of this path) also r_lon, r_lat, slope_deg, zone (none, avoid,
+/// forbidden) of the segment that ends at the point, and margin: the point's stability margin
+/// h_max - max |h - median| [m] (empty where nothing is known).
+void write_path_csv(const std::string& file, const Path& path, const OutputFrame& frame = {},
+                    const PathRisk* risk = nullptr);
+/// Writes the plan as JSON: status, metrics, raw and smoothed paths, and the frame ("crs");
+/// "segments" (per segment r_lon, r_lat, w, slope_deg, avoid, zone) and "node_margin" (per point).
 void write_plan_json(const std::string& file, const PlanResult& plan, double safety_factor,
                      const OutputFrame& frame = {});
 /// Writes the plan as GeoJSON: a FeatureCollection with the raw path and the smoothed path as
-/// LineStrings and the metrics as properties. Coordinates in the map's CRS, named in a "crs"
+/// LineStrings and the metrics as properties (the raw path's with "node_margin"), then one
+/// LineString feature per raw segment (kind "segment", index, r_lon, r_lat, w, slope_deg,
+/// avoid, zone). Coordinates in the map's CRS, named in a "crs"
 /// member (as GDAL and QGIS read it) when it has an EPSG code; in WGS84 longitude/latitude (RFC
 /// 7946, no "crs" member) with frame.lonlat or when the CRS has no EPSG code; plain map metres
 /// when the map has no CRS.
@@ -120,7 +127,8 @@ void write_graph_json(const std::string& file, const Graph& graph);
 /// Writes the graph as GeoJSON in the layout of the Nav2 Route Server's GeoJSON graph loader
 /// (nav2_route::GeoJsonGraphFileLoader): every node a Point feature with properties id, frame
 /// and metadata (z, state); every edge two directed LineString features (a->b and b->a) with
-/// id, startid, endid, cost = d (1 + Gamma w) (eq. 7), overridable = false, and d and w. Node
+/// id, startid, endid, cost = d (1 + Gamma w) (1 + avoid) (eq. 7; avoid: Edge::avoid, 0 outside
+/// avoid zones), overridable = false, and d, w and avoid. Node
 /// ids are the graph's node indices, edge ids start after the last node id. Invalid nodes and
 /// their edges are left out. Coordinates as for write_plan_geojson (map frame, crs member when
 /// the map has an EPSG code; lon/lat with frame.lonlat).

@@ -83,7 +83,8 @@ class Planner {
   /// The graph and map must outlive the planner. Throws ParamError on invalid parameters.
   /// `zones` (optional; on the map's grid, outliving the planner): the zones the graph was built
   /// or re-checked with; the start and goal are joined to the graph under them (StartInZone,
-  /// GoalInZone) and the path's risk (PlanResult::risk) names the zones it crosses.
+  /// GoalInZone) and the path's risk (PlanResult::risk) names the zones it crosses. They are
+  /// read at each plan (GraphManager::set_zones may change them between plans).
   Planner(const Graph& graph, const ElevationMap& map, const Params& params, const ZoneMask* zones = nullptr);
   Planner(Graph&&, const ElevationMap&, const Params&, const ZoneMask* = nullptr) = delete;
   Planner(const Graph&, ElevationMap&&, const Params&, const ZoneMask* = nullptr) = delete;

@@ -33,7 +33,7 @@ bool goal_missing(PlanStatus s) {
 }  // namespace
 
 Navigator::Navigator(const GraphManager& manager, const Params& params)
-    : manager_(&manager), params_(params), planner_(manager.graph(), manager.map(), params) {}
+    : manager_(&manager), params_(params), planner_(manager.graph(), manager.map(), params, &manager.zones()) {}
 
 void Navigator::set_goal(Point2 goal) {
   goal_ = goal;

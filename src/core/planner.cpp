@@ -408,9 +408,9 @@ struct Planner::Landmarks {
 };
 
 Planner::Planner(const Graph& graph, const ElevationMap& map, const Params& params, const ZoneMask* zones)
-    : graph_(&graph), map_(&map), params_(params), zones_(zones && !zones->empty() ? zones : nullptr) {
+    : graph_(&graph), map_(&map), params_(params), zones_(zones) {
   params_.validate();
-  if (zones_ && !zones_->fits(map)) throw ParamError("the zones do not lie on the map's grid");
+  if (zones_ && !zones_->empty() && !zones_->fits(map)) throw ParamError("the zones do not lie on the map's grid");
   // build the compact copy and one search state now, so that the first plan costs what the
   // others do
   auto q = take_search();
@@ -894,7 +894,7 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
 }
 
 std::string Planner::zone_note(PlanStatus s, Point2 p) const {
-  if (!zones_) return "";
+  if (!zones_ || zones_->empty()) return "";
   if (s == PlanStatus::StartInZone || s == PlanStatus::GoalInZone) {
     const Cell c = map_->cell_of(p);
     if (zones_->keep_out(c.row, c.col)) return ": the point lies in a keep-out zone";

@@ -28,6 +28,24 @@ json metrics_json(const PlanResult& plan, double safety_factor) {
           {"smoothed_length_m", polyline_length(plan.smoothed)}};
 }
 
+json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+/// Per segment: R_lon, R_lat, w, the ground's slope [deg], the avoid share and the zone.
+json segments_json(const PathRisk& risk) {
+  json a = json::array();
+  for (const SegmentRisk& s : risk.segments)
+    a.push_back({{"r_lon", s.r_lon}, {"r_lat", s.r_lat}, {"w", s.w}, {"slope_deg", s.slope_deg}, {"avoid", s.avoid},
+                 {"zone", to_string(s.zone)}});
+  return a;
+}
+
+/// Per point: the stability margin h_max - max |h - median| [m] (null where nothing is known).
+json margins_json(const PathRisk& risk) {
+  json a = json::array();
+  for (const double m : risk.node_margin) a.push_back(number_or_null(m));
+  return a;
+}
+
 /// Puts points into the output frame: lon/lat when asked for (or when `force_lonlat`), else the
 /// map's own coordinates.
 class FrameMapper {
@@ -71,11 +89,14 @@ void add_geojson_crs(json& fc, const OutputFrame& frame, const FrameMapper& mapp
 }
 }  // namespace
 
-void write_path_csv(const std::string& file, const Path& path, const OutputFrame& frame) {
+void write_path_csv(const std::string& file, const Path& path, const OutputFrame& frame, const PathRisk* risk) {
   const FrameMapper to_frame(frame);
   AtomicFile f(file);
   std::ostream& out = f.stream();
-  out << (to_frame.lonlat() ? "lon,lat,z,s,w\n" : "x,y,z,s,w\n");
+  // the per-segment risk when it fits the path (columns of the segment that ends at the point)
+  const bool with_risk = risk && !path.points.empty() && risk->node_margin.size() == path.points.size() &&
+                         risk->segments.size() + 1 == path.points.size();
+  out << (to_frame.lonlat() ? "lon,lat,z,s,w" : "x,y,z,s,w") << (with_risk ? ",r_lon,r_lat,slope_deg,zone,margin\n" : "\n");
   char line[160];
   double s = 0.0;
   for (std::size_t k = 0; k < path.points.size(); ++k) {
@@ -88,11 +109,20 @@ void write_path_csv(const std::string& file, const Path& path, const OutputFrame
     }
     if (to_frame.lonlat()) {
       const Point3 ll = to_frame(p);
-      std::snprintf(line, sizeof line, "%.9f,%.9f,%.4f,%.4f,%.5f\n", ll.x, ll.y, p.z, s, w);
+      std::snprintf(line, sizeof line, "%.9f,%.9f,%.4f,%.4f,%.5f", ll.x, ll.y, p.z, s, w);
     } else {
-      std::snprintf(line, sizeof line, "%.4f,%.4f,%.4f,%.4f,%.5f\n", p.x, p.y, p.z, s, w);
+      std::snprintf(line, sizeof line, "%.4f,%.4f,%.4f,%.4f,%.5f", p.x, p.y, p.z, s, w);
     }
     out << line;
+    if (with_risk) {
+      const SegmentRisk seg = k > 0 ? risk->segments[k - 1] : SegmentRisk{};
+      const double m = risk->node_margin[k];
+      char margin[32] = "";
+      if (std::isfinite(m)) std::snprintf(margin, sizeof margin, "%.4f", m);  // empty: nothing known there
+      std::snprintf(line, sizeof line, ",%.5f,%.5f,%.3f,%s,%s", seg.r_lon, seg.r_lat, seg.slope_deg, to_string(seg.zone), margin);
+      out << line;
+    }
+    out << '\n';
   }
   f.commit();
 }
@@ -108,6 +138,8 @@ void write_plan_json(const std::string& file, const PlanResult& plan, double saf
   j["segment_w"] = found ? json(plan.path.segment_w) : json::array();
   j["node_ids"] = found ? json(plan.path.node_ids) : json::array();
   j["smoothed"] = found ? points_json(plan.smoothed, to_frame) : json::array();
+  j["segments"] = found ? segments_json(plan.risk) : json::array();
+  j["node_margin"] = found ? margins_json(plan.risk) : json::array();
   write_file_atomically(file, [&](std::ostream& out) { out << trg::json_text(j, 1) << '\n'; });
 }
 
@@ -122,8 +154,19 @@ void write_plan_geojson(const std::string& file, const PlanResult& plan, double 
     json raw_props = props, smooth_props = props;
     raw_props["kind"] = "raw";
     smooth_props["kind"] = "smoothed";
+    raw_props["node_margin"] = margins_json(plan.risk);
     fc["features"] = {{{"type", "Feature"}, {"properties", raw_props}, {"geometry", line(plan.path.points)}},
                       {{"type", "Feature"}, {"properties", smooth_props}, {"geometry", line(plan.smoothed)}}};
+    // one LineString per segment of the raw path with its risk (for a GIS to colour by)
+    const json segs = segments_json(plan.risk);
+    if (segs.size() + 1 == plan.path.points.size())
+      for (std::size_t k = 0; k < segs.size(); ++k) {
+        json sp = segs[k];
+        sp["kind"] = "segment";
+        sp["index"] = k;
+        fc["features"].push_back({{"type", "Feature"}, {"properties", sp},
+                                  {"geometry", line({plan.path.points[k], plan.path.points[k + 1]})}});
+      }
   } else {
     fc["properties"] = props;  // no features; the status and reason as a foreign member (RFC 7946, 6.1)
   }
@@ -135,7 +178,7 @@ void write_plan(const std::string& file, const PlanResult& plan, double safety_f
   const auto ends_with = [&](const std::string& suffix) {
     return file.size() >= suffix.size() && file.compare(file.size() - suffix.size(), suffix.size(), suffix) == 0;
   };
-  if (ends_with(".csv")) write_path_csv(file, plan.found() ? plan.path : Path{}, frame);  // no path: the header only
+  if (ends_with(".csv")) write_path_csv(file, plan.found() ? plan.path : Path{}, frame, plan.found() ? &plan.risk : nullptr);  // no path: the header only
   else if (ends_with(".geojson")) write_plan_geojson(file, plan, safety_factor, frame);
   else if (ends_with(".json")) write_plan_json(file, plan, safety_factor, frame);
   else throw IoError("'" + file + "': unknown output format (use .csv, .json or .geojson)");
@@ -189,16 +232,16 @@ void write_graph_geojson(const std::string& file, const Graph& graph, double saf
   for (int e = 0; e < graph.edge_count(); ++e) {
     const Edge& ed = graph.edge(e);
     if (!ed.alive || graph.node(ed.a).state == NodeState::Invalid || graph.node(ed.b).state == NodeState::Invalid) continue;
-    const double cost = ed.d * (1.0 + safety_factor * ed.w);
+    const double cost = ed.d * (1.0 + safety_factor * ed.w) * (1.0 + ed.avoid);  // eq. 7, avoid zones included
     for (int dir = 0; dir < 2; ++dir) {
       const int from = dir == 0 ? ed.a : ed.b, to = dir == 0 ? ed.b : ed.a;
       std::snprintf(xy[0], sizeof xy[0], xy_fmt, pos[from].x, pos[from].y);
       std::snprintf(xy[1], sizeof xy[1], xy_fmt, pos[to].x, pos[to].y);
       std::snprintf(buf, sizeof buf,
                     "{\"type\":\"Feature\",\"properties\":{\"id\":%lld,\"startid\":%d,\"endid\":%d,\"cost\":%.10g,"
-                    "\"overridable\":false,\"d\":%.10g,\"w\":%.10g},"
+                    "\"overridable\":false,\"d\":%.10g,\"w\":%.10g,\"avoid\":%.6g},"
                     "\"geometry\":{\"type\":\"LineString\",\"coordinates\":[[%s],[%s]]}}",
-                    first_edge_id + 2LL * e + dir, from, to, cost, ed.d, ed.w, xy[0], xy[1]);
+                    first_edge_id + 2LL * e + dir, from, to, cost, ed.d, ed.w, static_cast<double>(ed.avoid), xy[0], xy[1]);
       sep();
       out << buf;
     }

@@ -96,6 +96,7 @@ void SimOptions::validate() const {
   require(std::isfinite(max_turn_rate) && max_turn_rate > 0.0, "max_turn_rate", "must be positive (rad/s)",
           max_turn_rate);
   require(std::isfinite(dt) && dt > 0.0, "dt", "must be a positive time in seconds", dt);
+  require(std::isfinite(zones_at) && zones_at >= 0.0, "zones_at", "must be a time >= 0 in seconds", zones_at);
   require(!(speed * dt > lookahead), "speed",
           "must not carry the robot past the pursuit lookahead in one step (speed * dt <= lookahead)", speed);
   require(std::isfinite(update_period) && update_period > 0.0, "update_period", "must be a positive time in seconds",
@@ -252,6 +253,7 @@ const char* to_string(SimEventKind k) {
     case SimEventKind::NoPath: return "no_path";
     case SimEventKind::TimeLimit: return "time_limit";
     case SimEventKind::Stuck: return "stuck";
+    case SimEventKind::Zones: return "zones";
   }
   return "?";
 }
@@ -279,6 +281,19 @@ SimResult Simulator::run(const std::function<void(const SimFrame&)>& on_frame, d
     return res.events.back();
   };
 
+  const auto apply_zones = [&](double t) {
+    const UpdateStats z = manager_.set_zones(o.zones);
+    event(t, SimEventKind::Zones, "zones in force (" + std::to_string(o.zones.keep_out_cells()) + " keep-out, " +
+                                      std::to_string(o.zones.allowed_cells()) + " allowed, " +
+                                      std::to_string(o.zones.avoid_cells()) + " avoid cells): " +
+                                      std::to_string(z.invalidated) + " nodes invalidated, " +
+                                      std::to_string(z.edges_removed) + " edges removed");
+  };
+  bool zones_pending = !o.zones.empty();
+  if (zones_pending && o.zones_at <= 0.0) {
+    apply_zones(0.0);
+    zones_pending = false;
+  }
   // a prebuilt map: the global graph from the start before anything is sensed
   if (manager_.map().known(o.start)) {
     const BuildStatus b = manager_.build_from(o.start);
@@ -301,6 +316,12 @@ SimResult Simulator::run(const std::function<void(const SimFrame&)>& on_frame, d
     const double t = static_cast<double>(k) * o.dt;
     SimSample s;
     s.t = t;
+
+    // zones that come into force now
+    if (zones_pending && t + kTimeEps >= o.zones_at) {
+      apply_zones(t);
+      zones_pending = false;
+    }
 
     // sense and update the graph
     if (t + kTimeEps >= next_update) {

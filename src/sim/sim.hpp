@@ -14,6 +14,7 @@
 
 #include "trg/manager.hpp"
 #include "trg/navigator.hpp"
+#include "trg/zones.hpp"
 #include "trg/params.hpp"
 #include "trg/terrain.hpp"
 
@@ -55,6 +56,12 @@ struct SimOptions {
   double stuck_timeout = 10.0;
   double stuck_distance = 0.05;
 
+  /// Keep-out zones, allowed areas and avoid zones (issue 16) on the map's grid, and when they
+  /// come into force: zones_at = 0 from the start; later, at that simulated time
+  /// (GraphManager::set_zones; the navigator replans when they cut its path).
+  ZoneMask zones;
+  double zones_at = 0.0;
+
   /// Throws std::invalid_argument naming the first field that is out of range.
   void validate() const;
 };
@@ -77,8 +84,9 @@ enum class SimOutcome { None, GoalReached, NoPath, TimeLimit, Stuck };
 const char* to_string(SimOutcome o);
 
 /// What kind of thing happened: a replan, a sub-goal chosen, the prior map's graph built, or the end.
-enum class SimEventKind { Replan, Subgoal, Build, GoalReached, NoPath, TimeLimit, Stuck };
-/// "replan", "subgoal", "build", "goal_reached", "no_path", "time_limit" or "stuck".
+enum class SimEventKind { Replan, Subgoal, Build, GoalReached, NoPath, TimeLimit, Stuck, Zones };
+/// "replan", "subgoal", "build", "goal_reached", "no_path", "time_limit", "stuck" or "zones"
+/// (the zones came into force).
 const char* to_string(SimEventKind k);
 
 /// Something that happened during a run.
