@@ -85,7 +85,7 @@ echo physics-bench-ok")
   target_link_libraries(trg_progress_tests PRIVATE trg fmt::fmt GTest::gtest GTest::gtest_main)
   gtest_discover_tests(trg_progress_tests DISCOVERY_TIMEOUT 60)
 
-  add_executable(trg_cli_tests test_cli.cpp)
+  add_executable(trg_cli_tests test_cli.cpp test_cli_word.cpp)
   target_link_libraries(trg_cli_tests PRIVATE GTest::gtest GTest::gtest_main)
   target_compile_definitions(trg_cli_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
                                                     TRG_CLI="$<TARGET_FILE:trg_cli>")

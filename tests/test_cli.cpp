@@ -74,7 +74,7 @@ TEST(Cli, ErrorsExitNonZeroWithOneClearLine) {
       {"plan --map /nonexistent.tif --start 1,1 --goal 2,2", "nonexistent.tif"},
       {"plan --map " + tmp("garbage.tif") + " --start 1,1 --goal 2,2", "not a raster"},
       {plan + "--start 100,5 --goal 45,45", "off the map"},
-      {plan + "--start 5,5 --goal 45,145", "goal off map"},
+      {plan + "--start 5,5 --goal 45,145", "the robot cannot stand at the goal (45.00, 145.00): off the map by 95.00 m"},
       {plan + "--start 5 --goal 45,45", "expected X,Y"},
       {plan + "--start a,b --goal 45,45", "expected X,Y"},
       {plan + "--start 5,5 --goal 45,45 --safety -1", "safety_factor"},
@@ -449,9 +449,9 @@ TEST(Cli, SimReplacesItsFramesOneByOneAndRemovesOnlyStaleOnes) {
   const std::size_t first = names_in(d + "/frames").size();
   ASSERT_GE(first, 7u) << r.out;
   std::ofstream(d + "/frames/notes.png") << "mine";
-  // a run that fails before it starts (the start is off the map) keeps every earlier frame
+  // a run that fails before it starts (the start is off the map: no path) keeps every earlier frame
   r = trg("sim --map " + kMap + " --prior full --start 60,25 --goal 45,5 --out " + d);
-  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_EQ(r.code, 3) << r.out;
   EXPECT_TRUE(has(r, "off the map")) << r.out;
   EXPECT_EQ(names_in(d + "/frames").size(), first + 1);
   r = trg(sim + " --frame-period 1");

@@ -1,5 +1,6 @@
 // The `trg` command: build a Traversal Risk Graph on a map and plan safe paths on it.
 #include <fmt/core.h>
+#include <fmt/format.h>
 #include <pthread.h>
 #include <signal.h>
 #include <unistd.h>
@@ -21,6 +22,7 @@
 #include "bench_paper.hpp"
 #include "bench_scale.hpp"
 #include "bench_physics.hpp"
+#include "physics/robot.hpp"
 #include "progress.hpp"
 #include "traverse.hpp"
 #include "serve/http_rules.hpp"
@@ -36,6 +38,7 @@
 #include "trg/pointcloud.hpp"
 #include "trg/render.hpp"
 #include "trg/trg.hpp"
+#include "trg/zones_io.hpp"
 #include "json_text.hpp"
 
 namespace {
@@ -45,6 +48,13 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 
 /// Exit codes of the command.
 enum Exit : int { kOk = 0, kError = 1, kUsage = 2, kNoPath = 3 };
+
+/// A request the robot cannot carry out (exit code 3, "no path"): a start or goal it cannot stand
+/// at, a graph that cannot be built from the start.
+struct NoPathError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 
 /// "X,Y" -> point; throws CLI::ValidationError naming the option.
 trg::Point2 parse_xy(const std::string& text, const std::string& option) {
@@ -67,6 +77,9 @@ struct MapOptions {
   std::string config;
   std::optional<std::uint64_t> seed;
   int threads = 0;  // for the graph build; 0: one per hardware thread
+  std::string robot;          // --robot NAME: the planner profile config/robots/NAME.yaml (plan, build, sim)
+  std::optional<double> snap;  // --snap R: move a start/goal the robot cannot stand at up to R m (plan, build, sim)
+  std::vector<std::string> keep_out, allowed_area, avoid;  // zone files (plan, build, sim; issue 16)
 };
 
 void add_map_options(CLI::App* app, MapOptions& o) {
@@ -100,6 +113,60 @@ void add_map_options(CLI::App* app, MapOptions& o) {
   app->add_option("--z-range", o.z_range, "ZMIN,ZMAX [m]: map an 8/16-bit heightmap's value range onto these heights");
   app->add_option("--config", o.config, "parameters YAML (field names of trg::Params)")->check(CLI::ExistingFile);
   app->add_option("--seed", o.seed, "seed of the random sampling (overrides the config)");
+}
+
+/// --robot and --snap (plan, build, sim).
+void add_robot_options(CLI::App* app, MapOptions& o) {
+  auto* robot = app->add_option("--robot", o.robot,
+                                "planner profile of a robot: quadruped (the paper's Unitree Go1, the defaults) or rover (a small "
+                                "skid-steer rover), config/robots/NAME.yaml; not with --config");
+  app->get_option("--config")->excludes(robot);
+  app->add_option("--snap", o.snap,
+                  "move a start or goal the robot cannot stand at to the nearest point where it can, if within R m (0 to 100); "
+                  "says where and by how much")
+      ->type_name("R")
+      ->check(CLI::Range(0.0, 100.0));
+}
+
+/// --keep-out, --allowed-area, --avoid (repeatable; plan, build, sim).
+void add_zone_options(CLI::App* app, MapOptions& o) {
+  app->add_option("--keep-out", o.keep_out,
+                  "keep-out zone: GeoJSON Polygon/MultiPolygon (lon/lat, or a crs member; map metres on maps without a "
+                  "CRS) or a raster mask (nonzero = in); no robot circle or edge ellipse may meet it (repeatable)")
+      ->allow_extra_args(false);
+  app->add_option("--allowed-area", o.allowed_area,
+                  "allowed area, as --keep-out: the robot stays inside the allowed areas (repeatable)")->allow_extra_args(false);
+  app->add_option("--avoid", o.avoid,
+                  "FILE:FACTOR avoid zone: eq. 7's cost times 1 + FACTOR (in (0, 1e6]) by the share of an edge inside (repeatable)")
+      ->allow_extra_args(false);
+}
+
+/// The zone files of the zone options; a bad --avoid before any work.
+std::vector<trg::io::ZoneFile> zone_files(const MapOptions& o) {
+  std::vector<trg::io::ZoneFile> out;
+  for (const auto& f : o.keep_out) out.push_back({trg::ZoneKind::KeepOut, f, 0.0});
+  for (const auto& f : o.allowed_area) out.push_back({trg::ZoneKind::Allowed, f, 0.0});
+  for (const auto& a : o.avoid) {
+    try {
+      out.push_back(trg::io::parse_avoid_spec(a));
+    } catch (const trg::io::IoError& e) {
+      throw CLI::ValidationError("--avoid", e.what());
+    }
+  }
+  return out;
+}
+
+/// The zones on the map's grid (empty without zone options), one summary line per file.
+trg::ZoneMask load_zone_mask(const std::vector<trg::io::ZoneFile>& files, const trg::io::LoadedMap& loaded) {
+  trg::ZoneMask z(loaded.map);
+  for (const auto& f : files) {
+    const std::size_t before = z.keep_out_cells() + z.allowed_cells() + z.avoid_cells();
+    trg::io::add_zone_file(z, loaded.map, loaded.crs, f);
+    const std::size_t cells = z.keep_out_cells() + z.allowed_cells() + z.avoid_cells() - before;
+    fmt::print("zone      {} {}: {} cells{}\n", trg::to_string(f.kind), f.path, cells,
+               f.kind == trg::ZoneKind::Avoid ? fmt::format(", factor {}", f.factor) : std::string());
+  }
+  return z;
 }
 
 void add_build_threads(CLI::App* app, MapOptions& o) {
@@ -185,6 +252,9 @@ class FileGuard {
 void guard_map_inputs(FileGuard& guard, const MapOptions& o) {
   guard.input("--map", o.map);
   guard.input("--config", o.config);
+  for (const auto& f : o.keep_out) guard.input("--keep-out", f);
+  for (const auto& f : o.allowed_area) guard.input("--allowed-area", f);
+  for (const auto& a : o.avoid) guard.input("--avoid", a.substr(0, a.rfind(':')));
 }
 
 /// The map of --map (or `file`) through the front door (trg/load_map.hpp). An option that does
@@ -221,11 +291,32 @@ trg::io::LoadedMap load_map(const MapOptions& o, const std::string& file = {}) {
   }
 }
 
+/// The bundled robot profiles' names (config/robots/*.yaml), sorted.
+std::vector<std::string> robot_profiles() {
+  namespace fs = std::filesystem;
+  std::vector<std::string> names;
+  const std::string known = trg::physics::robot_profile("quadruped");  // the folder they are in
+  std::error_code ec;
+  if (!known.empty())
+    for (const auto& e : fs::directory_iterator(fs::path(known).parent_path(), ec))
+      if (e.path().extension() == ".yaml") names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
 trg::Params load_params(const MapOptions& o) {
   trg::Params p;
-  if (!o.config.empty()) {
+  std::string config = o.config;
+  if (!o.robot.empty()) {
+    config = o.robot.find('/') == std::string::npos ? trg::physics::robot_profile(o.robot) : std::string();
+    if (config.empty())
+      throw CLI::ValidationError("--robot", fmt::format("'{}': no such robot profile (config/robots/NAME.yaml: {})", o.robot,
+                                                        fmt::join(robot_profiles(), ", ")));
+    fmt::print("profile   {} (--robot {})\n", config, o.robot);
+  }
+  if (!config.empty()) {
     std::vector<std::string> warnings;
-    p = trg::io::load_params_yaml(o.config, &warnings);
+    p = trg::io::load_params_yaml(config, &warnings);
     for (const auto& w : warnings) fmt::print(stderr, "warning: {}\n", w);
   }
   if (o.seed) p.seed = *o.seed;
@@ -236,8 +327,8 @@ trg::Params load_params(const MapOptions& o) {
 /// Builds the graph from `start`, with progress for builds over 2 s (progress.hpp; the share is
 /// estimated from the map's known area).
 trg::BuildResult build_graph(const trg::ElevationMap& map, const trg::Params& params, trg::Point2 start, int threads,
-                             const trg::Box* bounds = nullptr) {
-  const trg::GraphBuilder builder(map, params);
+                             const trg::Box* bounds = nullptr, const trg::ZoneMask* zones = nullptr) {
+  const trg::GraphBuilder builder(map, params, zones);
   trg::service::WorkerPool pool(threads);  // evaluations ahead on every worker; the same graph
   const trg::Parallel parallel = pool.parallel();
   trg::cli::Progress progress("building graph");
@@ -247,7 +338,7 @@ trg::BuildResult build_graph(const trg::ElevationMap& map, const trg::Params& pa
   }, &parallel, bounds);
   progress.finish();
   if (r.status != trg::BuildStatus::Ok)
-    throw std::runtime_error(fmt::format("cannot build the graph from ({}, {}): {}", start.x, start.y, to_string(r.status)));
+    throw NoPathError(fmt::format("cannot build the graph from ({}, {}): {}", start.x, start.y, to_string(r.status)));
   return r;
 }
 
@@ -277,6 +368,83 @@ void print_graph(const trg::BuildResult& r, double secs) {
              r.stats.truncated ? ", TRUNCATED at max_nodes" : "");
 }
 
+// ---- the start and goal: why the robot cannot stand there, --snap (issue 15) ----------------------
+
+/// --safety into the parameters; a value out of range is a usage error naming the option.
+void set_safety(trg::Params& p, double safety) {
+  p.safety_factor = safety;
+  try {
+    p.validate();
+  } catch (const trg::ParamError& e) {
+    throw CLI::ValidationError("--safety", fmt::format("{}: {}", safety, e.what()));
+  }
+}
+
+/// A point as every message prints it.
+std::string xy(trg::Point2 p) { return fmt::format("({:.2f}, {:.2f})", p.x, p.y); }
+
+/// The robot's limits, in the summary: what it stands on and the steepest slope it climbs.
+void print_robot(const trg::Params& p) {
+  fmt::print("robot     r_robot {:.2f} m, h_max {:.2f} m: stands where the ground under it varies by less than h_max, "
+             "climbs slopes up to {:.1f} deg (atan(h_max / r_robot))\n",
+             p.r_robot, p.h_max, trg::max_slope_deg(p));
+}
+
+/// A start or goal checked before any graph is built (trg/standing.hpp).
+struct PointCheck {
+  trg::Point2 p;        // where to plan from / to: as given, or moved by --snap
+  bool ok = true;       // the robot can stand at p
+  trg::PlanStatus status = trg::PlanStatus::Found;  // else why not, as the planner names it
+  std::string message;  // else one line: what, where and why, and the nearest standable point
+};
+
+/// Checks `p` (`what`: "start" or "goal"). Where the robot cannot stand: with --snap R, moved to
+/// the nearest standable point within R m (and printed); else refused with the reason and the
+/// nearest standable point found. `extra` is added to the message of a point off the map.
+PointCheck check_point(const trg::RiskModel& risk, trg::Point2 p, const std::string& what, std::optional<double> snap,
+                       const std::string& extra = {}) {
+  PointCheck c;
+  c.p = p;
+  const trg::StandReport rep = trg::explain_stand(risk, p);
+  if (rep.standable()) return c;
+  const trg::ElevationMap& map = risk.map();
+  std::string why = trg::describe(rep);
+  if (rep.verdict == trg::StandVerdict::OffMap)
+    why += fmt::format(" (the map is x [{:.2f}, {:.2f}], y [{:.2f}, {:.2f}])", map.x_min(), map.x_max(), map.y_min(), map.y_max());
+  // the nearest standable point: within --snap, or (for the message) within 10 m more than the point is off the map
+  const double look = std::min(100.0, std::max(snap.value_or(0.0), rep.point_off_map_by + 10.0));
+  const std::optional<trg::StandablePoint> near = trg::nearest_standable(risk, p, look);
+  if (snap && near && near->distance <= *snap + 1e-6) {
+    fmt::print("snap      {} {} -> {}: moved {:.2f} m to the nearest point where the robot can stand (--snap {}); {}\n",
+               what, xy(p), xy(near->p), near->distance, *snap, why);
+    c.p = near->p;
+    return c;
+  }
+  const bool start = what == "start";
+  switch (rep.verdict) {
+    case trg::StandVerdict::OffMap:
+    case trg::StandVerdict::FootprintOffMap:
+      c.status = start ? trg::PlanStatus::StartOffMap : trg::PlanStatus::GoalOffMap;
+      break;
+    case trg::StandVerdict::TooUnknown: c.status = start ? trg::PlanStatus::StartUnknown : trg::PlanStatus::GoalUnknown; break;
+    case trg::StandVerdict::InZone: c.status = start ? trg::PlanStatus::StartInZone : trg::PlanStatus::GoalInZone; break;
+    default: c.status = start ? trg::PlanStatus::StartNotStandable : trg::PlanStatus::GoalNotStandable;
+  }
+  c.ok = false;
+  c.message = fmt::format("the robot cannot stand at the {} {}: {}", what, xy(p), why);
+  if (!extra.empty() && rep.verdict == trg::StandVerdict::OffMap) c.message += "; " + extra;
+  if (near) {
+    // an R that covers the distance, rounded up to centimetres
+    const double r = std::ceil(near->distance * 100.0 - 1e-3) / 100.0;
+    c.message += fmt::format("; the nearest point where it can is {}, {:.2f} m away{}", xy(near->p), near->distance,
+                             snap ? fmt::format(", beyond --snap {}", *snap)
+                                  : fmt::format(" (--snap {:.2f} moves the {} there)", r, what));
+  } else {
+    c.message += fmt::format("; no point where it can stand within {:.2f} m", look);
+  }
+  return c;
+}
+
 struct PlanOptions {
   std::string start, goal, image, graph;
   bool lonlat = false;
@@ -284,6 +452,7 @@ struct PlanOptions {
   std::optional<double> safety;
   std::vector<std::string> outs;
   bool compare = false;
+  bool smoothed = false;  // --smoothed: a CSV --out holds the smoothed path
   int image_size = 1200;
   std::optional<double> build_radius;  // build only within this distance of the start [m]
   bool full_build = false;             // build the whole map even when it is big
@@ -309,19 +478,19 @@ bool covers_map(const trg::ElevationMap& map, const trg::Box& b) {
 /// which it built. The corridor's path is optimal on the corridor's graph; the whole map's
 /// graph (another sampling) may hold a slightly different one.
 trg::BuildResult build_for_query(const trg::ElevationMap& map, const trg::Params& params, trg::Point2 start, trg::Point2 goal,
-                                 const MapOptions& mo, const PlanOptions& po) {
+                                 const MapOptions& mo, const PlanOptions& po, const trg::ZoneMask* zones) {
   const double cells = static_cast<double>(map.rows()) * map.cols();
   const auto t0 = Clock::now();
   if (po.build_radius) {
     const trg::Box b = corridor_box(map, start, start, *po.build_radius);
-    trg::BuildResult built = build_graph(map, params, start, mo.threads, &b);
+    trg::BuildResult built = build_graph(map, params, start, mo.threads, &b, zones);
     print_graph(built, seconds_since(t0));
     fmt::print("build     within {:.1f} m of the start (--build-radius): x [{:.1f}, {:.1f}] y [{:.1f}, {:.1f}]; paths are optimal on this graph only\n",
                *po.build_radius, b.x0, b.x1, b.y0, b.y1);
     return built;
   }
   if (po.full_build || cells <= kCorridorCells) {
-    trg::BuildResult built = build_graph(map, params, start, mo.threads);
+    trg::BuildResult built = build_graph(map, params, start, mo.threads, nullptr, zones);
     print_graph(built, seconds_since(t0));
     return built;
   }
@@ -329,13 +498,13 @@ trg::BuildResult build_for_query(const trg::ElevationMap& map, const trg::Params
   for (int round = 1;; ++round) {
     const trg::Box b = corridor_box(map, start, goal, margin);
     const bool whole = covers_map(map, b);
-    trg::BuildResult built = build_graph(map, params, start, mo.threads, whole ? nullptr : &b);
+    trg::BuildResult built = build_graph(map, params, start, mo.threads, whole ? nullptr : &b, zones);
     if (whole) {
       print_graph(built, seconds_since(t0));
       fmt::print("build     the whole map (a corridor round the query would have been as big)\n");
       return built;
     }
-    const trg::Planner probe(built.graph, map, params);
+    const trg::Planner probe(built.graph, map, params, zones);
     const trg::PlanResult r = probe.plan(start, goal, po.safety ? *po.safety : params.safety_factor);
     // a side of the corridor the path comes near (within 2 r_exp), where the map goes on
     const double near = 2.0 * params.r_exp;
@@ -377,7 +546,8 @@ trg::io::OutputFrame output_frame(const MapOptions& mo, const trg::io::LoadedMap
 /// A graph loaded from a file. One built on another map (its map signature differs) is refused
 /// unless `allow_mismatch`; then every node and edge is re-checked against this map and what
 /// fails there is dropped (trg::io::fit_graph_to_map).
-trg::io::GraphFile load_graph_file(const std::string& file, const trg::ElevationMap& map, bool allow_mismatch = false) {
+trg::io::GraphFile load_graph_file(const std::string& file, const trg::ElevationMap& map, bool allow_mismatch = false,
+                                   const trg::ZoneMask* zones = nullptr) {
   const auto t0 = Clock::now();
   trg::cli::Progress progress("loading graph");
   trg::io::GraphFile g = trg::io::load_graph(file, progress.callback());
@@ -388,7 +558,7 @@ trg::io::GraphFile load_graph_file(const std::string& file, const trg::Elevation
   const int edges_before = g.graph.live_edge_count();
   trg::io::MapFit fit;
   try {
-    fit = trg::io::fit_graph_to_map(g, map, allow_mismatch, file);
+    fit = trg::io::fit_graph_to_map(g, map, allow_mismatch, file, zones);
   } catch (const trg::io::MapMismatchError& e) {
     throw trg::io::MapMismatchError(std::string(e.what()) +
                                     "; pass --allow-map-mismatch to re-check the graph against this map and drop what fails there");
@@ -396,27 +566,53 @@ trg::io::GraphFile load_graph_file(const std::string& file, const trg::Elevation
   if (!fit.same_map) {
     const trg::RecheckStats& r = fit.recheck;
     fmt::print(stderr, "warning: graph '{}': {}\n", file, fit.mismatch);
-    fmt::print("recheck   against this map (--allow-map-mismatch): dropped {} of {} nodes and {} of {} edges ({} re-weighted)\n",
+    fmt::print("recheck   against this map and zones (--allow-map-mismatch): dropped {} of {} nodes and {} of {} edges ({} re-weighted)\n",
                r.nodes_dropped, r.nodes_checked, r.edges_dropped, edges_before, r.edges_reweighted);
   }
   return g;
 }
 
+/// The file of one --compare strategy's path: "P.csv" -> "P_gamma3.csv".
+std::string compare_file(const std::string& out, double safety) {
+  const std::filesystem::path p(out);
+  return (p.parent_path() / fmt::format("{}_gamma{}{}", p.stem().string(), safety, p.extension().string())).string();
+}
+
 int run_plan(const MapOptions& mo, const PlanOptions& po) {
   trg::Point2 start = parse_xy(po.start, "--start"), goal = parse_xy(po.goal, "--goal");
+  const std::vector<trg::io::ZoneFile> zone_list = zone_files(mo);
   FileGuard files;
   guard_map_inputs(files, mo);
   files.input("--graph", po.graph);
-  for (const auto& f : po.outs) files.output("--out", f, {".csv", ".json", ".geojson"});
+  for (const auto& f : po.outs) {
+    files.output("--out", f, {".csv", ".json", ".geojson"});
+    if (po.compare)
+      for (const double safety : {1.0, 3.0, 10.0}) files.output("--out (--compare)", compare_file(f, safety), {".csv", ".json", ".geojson"});
+  }
   files.output("--image", po.image, {".png"});
   files.check();
   trg::Params params = load_params(mo);
+  if (po.safety) set_safety(params, *po.safety);  // a bad --safety before any work
   const trg::io::LoadedMap loaded = load_map(mo);
   const trg::ElevationMap& map = loaded.map;
   print_map(loaded, mo.map);
   const trg::io::OutputFrame frame = output_frame(mo, loaded, po.lonlat);
+  const trg::ZoneMask zones = load_zone_mask(zone_list, loaded);
+  std::string start_hint, goal_hint;  // --lonlat: an off-map point whose swapped order is on the map
   if (po.lonlat) {
     const trg::io::LonLatTransform t(frame.crs);
+    const auto swapped_hint = [&](trg::Point2 ll, const char* option) {
+      try {
+        const trg::Point2 q = t.from_lonlat({ll.y, ll.x});
+        if (map.contains(q))
+          return fmt::format("with --lonlat the order is LON,LAT: {} {:.7f},{:.7f} (swapped) would be on the map, at {}", option,
+                             ll.y, ll.x, xy(q));
+      } catch (const std::exception&) {
+      }
+      return std::string();
+    };
+    start_hint = swapped_hint(start, "--start");
+    goal_hint = swapped_hint(goal, "--goal");
     start = t.from_lonlat(start);
     goal = t.from_lonlat(goal);
     fmt::print("frame     {} (EPSG {}): start ({:.3f}, {:.3f}), goal ({:.3f}, {:.3f})\n", frame.crs.name, frame.crs.epsg,
@@ -424,46 +620,76 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
   }
   trg::Graph graph;
   if (!po.graph.empty()) {
-    trg::io::GraphFile g = load_graph_file(po.graph, map, po.allow_map_mismatch);
-    if (!mo.config.empty() || mo.seed)
-      fmt::print(stderr, "warning: --config/--seed ignored for construction: the graph file's parameters are used\n");
+    trg::io::GraphFile g = load_graph_file(po.graph, map, po.allow_map_mismatch, &zones);
+    if (!mo.config.empty() || mo.seed || !mo.robot.empty())
+      fmt::print(stderr, "warning: --config/--robot/--seed ignored for construction: the graph file's parameters are used\n");
     params = g.params;
     graph = std::move(g.graph);
-  } else {
-    trg::BuildResult built = build_for_query(map, params, start, goal, mo, po);
-    graph = std::move(built.graph);
   }
   if (po.safety) params.safety_factor = *po.safety;
   params.validate();
-  trg::Planner planner(graph, map, params);
-  const auto t1 = Clock::now();
-  const trg::PlanResult plan = planner.plan(start, goal);
-  const double plan_s = seconds_since(t1);
+  print_robot(params);
   trg::render::RenderOptions ro;
-  ro.start = start;
-  ro.goal = goal;
   ro.max_side_px = po.image_size;
-  if (!plan.found()) {
-    // outputs that say so (JSON/GeoJSON: the status and message, no path; CSV: the header only),
-    // so that no earlier "found" file is left under these names
+  // outputs that say there is no path (JSON/GeoJSON: the status and message, no path; CSV: the
+  // header only), so that no earlier "found" file is left under these names
+  const auto no_path = [&](const trg::PlanResult& plan) {
+    ro.start = start;
+    ro.goal = goal;
     for (const auto& f : po.outs) {
       trg::io::write_plan(f, plan, params.safety_factor, frame);
       fmt::print("wrote     {} (no path: {})\n", f, trg::to_string(plan.status));
     }
     if (!po.image.empty()) {
-      ro.title = "no path: " + plan.message;
-      draw_picture(po.image, map, &graph, {}, ro);
-      fmt::print("wrote     {} (no path)\n", po.image);
+      ro.title = fmt::format("no path: {}", trg::describe(plan.status));
+      draw_picture(po.image, map, graph.node_count() > 0 ? &graph : nullptr, {}, ro);
+      fmt::print("wrote     {} (no path: the map{}, start and goal)\n", po.image, graph.node_count() > 0 ? ", the graph" : "");
     }
     std::fflush(stdout);  // the summary first, also when both go to one pipe
     fmt::print(stderr, "error: no path: {}\n", plan.message);
     return kNoPath;
+  };
+  {  // start and goal before any graph is built: why the robot cannot stand there; --snap
+    const trg::RiskModel risk(map, params, &zones);
+    const PointCheck s = check_point(risk, start, "start", mo.snap, start_hint);
+    const PointCheck g = check_point(risk, goal, "goal", mo.snap, goal_hint);
+    if (!s.ok || !g.ok) {
+      trg::PlanResult refused;
+      refused.status = !s.ok ? s.status : g.status;
+      refused.message = !s.ok ? s.message : g.message;
+      if (!s.ok && !g.ok) refused.message += "; and " + g.message;
+      return no_path(refused);
+    }
+    start = s.p;
+    goal = g.p;
   }
+  if (po.graph.empty()) {
+    trg::BuildResult built = build_for_query(map, params, start, goal, mo, po, &zones);
+    graph = std::move(built.graph);
+  }
+  trg::Planner planner(graph, map, params, &zones);
+  const auto t1 = Clock::now();
+  const trg::PlanResult plan = planner.plan(start, goal);
+  const double plan_s = seconds_since(t1);
+  ro.start = start;
+  ro.goal = goal;
+  if (!plan.found()) return no_path(plan);
   print_path(plan, params.safety_factor, plan_s);
-  for (const auto& f : po.outs) {
-    trg::io::write_plan(f, plan, params.safety_factor, frame);
-    fmt::print("wrote     {}\n", f);
-  }
+  // a path to a file: with --smoothed a CSV holds the smoothed path (its segments scored as
+  // edges are, EdgeMode::Score); JSON and GeoJSON always hold both
+  const auto write_out = [&](const std::string& f, const trg::PlanResult& r, double safety) {
+    if (po.smoothed && r.found() && lower_extension(f) == ".csv") {
+      trg::Path sp;
+      sp.points = r.smoothed;
+      const trg::PathRisk pr = trg::path_risk(sp.points, trg::RiskModel(map, params));
+      for (const trg::SegmentRisk& seg : pr.segments) sp.segment_w.push_back(seg.w);
+      trg::io::write_path_csv(f, sp, frame, &pr);
+      return std::string(" (the smoothed path)");
+    }
+    trg::io::write_plan(f, r, safety, frame);
+    return r.found() ? std::string() : fmt::format(" (no path: {})", trg::to_string(r.status));
+  };
+  for (const auto& f : po.outs) fmt::print("wrote     {}{}\n", f, write_out(f, plan, params.safety_factor));
   std::vector<trg::render::PathLayer> layers;
   const auto layer = [](const trg::PlanResult& r, double safety, const char* name, trg::render::Colour c) {
     trg::render::PathLayer l;
@@ -486,6 +712,10 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
       const trg::PlanResult r = planner.plan(start, goal, st.safety);
       print_path(r, st.safety, seconds_since(t2));
       if (r.found()) layers.push_back(layer(r, st.safety, st.name, st.colour));
+      for (const auto& f : po.outs) {  // each strategy's path in its own file: P_gamma1.csv, ...
+        const std::string g = compare_file(f, st.safety);
+        fmt::print("wrote     {}{}\n", g, write_out(g, r, st.safety));
+      }
     }
   } else {
     layers.push_back(layer(plan, params.safety_factor, "TRG path, ", {0.0, 0.75, 0.15}));
@@ -502,7 +732,8 @@ struct BuildOptions {
 };
 
 int run_build(const MapOptions& mo, const BuildOptions& bo) {
-  const trg::Point2 start = parse_xy(bo.start, "--start");
+  trg::Point2 start = parse_xy(bo.start, "--start");
+  const std::vector<trg::io::ZoneFile> zone_list = zone_files(mo);
   FileGuard files;
   guard_map_inputs(files, mo);
   files.output("--save", bo.save, {".trg"});
@@ -514,15 +745,22 @@ int run_build(const MapOptions& mo, const BuildOptions& bo) {
   const trg::io::LoadedMap loaded = load_map(mo);
   const trg::ElevationMap& map = loaded.map;
   print_map(loaded, mo.map);
+  const trg::ZoneMask zones = load_zone_mask(zone_list, loaded);
+  print_robot(params);
+  {  // the start before the build: why the robot cannot stand there; --snap
+    const PointCheck s = check_point(trg::RiskModel(map, params, &zones), start, "start", mo.snap);
+    if (!s.ok) throw NoPathError(s.message);
+    start = s.p;
+  }
   const auto t0 = Clock::now();
-  const trg::BuildResult built = build_graph(map, params, start, mo.threads);
+  const trg::BuildResult built = build_graph(map, params, start, mo.threads, nullptr, &zones);
   print_graph(built, seconds_since(t0));
   const std::string& json = bo.json;
   const std::string& image = bo.image;
   if (!bo.save.empty()) {
     const auto t1 = Clock::now();
     trg::cli::Progress progress("saving graph");
-    trg::io::save_graph(bo.save, built.graph, params, map, progress.callback());
+    trg::io::save_graph(bo.save, built.graph, params, map, progress.callback(), zones.signature());
     progress.finish();
     fmt::print("wrote     {} ({:.1f} MB in {:.3f} s)\n", bo.save, std::filesystem::file_size(bo.save) / 1e6, seconds_since(t1));
   }
@@ -553,6 +791,7 @@ struct SimCliOptions {
   bool circular = false;
   int frame_size = 500;
   std::vector<std::string> walls;
+  double zones_at = 0.0;  // when the zone options come into force [s]
 };
 
 struct Wall {
@@ -637,6 +876,9 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
                "0 for no frames; else at least the 0.1 s simulation step and at most 10,000 frames over --time-limit");
   if (so.walls.size() > kMaxWalls)
     throw CLI::ValidationError("--add-wall", fmt::format("given {} times: at most {} walls", so.walls.size(), kMaxWalls));
+  require_in("--zones-at", so.zones_at, 0.0, kMaxSimTime, "s", false, "when the zones come into force, in simulated time");
+  const std::vector<trg::io::ZoneFile> zone_list = zone_files(mo);
+  opt.zones_at = so.zones_at;
   opt.sensor_radius = so.sensor_radius;
   opt.circular_sensor = so.circular;
   opt.speed = so.speed;
@@ -685,6 +927,18 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
     const int cells = trg::sim::add_wall(truth, w.a, w.b, w.height);
     fmt::print("wall      ({:.2f}, {:.2f}) - ({:.2f}, {:.2f}), {:.2f} m high: {} cells raised\n", w.a.x, w.a.y, w.b.x, w.b.y,
                w.height, cells);
+  }
+  opt.zones = load_zone_mask(zone_list, loaded);
+  if (!zone_list.empty() && so.zones_at > 0.0) fmt::print("zones     come into force at t = {} s (--zones-at)\n", so.zones_at);
+  print_robot(params);
+  {  // start and goal on the true terrain before the run: why the robot cannot stand there; --snap
+    // (zones that come later do not stop the start; a goal in them is refused now)
+    const trg::RiskModel risk(truth, params, so.zones_at > 0.0 ? nullptr : &opt.zones);
+    const PointCheck s = check_point(risk, opt.start, "start", mo.snap), g = check_point(risk, opt.goal, "goal", mo.snap);
+    if (!s.ok) throw NoPathError(s.message + (g.ok ? std::string() : "; and " + g.message));
+    if (!g.ok) throw NoPathError(g.message);
+    opt.start = s.p;
+    opt.goal = g.p;
   }
   trg::ElevationMap prior;
   if (so.prior == "none") {
@@ -888,6 +1142,7 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
 
 struct ServeOptions {
   std::string graph, start, host = "127.0.0.1", web = TRG_WEB_DIR, sim, token;
+  std::string traverse;  // a trg traverse --out directory to replay
   std::vector<std::string> allow_hosts;
   int port = 8080;
   bool allow_map_mismatch = false;
@@ -905,6 +1160,7 @@ int run_serve(const MapOptions& mo, const ServeOptions& so) {
   opt.port = so.port;
   opt.web_dir = so.web;
   opt.sim_dir = so.sim;
+  opt.traverse_dir = so.traverse;
   opt.token = so.token;
   opt.allow_hosts = so.allow_hosts;
   opt.map_name = std::filesystem::path(mo.map).filename().string();
@@ -985,6 +1241,8 @@ int main(int argc, char** argv) {
   PlanOptions plan_opts;
   CLI::App* plan = app.add_subcommand("plan", "build the graph from the start and plan a path to the goal");
   add_map_options(plan, plan_map);
+  add_robot_options(plan, plan_map);
+  add_zone_options(plan, plan_map);
   add_build_threads(plan, plan_map);
   plan->add_option("--start", plan_opts.start, "start X,Y in the map's frame (its CRS, metres), or LON,LAT with --lonlat")
       ->required();
@@ -1002,7 +1260,11 @@ int main(int argc, char** argv) {
   // a 8192 px square is 256 MB of pixels (20000 px was 1.6 GB)
   plan->add_option("--image-size", plan_opts.image_size, "longest side of the PNG in pixels, 16 to 8192")->check(CLI::Range(16, 8192));
   plan->add_flag("--compare", plan_opts.compare,
-                 "also plan with Gamma = 1, 3 and 10 (optimistic, balanced, conservative) and draw all three");
+                 "also plan with Gamma = 1, 3 and 10 (optimistic, balanced, conservative), draw all three and write "
+                 "each to its own file next to every --out (P_gamma1.csv, P_gamma3.csv, P_gamma10.csv)");
+  plan->add_flag("--smoothed", plan_opts.smoothed,
+                 "a .csv --out holds the smoothed path (the one the pictures draw) instead of the graph's waypoints; "
+                 "its segments' risk is scored on the map");
   auto* radius_opt = plan->add_option("--build-radius", plan_opts.build_radius,
                                       "build the graph only within R m of the start (paths are then optimal on that graph)")
                          ->check(CLI::Range(1.0, 1e6));
@@ -1014,6 +1276,8 @@ int main(int argc, char** argv) {
   BuildOptions build_opts;
   CLI::App* build = app.add_subcommand("build", "build the graph from a start position and report it");
   add_map_options(build, build_map);
+  add_robot_options(build, build_map);
+  add_zone_options(build, build_map);
   add_build_threads(build, build_map);
   build->add_option("--start", build_opts.start, "start X,Y [m] in the map frame")->required();
   build->add_option("--save", build_opts.save, "save the graph (binary, versioned, checked) for trg plan --graph");
@@ -1035,6 +1299,8 @@ int main(int argc, char** argv) {
       "run.json, final.png, figures.png (graph size, frontier and update/planning times over simulated time) and "
       "frames/frame_NNNN.png to --out. Exit code 0 when the goal is reached, 3 otherwise.");
   add_map_options(simc, sim_map);
+  add_robot_options(simc, sim_map);
+  add_zone_options(simc, sim_map);
   simc->add_option("--start", sim_opts.start, "start X,Y [m] in the map frame")->required();
   simc->add_option("--goal", sim_opts.goal, "goal X,Y [m] in the map frame")->required();
   simc->add_option("--heading", sim_opts.heading_deg, "start heading [deg], 0 = east, counter-clockwise (default 0)");
@@ -1045,6 +1311,8 @@ int main(int argc, char** argv) {
   simc->add_option("--speed", sim_opts.speed, "forward speed [m/s], in (0, 10] (default 0.5)");
   simc->add_option("--add-wall", sim_opts.walls,
                    "X1,Y1,X2,Y2,H: a wall 0.3 m thick and H m high on the segment, in the true terrain only (repeatable)");
+  simc->add_option("--zones-at", sim_opts.zones_at,
+                   "simulated time [s] at which the --keep-out/--allowed-area/--avoid zones come into force (default 0: from the start)");
   simc->add_option("--time-limit", sim_opts.time_limit, "simulated seconds before giving up, in (0, 86400] (default 600)");
   simc->add_option("--out", sim_opts.out, "output directory (default out/sim)");
   simc->add_option("--frame-period", sim_opts.frame_period,
@@ -1058,7 +1326,6 @@ int main(int argc, char** argv) {
   servec->footer("Prints 'listening on http://HOST:PORT' when ready; SIGINT/SIGTERM stop it. The page is web/dist "
                  "(make web). API: GET /api/info, /api/terrain?max_side=N, /api/graph?max_edges=N (or offset/limit pages), "
                  "/api/sim; POST /api/plan {\"start\": [x, y], \"goal\": [x, y], \"safety\": Gamma} with Content-Type "
-  std::string traverse;  // a trg traverse --out directory to replay
                  "application/json (docs/viewer.md). Requests must name this server in Host (see --allow-host); off "
                  "loopback every /api request needs the access token printed at start. One access log line per request "
                  "on stderr.");
@@ -1075,8 +1342,11 @@ int main(int argc, char** argv) {
   servec->add_option("--port", serve_opts.port, "port (default 8080; 0 = any free port)")->check(CLI::Range(0, 65535));
   servec->add_option("--web", serve_opts.web, "directory of the built viewer page (default: the source tree's web/dist)");
   servec->add_option("--sim", serve_opts.sim, "a trg sim --out directory to replay in the viewer")->check(CLI::ExistingDirectory);
+  servec->add_option("--traverse", serve_opts.traverse,
+                     "a trg traverse --out directory (run.json, trajectory.csv) to replay in the viewer: trunk, feet, planned "
+                     "path and travelled track")
+      ->check(CLI::ExistingDirectory);
   servec->add_option("--allow-host", serve_opts.allow_hosts,
-  opt.traverse_dir = so.traverse;
                      "also accept requests whose Host header names NAME (repeatable; localhost, 127.0.0.1, [::1] and --host "
                      "always are): for a name this machine is reached by, or a reverse proxy")
       ->type_name("NAME")
@@ -1184,13 +1454,12 @@ int main(int argc, char** argv) {
   } catch (const CLI::ValidationError& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return kUsage;
+  } catch (const NoPathError& e) {
+    fmt::print(stderr, "error: no path: {}\n", e.what());
+    return kNoPath;
   } catch (const std::exception& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return kError;
   }
   return kUsage;
 }
-  servec->add_option("--traverse", serve_opts.traverse,
-                     "a trg traverse --out directory (run.json, trajectory.csv) to replay in the viewer: trunk, feet, planned "
-                     "path and travelled track")
-      ->check(CLI::ExistingDirectory);

@@ -228,8 +228,11 @@ int run_traverse(const ElevationMap& map, const std::string& map_file, const std
       const float h = map.height_at({p.x, p.y});
       p.z = std::isnan(h) ? 0.0 : h;
     }
-  if (!map.contains(Point2{path.front().x, path.front().y}))
-    throw io::IoError(fmt::format("path '{}' starts at ({:.2f}, {:.2f}), off the map", o.path, path.front().x, path.front().y));
+  if (!map.contains(Point2{path.front().x, path.front().y})) {  // a start off the map: no path (exit code 3), as trg plan
+    fmt::print(stderr, "error: no path: path '{}' starts at ({:.2f}, {:.2f}), off the map (x [{:.2f}, {:.2f}], y [{:.2f}, {:.2f}])\n",
+               o.path, path.front().x, path.front().y, map.x_min(), map.x_max(), map.y_min(), map.y_max());
+    return 3;
+  }
   std::string smoothing = was_smoothed ? "the file's smoothed path" : "as given (--no-smooth)";
   if (!was_smoothed && !o.no_smooth) {
     Params params;
