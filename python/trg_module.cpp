@@ -151,6 +151,16 @@ struct PyPlanner {
       : graph_owner(std::move(g)), map_owner(std::move(m)), planner(graph_owner.cast<const Graph&>(), map_owner.cast<const ElevationMap&>(), p) {}
 };
 
+// The ground method and the filter's options of load_map / map_from_points (None: the defaults).
+void set_ground(io::PointCloudOptions& o, const std::optional<std::string>& ground, std::optional<double> window,
+                std::optional<double> slope, std::optional<double> threshold, std::optional<double> max_threshold) {
+  if (ground) o.ground_method = io::parse_ground_method(*ground);
+  if (window) o.morphological.max_window = *window;
+  if (slope) o.morphological.slope = *slope;
+  if (threshold) o.morphological.initial_distance = *threshold;
+  if (max_threshold) o.morphological.max_distance = *max_threshold;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(trg, m) {
@@ -165,6 +175,7 @@ PYBIND11_MODULE(trg, m) {
             "Ctrl-C stops a long build within a fraction of a second (KeyboardInterrupt).";
   py::register_exception<io::IoError>(m, "IoError", PyExc_OSError);
   py::register_exception<io::MapOptionError>(m, "MapOptionError", PyExc_ValueError);  // tried before IoError's
+  py::register_exception<io::PointCloudOptionError>(m, "PointCloudOptionError", PyExc_ValueError);
   py::register_exception<ParamError>(m, "ParamError", PyExc_ValueError);
 
   // ---- maps -------------------------------------------------------------------------------
@@ -205,7 +216,8 @@ PYBIND11_MODULE(trg, m) {
       "load_map",
       [](const std::string& path, std::optional<double> resolution, std::optional<std::pair<double, double>> z_range,
          std::optional<int> min_points, std::optional<double> ground_quantile, std::optional<int> fill_holes,
-         std::optional<int> band) {
+         std::optional<int> band, std::optional<std::string> ground, std::optional<double> ground_window,
+         std::optional<double> ground_slope, std::optional<double> ground_threshold, std::optional<double> ground_max_threshold) {
         io::MapLoadOptions o;  // the front door's rules (trg/load_map.hpp), as for the trg command
         o.resolution = resolution;
         o.z_range = z_range;
@@ -213,36 +225,50 @@ PYBIND11_MODULE(trg, m) {
         if (min_points) o.cloud.min_points = *min_points;
         if (ground_quantile) o.cloud.ground_quantile = *ground_quantile;
         if (fill_holes) o.cloud.fill_holes = *fill_holes;
+        set_ground(o.cloud, ground, ground_window, ground_slope, ground_threshold, ground_max_threshold);
         py::gil_scoped_release nogil;
         return io::load_map(path, o).map;
       },
       py::arg("path"), py::arg("resolution") = py::none(), py::arg("z_range") = py::none(), py::arg("min_points") = py::none(),
       py::arg("ground_quantile") = py::none(), py::arg("fill_holes") = py::none(), py::arg("band") = py::none(),
+      py::arg("ground") = py::none(), py::arg("ground_window") = py::none(), py::arg("ground_slope") = py::none(),
+      py::arg("ground_threshold") = py::none(), py::arg("ground_max_threshold") = py::none(),
       "Loads a map as the trg command does: a GeoTIFF or any raster GDAL reads, or a .pcd/.ply point cloud.\n"
       "resolution: the cell size [m]; required for point clouds and rasters without a geotransform (PNG heightmaps),\n"
       "and a georeferenced raster is resampled to it (GDAL, bilinear, georeference kept). z_range=(zmin, zmax): the\n"
       "heights an 8/16-bit image's value range stands for (required for such an image without a geotransform).\n"
-      "band: the raster band to read (default 1). min_points, ground_quantile, fill_holes as in map_from_points\n"
+      "band: the raster band to read (default 1). min_points, ground_quantile, fill_holes, ground and the\n"
+      "ground_* filter options as in map_from_points\n"
       "(None: the library's defaults). Raises trg.MapOptionError (a ValueError) naming the option that does not\n"
       "fit the file, trg.IoError naming the file and the problem otherwise (also for a map with no known height).");
 
   m.def(
       "map_from_points",
-      [](const DoubleArray& xyz, double resolution, int min_points, double ground_quantile, int fill_holes) {
+      [](const DoubleArray& xyz, double resolution, int min_points, double ground_quantile, int fill_holes,
+         std::optional<std::string> ground, std::optional<double> ground_window, std::optional<double> ground_slope,
+         std::optional<double> ground_threshold, std::optional<double> ground_max_threshold) {
         if (xyz.ndim() != 2 || xyz.shape(1) != 3) throw py::value_error("points must be an N x 3 array of x, y, z");
         io::PointCloudOptions o;
         o.resolution = resolution;
         o.min_points = min_points;
         o.ground_quantile = ground_quantile;
         o.fill_holes = fill_holes;
+        set_ground(o, ground, ground_window, ground_slope, ground_threshold, ground_max_threshold);
         py::gil_scoped_release nogil;
         return io::elevation_from_points(xyz.data(), static_cast<std::size_t>(xyz.shape(0)), o);
       },
-      py::arg("points"), py::arg("resolution"), py::arg("min_points") = 3, py::arg("ground_quantile") = 0.1,
-      py::arg("fill_holes") = 0,
-      "Elevation map from an N x 3 point array (read in place when it is float64 and C-contiguous): per cell the\n"
-      "ground_quantile quantile of the points' heights (ignores canopy), unknown with fewer than min_points points,\n"
-      "unknown holes up to fill_holes cells across filled.");
+      py::arg("points"), py::arg("resolution"), py::arg("min_points") = 0, py::arg("ground_quantile") = 0.1,
+      py::arg("fill_holes") = 0, py::arg("ground") = py::none(), py::arg("ground_window") = py::none(),
+      py::arg("ground_slope") = py::none(), py::arg("ground_threshold") = py::none(), py::arg("ground_max_threshold") = py::none(),
+      "Elevation map from an N x 3 point array (read in place when it is float64 and C-contiguous), as the trg\n"
+      "command makes one from a cloud (docs/pointclouds.md). ground: 'morphological' (default; a progressive\n"
+      "morphological filter drops points above the ground of their neighbourhood: canopy, roofs, overhangs) or\n"
+      "'quantile' (every point of a cell). ground_window [m, default 2], ground_slope [rise/run, 1],\n"
+      "ground_threshold [m, 0.15], ground_max_threshold [m, 0.5]: the filter's largest window, slope, first and\n"
+      "largest height threshold (None: the defaults). A cell's height is the ground_quantile quantile of its ground\n"
+      "points; cells with fewer than min_points of them are unknown (0: from the density, 1 up to 11 points in\n"
+      "the median cell, then 2, 3 from 12); unknown holes up to fill_holes cells across are filled. Raises\n"
+      "trg.PointCloudOptionError (a ValueError) naming the option out of range.");
 
   // ---- parameters ---------------------------------------------------------------------------
   py::class_<Params> params(m, "Params",

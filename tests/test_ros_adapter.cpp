@@ -305,3 +305,58 @@ TEST(RosAdapter, AStrayFarPointCannotMakeAHugeMap) {
   bad.max_map_cells = 0;
   EXPECT_THROW(bad.validate(trg::Params{}), std::invalid_argument);
 }
+
+// The ground options reach the node's maps: a voxel-style cloud (one point per 0.1 m cell of a
+// flat 10 x 10 m patch) with a tree crown over cells without ground gives, with the default
+// morphological filter, unknown cells under the crown; with ground_method Quantile, the crown's
+// height. Bad filter options are refused by their ROS parameter names.
+TEST(RosAdapter, GroundOptionsReachTheMap) {
+  std::vector<Point3> cloud;
+  for (int r = 0; r < 100; ++r)
+    for (int c = 0; c < 100; ++c) {
+      const bool crown = r >= 40 && r < 50 && c >= 40 && c < 50;
+      const Point3 p{(c + 0.5) * 0.1, (r + 0.5) * 0.1, crown ? 4.0 + 0.01 * ((r * 7 + c) % 10) : 0.0};
+      cloud.push_back(p);
+    }
+  AdapterOptions o;
+  PlannerAdapter a(trg::Params{}, o);
+  a.set_map(cloud);
+  EXPECT_TRUE(std::isnan(a.manager()->map().height_at({4.5, 4.5})));
+  EXPECT_EQ(a.manager()->map().known_count(), 10000u - 100u);
+  o.ground_method = trg::io::GroundMethod::Quantile;
+  PlannerAdapter q(trg::Params{}, o);
+  q.set_map(cloud);
+  EXPECT_GT(q.manager()->map().height_at({4.5, 4.5}), 3.9);
+  o = AdapterOptions{};
+  o.min_points = 0;  // from the density
+  PlannerAdapter d(trg::Params{}, o);
+  d.set_map(cloud);
+  EXPECT_EQ(d.manager()->map().known_count(), 10000u - 100u);
+
+  const auto refused = [](AdapterOptions bad) {
+    try {
+      PlannerAdapter x(trg::Params{}, bad);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  o = AdapterOptions{};
+  o.morphological.max_window = -1;
+  EXPECT_EQ(refused(o).rfind("ground_window: ", 0), 0u) << refused(o);
+  o = AdapterOptions{};
+  o.morphological.slope = -1;
+  EXPECT_EQ(refused(o).rfind("ground_slope: ", 0), 0u) << refused(o);
+  o = AdapterOptions{};
+  o.morphological.initial_distance = 0;
+  EXPECT_EQ(refused(o).rfind("ground_threshold: ", 0), 0u) << refused(o);
+  o = AdapterOptions{};
+  o.morphological.max_distance = 0.01;
+  EXPECT_EQ(refused(o).rfind("ground_max_threshold: ", 0), 0u) << refused(o);
+  o = AdapterOptions{};
+  o.min_points = -1;
+  EXPECT_EQ(refused(o).rfind("min_points: ", 0), 0u) << refused(o);
+  o = AdapterOptions{};
+  o.ground_quantile = 2;
+  EXPECT_EQ(refused(o).rfind("ground_quantile: ", 0), 0u) << refused(o);
+}

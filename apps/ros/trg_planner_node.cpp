@@ -71,6 +71,13 @@ class Node {
     read_param(pnh, "min_points", o.min_points);
     read_param(pnh, "ground_quantile", o.ground_quantile);
     read_param(pnh, "fill_holes", o.fill_holes);
+    std::string ground = "morphological";
+    read_param(pnh, "ground", ground);
+    o.ground_method = trg::io::parse_ground_method(ground);  // a PointCloudOptionError naming ~ground
+    read_param(pnh, "ground_window", o.morphological.max_window);
+    read_param(pnh, "ground_slope", o.morphological.slope);
+    read_param(pnh, "ground_threshold", o.morphological.initial_distance);
+    read_param(pnh, "ground_max_threshold", o.morphological.max_distance);
     read_param(pnh, "max_map_cells", o.max_map_cells);
     read_param(pnh, "map_is_local", o.map_is_local);
     read_param(pnh, "local_map_size", o.local_map_size);
@@ -109,9 +116,7 @@ class Node {
       if (map_file_z_range.size() == 2) lo.z_range = std::pair{map_file_z_range[0], map_file_z_range[1]};
       else if (!map_file_z_range.empty()) throw std::invalid_argument("parameter ~map_file_z_range must be [z_min, z_max]");
       if (map_file_band != 0) lo.band = map_file_band;
-      lo.cloud.min_points = o.min_points;
-      lo.cloud.ground_quantile = o.ground_quantile;
-      lo.cloud.fill_holes = o.fill_holes;
+      lo.cloud = o.cloud_options();  // its resolution is lo.resolution's
       lo.max_cells = o.max_map_cells;
       trg::io::LoadedMap loaded = trg::io::load_map(map_file, lo);
       for (const std::string& n : loaded.notes) ROS_INFO("trg_planner_node: map file '%s': %s", map_file.c_str(), n.c_str());

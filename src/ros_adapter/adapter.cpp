@@ -54,10 +54,19 @@ void AdapterOptions::validate(const Params& params) const {
   if (frame_id.empty()) bad("frame_id must not be empty");
   if (!(std::isfinite(map_resolution) && map_resolution > 0.0))
     bad("map_resolution must be a positive number of metres, got " + num(map_resolution));
-  if (min_points < 1) bad("min_points must be >= 1, got " + std::to_string(min_points));
-  if (!(ground_quantile >= 0.0 && ground_quantile <= 1.0))
-    bad("ground_quantile must be in [0, 1], got " + num(ground_quantile));
-  if (fill_holes < 0) bad("fill_holes must be >= 0, got " + std::to_string(fill_holes));
+  try {  // the point-cloud options, by their ROS parameter names
+    io::check_point_cloud_options(cloud_options());
+  } catch (const io::PointCloudOptionError& e) {
+    const std::string& f = e.field();
+    const std::string name = f == "resolution" ? "map_resolution" : f == "ground_method" ? "ground"
+                             : f == "morphological.max_window" ? "ground_window" : f == "morphological.slope" ? "ground_slope"
+                             : f == "morphological.initial_distance" ? "ground_threshold"
+                             : f == "morphological.max_distance" ? "ground_max_threshold" : f;
+    std::string msg = e.what();
+    const std::string prefix = "point cloud: ";
+    if (msg.rfind(prefix, 0) == 0) msg = msg.substr(prefix.size());
+    bad(name + ": " + msg);
+  }
   if (!(max_map_cells >= 1.0)) bad("max_map_cells must be >= 1, got " + std::to_string(max_map_cells));
   if (map_bounds) {
     const Box& b = *map_bounds;
@@ -159,6 +168,18 @@ PlannerAdapter::PlannerAdapter(const Params& params, const AdapterOptions& optio
   set_waiting_status();
 }
 
+io::PointCloudOptions AdapterOptions::cloud_options() const {
+  io::PointCloudOptions o;
+  o.resolution = map_resolution;
+  o.min_points = min_points;
+  o.ground_quantile = ground_quantile;
+  o.fill_holes = fill_holes;
+  o.ground_method = ground_method;
+  o.morphological = morphological;
+  o.max_cells = max_map_cells;
+  return o;
+}
+
 PlannerAdapter::~PlannerAdapter() = default;
 
 Update PlannerAdapter::set_map(const std::vector<Point3>& points) {
@@ -167,12 +188,7 @@ Update PlannerAdapter::set_map(const std::vector<Point3>& points) {
 
 Update PlannerAdapter::set_map(const double* xyz, std::size_t n) {
   if (options_.map_is_local) return integrate_local(xyz, n);
-  io::PointCloudOptions o;
-  o.resolution = options_.map_resolution;
-  o.min_points = options_.min_points;
-  o.ground_quantile = options_.ground_quantile;
-  o.fill_holes = options_.fill_holes;
-  o.max_cells = options_.max_map_cells;
+  const io::PointCloudOptions o = options_.cloud_options();
   ElevationMap map = io::elevation_from_points(xyz, n, o);  // throws IoError before anything changes
   return install_map(std::move(map), "map of " + std::to_string(n) + " points");
 }
@@ -264,11 +280,9 @@ Update PlannerAdapter::integrate_local(const double* xyz, std::size_t n) {
     u.note += std::string(u.note.empty() ? "" : "; ") + "local cloud has no point on the known map";
     return u;
   }
-  io::PointCloudOptions o;
+  io::PointCloudOptions o = options_.cloud_options();
   o.resolution = res;
-  o.min_points = options_.min_points;
-  o.ground_quantile = options_.ground_quantile;
-  o.fill_holes = options_.fill_holes;
+  o.max_cells = io::kMaxPointCloudCells;  // the local window bounds the map already
   const ElevationMap local = io::elevation_from_points(inside.data(), inside.size() / 3, o);
   const UpdateStats st = manager_->update(local, *pose_);
   u.graph_changed = true;

@@ -33,6 +33,7 @@
 #include "trg/manager.hpp"
 #include "trg/navigator.hpp"
 #include "trg/params.hpp"
+#include "trg/pointcloud.hpp"
 #include "trg/path.hpp"
 #include "trg/terrain.hpp"
 
@@ -44,11 +45,18 @@ struct AdapterOptions {
   std::string frame_id = "map";
   /// Cell size [m] of the elevation maps made from point clouds.
   double map_resolution = 0.1;
-  /// Point-cloud -> elevation map (see trg/pointcloud.hpp): points a cell needs, ground
-  /// quantile, holes to fill (cells).
+  /// Point-cloud -> elevation map (see trg/pointcloud.hpp): points a cell needs (0: from the
+  /// cloud's density), ground quantile, holes to fill (cells), how ground points are found
+  /// (ROS parameter ~ground: morphological | quantile) and the filter's options (~ground_window,
+  /// ~ground_slope, ~ground_threshold, ~ground_max_threshold).
   int min_points = 1;
   double ground_quantile = 0.1;
   int fill_holes = 0;
+  io::GroundMethod ground_method = io::GroundMethod::Morphological;
+  io::MorphologicalFilterOptions morphological;
+  /// These options as PointCloudOptions (resolution = map_resolution): what every cloud, and a
+  /// point-cloud map file, is made into a map with.
+  io::PointCloudOptions cloud_options() const;
   /// A prebuilt cloud whose map would have more cells than this is refused (one stray point
   /// far away makes a huge, nearly empty map); about 8 bytes per cell while binning.
   double max_map_cells = 2.5e8;
