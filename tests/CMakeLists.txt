@@ -92,6 +92,13 @@ echo physics-bench-ok")
   add_dependencies(trg_cli_tests trg_cli)
   gtest_discover_tests(trg_cli_tests DISCOVERY_TIMEOUT 60)
 
+  # keep-out zones, allowed areas and avoid zones in trg plan/build/sim, end to end (issue 16)
+  add_executable(trg_cli_zones_tests test_cli_zones.cpp)
+  target_link_libraries(trg_cli_zones_tests PRIVATE nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+  target_compile_definitions(trg_cli_zones_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data" TRG_CLI="$<TARGET_FILE:trg_cli>")
+  add_dependencies(trg_cli_zones_tests trg_cli)
+  gtest_discover_tests(trg_cli_zones_tests DISCOVERY_TIMEOUT 60)
+
   # the ground options for point clouds, end to end
   add_executable(trg_cli_ground_tests test_cli_ground.cpp)
   target_link_libraries(trg_cli_ground_tests PRIVATE GTest::gtest GTest::gtest_main)
