@@ -691,7 +691,9 @@ std::pair<int, int> png_size(const std::string& b) {
   return {be32(16), be32(20)};
 }
 std::string tile_of(const service::PlanningService& s, const Box& box) {
-  return s.with_manager([&](const GraphManager& m) { return render::graph_tile_png(m.graph(), box, 256, 256); });
+  render::TileOptions o;
+  o.w_full_red = 1.0;  // the viewer's colours (white at w = 0 to red at w = 1)
+  return s.with_manager([&](const GraphManager& m) { return render::graph_tile_png(m.graph(), box, 256, 256, o); });
 }
 }  // namespace
 

@@ -196,6 +196,13 @@ enum class Route { Info, Terrain, Graph, Plan, Sim, Traverse, Tile, Static, NotF
 // tiles of kTilePx pixels; tile (x, y) counts columns from the west and rows from the north.
 constexpr int kTilePx = 256;
 constexpr int kMaxTileZoom = 16;
+/// The viewer's colours: white at w = 0 to red at w = 1, as its edge lines (render_png turns
+/// fully red at 0.5 instead).
+render::TileOptions tile_options() {
+  render::TileOptions o;
+  o.w_full_red = 1.0;
+  return o;
+}
 
 struct TileScheme {
   double x0 = 0, y1 = 0, side = 1;  // the square: [x0, x0 + side] x [y1 - side, y1]
@@ -550,7 +557,7 @@ struct Server::Impl {
     return service->with_manager([&](const GraphManager& m) {
       const Graph& g = m.graph();
       if (auto png = tile_cache->get(g.lineage(), g.revision(), key)) return tile_reply(png, g.revision(), true);
-      auto png = std::make_shared<const std::string>(render::graph_tile_png(g, tiles.box(t[0], t[1], t[2]), kTilePx, kTilePx));
+      auto png = std::make_shared<const std::string>(render::graph_tile_png(g, tiles.box(t[0], t[1], t[2]), kTilePx, kTilePx, tile_options()));
       tile_cache->put(g.lineage(), g.revision(), key, png);
       return tile_reply(png, g.revision(), false);
     });

@@ -438,6 +438,7 @@ async function updateLod() {
       edgeLines.visible = $('show-edges').checked;
       nodePoints.visible = $('show-nodes').checked;
       lod.detail.mesh.visible = false;
+      lod.base.mesh.visible = false; // the box covers the view and a margin: the real edges alone, not over a coarse carpet
       lod.mode = 'edges';
       lod.key = key;
       lod.shown = g.edges.length;
@@ -461,6 +462,7 @@ async function updateLod() {
     if (key === lod.key) return;
     disposeGraph();
     lod.mode = 'tiles';
+    lod.base.mesh.visible = $('show-edges').checked;
     lod.key = key;
     lod.z = z;
     lod.shown = lod.shownNodes = 0;
@@ -496,7 +498,7 @@ function describeLod() {
   } else if (lod.mode === 'edges') {
     const b = lod.boxAnswer;
     setLodLine(`graph of ${num(g.edges)} edges: the ${num(lod.shown)} edges and ${num(lod.shownNodes)} nodes in view ` +
-      `(x ${fmt(b.box[0], 1)}..${fmt(b.box[2], 1)}, y ${fmt(b.box[1], 1)}..${fmt(b.box[3], 1)} m)${b.truncated ? `, capped from ${num(b.edges_in_box)}` : ''}; risk tiles elsewhere`);
+      `(x ${fmt(b.box[0], 1)}..${fmt(b.box[2], 1)}, y ${fmt(b.box[1], 1)}..${fmt(b.box[3], 1)} m)${b.truncated ? `, capped from ${num(b.edges_in_box)}` : ''}; zoom out for the risk tiles`);
   } else {
     const T = S.info.tiles, z = Math.max(lod.z, lod.baseZ), cm = (100 * T.side) / (1 << z) / TILE_PX;
     setLodLine(`graph of ${num(g.edges)} edges: risk tiles, white safe to red risky (zoom ${z}, ${fmt(cm, 1)} cm per pixel` +
@@ -718,7 +720,7 @@ $('btn-clear').addEventListener('click', () => {
 });
 $('show-edges').addEventListener('change', (e) => {
   if (edgeLines) edgeLines.visible = e.target.checked;
-  if (lod.base) lod.base.mesh.visible = e.target.checked;
+  if (lod.base) lod.base.mesh.visible = e.target.checked && lod.mode !== 'edges';
   if (lod.detail) lod.detail.mesh.visible = e.target.checked && lod.mode === 'tiles' && lod.detailTiles > 0;
   requestRender();
 });
