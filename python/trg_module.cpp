@@ -21,6 +21,7 @@
 #include "trg/manager.hpp"
 #include "trg/pointcloud.hpp"
 #include "trg/trg.hpp"
+#include "trg/zones_io.hpp"
 
 namespace py = pybind11;
 using namespace trg;
@@ -144,11 +145,21 @@ struct PyManager {
 
 /// A planner that keeps its graph and map alive (the C++ planner only refers to them). The C++
 /// planner is thread-safe, so one PyPlanner serves any number of Python threads at once.
+/// One field of every segment of a plan's PathRisk, as a numpy array.
+py::array_t<double> segment_array(const PlanResult& r, double SegmentRisk::*field) {
+  std::vector<double> v;
+  v.reserve(r.risk.segments.size());
+  for (const SegmentRisk& s : r.risk.segments) v.push_back(s.*field);
+  return py::array_t<double>(v.size(), v.data());
+}
+
 struct PyPlanner {
-  py::object graph_owner, map_owner;
+  py::object graph_owner, map_owner, zones_owner;
   Planner planner;
-  PyPlanner(py::object g, py::object m, const Params& p)
-      : graph_owner(std::move(g)), map_owner(std::move(m)), planner(graph_owner.cast<const Graph&>(), map_owner.cast<const ElevationMap&>(), p) {}
+  PyPlanner(py::object g, py::object m, const Params& p, py::object z)
+      : graph_owner(std::move(g)), map_owner(std::move(m)), zones_owner(std::move(z)),
+        planner(graph_owner.cast<const Graph&>(), map_owner.cast<const ElevationMap&>(), p,
+                zones_owner.is_none() ? nullptr : &zones_owner.cast<const ZoneMask&>()) {}
 };
 
 // The ground method and the filter's options of load_map / map_from_points (None: the defaults).
@@ -378,21 +389,22 @@ PYBIND11_MODULE(trg, m) {
 
   m.def(
       "build",
-      [](const ElevationMap& map, const py::sequence& start, std::optional<Params> params, int threads) {
+      [](const ElevationMap& map, const py::sequence& start, std::optional<Params> params, int threads,
+         const ZoneMask* zones) {
         const Params p = params ? *params : Params{};
         const Point2 s = to_point(start, "start");
         if (threads < 0 || threads > 256) throw py::value_error("threads must lie in [0, 256] (0: one per core)");
         BuildResult r = interruptible([&](const BuildProgress& progress) {
           service::WorkerPool pool(threads);
           const Parallel parallel = pool.parallel();
-          return GraphBuilder(map, p).build(s, progress, &parallel);
+          return GraphBuilder(map, p, zones).build(s, progress, &parallel);
         });
         if (r.status != BuildStatus::Ok)
           throw py::value_error("cannot build the graph from (" + std::to_string(s.x) + ", " + std::to_string(s.y) +
                                 "): " + to_string(r.status));
         return std::move(r.graph);
       },
-      py::arg("map"), py::arg("start"), py::arg("params") = py::none(), py::arg("threads") = 0,
+      py::arg("map"), py::arg("start"), py::arg("params") = py::none(), py::arg("threads") = 0, py::arg("zones") = py::none(),
       "Builds the graph by wavefront sampling from start (Sec. III-B) on `threads` threads (0: one per core; the graph\n"
       "is the same for any number). Raises ValueError when it cannot start there; Ctrl-C raises KeyboardInterrupt\n"
       "within a fraction of a second.");
@@ -441,18 +453,75 @@ PYBIND11_MODULE(trg, m) {
       .def_property_readonly("risk_sum", [](const PlanResult& r) { return r.metrics.risk_sum; })
       .def_readonly("cost", &PlanResult::cost, "eq. 7 cost of the path.")
       .def_readonly("expanded", &PlanResult::expanded, "Nodes taken from the A* open list.")
+      .def_property_readonly("segment_r_lon", [](const PlanResult& r) { return segment_array(r, &SegmentRisk::r_lon); },
+                             "Per segment of the path: R_lon of its ellipse (eq. 4).")
+      .def_property_readonly("segment_r_lat", [](const PlanResult& r) { return segment_array(r, &SegmentRisk::r_lat); },
+                             "Per segment: R_lat.")
+      .def_property_readonly("segment_risk", [](const PlanResult& r) { return segment_array(r, &SegmentRisk::w); },
+                             "Per segment: w = gamma R_lon + (1 - gamma) R_lat over its ellipse.")
+      .def_property_readonly("segment_slope_deg", [](const PlanResult& r) { return segment_array(r, &SegmentRisk::slope_deg); },
+                             "Per segment: the slope of the ground under it [deg].")
+      .def_property_readonly("segment_avoid", [](const PlanResult& r) { return segment_array(r, &SegmentRisk::avoid); },
+                             "Per segment: the avoid factor by the share of it inside avoid zones.")
+      .def_property_readonly("segment_zone", [](const PlanResult& r) {
+             std::vector<std::string> z;
+             for (const SegmentRisk& s : r.risk.segments) z.emplace_back(to_string(s.zone));
+             return z;
+           }, "Per segment: the zone it crosses, 'none', 'avoid' or 'forbidden'.")
+      .def_property_readonly("node_margin", [](const PlanResult& r) {
+             return py::array_t<double>(r.risk.node_margin.size(), r.risk.node_margin.data());
+           }, "Per path point: the stability margin h_max - max |h - median| of its circle [m] (NaN: nothing known).")
       .def("__repr__", [](const PlanResult& r) {
         return r.found() ? "<trg.PlanResult found, " + std::to_string(r.metrics.length) + " m, W " + std::to_string(r.metrics.normalised_risk) + ">"
                          : "<trg.PlanResult " + std::string(to_string(r.status)) + ">";
       });
 
+  // ---- zones (issue 16) ------------------------------------------------------------------------
+  py::class_<ZoneMask>(m, "ZoneMask", "Keep-out zones, allowed areas and avoid zones on a map's grid (load_zones).")
+      .def(py::init([](const ElevationMap& map) { return ZoneMask(map); }), py::arg("map"), "No zones, on the map's grid.")
+      .def("mark", [](ZoneMask& z, int row, int col, const std::string& kind, float factor) {
+             const ZoneKind k = kind == "keep_out" ? ZoneKind::KeepOut : kind == "allowed" ? ZoneKind::Allowed
+                                : kind == "avoid"  ? ZoneKind::Avoid
+                                                   : throw py::value_error("kind must be 'keep_out', 'allowed' or 'avoid', not '" + kind + "'");
+             try {
+               z.mark(row, col, k, factor);
+             } catch (const std::invalid_argument& e) {
+               throw py::value_error(e.what());
+             }
+           }, py::arg("row"), py::arg("col"), py::arg("kind"), py::arg("factor") = 0.0f)
+      .def_property_readonly("empty", &ZoneMask::empty)
+      .def_property_readonly("keep_out_cells", &ZoneMask::keep_out_cells)
+      .def_property_readonly("allowed_cells", &ZoneMask::allowed_cells)
+      .def_property_readonly("avoid_cells", &ZoneMask::avoid_cells)
+      .def_property_readonly("signature", &ZoneMask::signature, "64-bit signature (graph files record it); 0 for no zones.")
+      .def("forbidden", &ZoneMask::forbidden, py::arg("row"), py::arg("col"));
+  m.def(
+      "load_zones",
+      [](const ElevationMap& map, const std::vector<std::string>& keep_out, const std::vector<std::string>& allowed_area,
+         const std::vector<std::pair<std::string, double>>& avoid, std::optional<std::string> crs_from) {
+        std::vector<io::ZoneFile> files;
+        for (const auto& f : keep_out) files.push_back({ZoneKind::KeepOut, f, 0.0});
+        for (const auto& f : allowed_area) files.push_back({ZoneKind::Allowed, f, 0.0});
+        for (const auto& [f, factor] : avoid) files.push_back({ZoneKind::Avoid, f, factor});
+        const io::Crs crs = crs_from ? io::read_crs(*crs_from) : io::Crs{};
+        py::gil_scoped_release nogil;
+        return io::load_zones(map, crs, files);
+      },
+      py::arg("map"), py::arg("keep_out") = std::vector<std::string>{}, py::arg("allowed_area") = std::vector<std::string>{},
+      py::arg("avoid") = std::vector<std::pair<std::string, double>>{}, py::arg("crs_from") = py::none(),
+      "Zone files (GeoJSON polygons or raster masks) on the map's grid, as trg plan --keep-out/--allowed-area/--avoid:\n"
+      "avoid is a list of (file, factor). crs_from: the map file whose CRS lon/lat polygons are transformed into\n"
+      "(default: none, polygons in map metres). Raises trg.IoError naming the file and the problem.");
+
   py::class_<PyPlanner>(m, "Planner", "A* on the risk-weighted cost (eq. 7). Keeps its graph and map alive.")
-      .def(py::init([](py::object graph, py::object map, std::optional<Params> params) {
+      .def(py::init([](py::object graph, py::object map, std::optional<Params> params, py::object zones) {
              graph.cast<const Graph&>();
              map.cast<const ElevationMap&>();
-             return std::make_unique<PyPlanner>(graph, map, params ? *params : Params{});
+             if (!zones.is_none()) zones.cast<const ZoneMask&>();
+             return std::make_unique<PyPlanner>(graph, map, params ? *params : Params{}, zones);
            }),
-           py::arg("graph"), py::arg("map"), py::arg("params") = py::none())
+           py::arg("graph"), py::arg("map"), py::arg("params") = py::none(), py::arg("zones") = py::none(),
+           "zones: the ZoneMask the graph was built with (start and goal are joined to the graph under them).")
       .def(
           "plan",
           [](PyPlanner& p, const py::sequence& start, const py::sequence& goal, std::optional<double> safety) {
@@ -467,22 +536,23 @@ PYBIND11_MODULE(trg, m) {
   m.def(
       "plan",
       [](const ElevationMap& map, const py::sequence& start, const py::sequence& goal, std::optional<Params> params,
-         std::optional<double> safety) {
+         std::optional<double> safety, const ZoneMask* zones) {
         const Params p = params ? *params : Params{};
         const Point2 s = to_point(start, "start"), g = to_point(goal, "goal");
         return interruptible([&](const BuildProgress& progress) {
-          const BuildResult b = GraphBuilder(map, p).build(s, progress);
+          const BuildResult b = GraphBuilder(map, p, zones).build(s, progress);
           if (b.status != BuildStatus::Ok) {
             PlanResult r;
             r.status = PlanStatus::StartNotStandable;
             r.message = std::string("cannot build the graph from the start: ") + to_string(b.status);
             return r;
           }
-          const Planner planner(b.graph, map, p);
+          const Planner planner(b.graph, map, p, zones);
           return safety ? planner.plan(s, g, *safety) : planner.plan(s, g);
         });
       },
       py::arg("map"), py::arg("start"), py::arg("goal"), py::arg("params") = py::none(), py::arg("safety") = py::none(),
+      py::arg("zones") = py::none(),
       "Builds the graph from start and plans to goal in one call.");
 
   // ---- graph management -----------------------------------------------------------------------
