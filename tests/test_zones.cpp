@@ -478,3 +478,30 @@ TEST(ZonePlanner, EachSegmentCarriesItsRiskSlopeAndEachPointItsMargin) {
   for (const double margin : r.risk.node_margin) EXPECT_NEAR(margin, p.h_max - p.r_robot * std::tan(theta), 0.02);
   EXPECT_STREQ(to_string(SegmentZone::Avoid), "avoid");
 }
+
+TEST(ZonePlanner, LandmarksKeepTheOptimalCostWithAvoidZones) {
+  // ALT bounds are computed on the same arc costs (times 1 + avoid), so they stay lower bounds
+  const ElevationMap m = test::sine_hills(0.3, 8.0, 20.0, kRes);
+  const Params p;
+  ZoneMask z(m);
+  mark_box(z, m, {6.0, 4.0, 12.0, 16.0}, ZoneKind::Avoid, 2.0f);
+  mark_box(z, m, {13.0, 8.0, 15.0, 12.0}, ZoneKind::Avoid, 0.5f);
+  const BuildResult b = GraphBuilder(m, p, &z).build({2.0, 10.0});
+  ASSERT_EQ(b.status, BuildStatus::Ok);
+  const Planner plain(b.graph, m, p, &z);
+  const Planner alt(b.graph, m, p, &z);
+  alt.prepare_landmarks(8);
+  ASSERT_GT(alt.info().landmarks, 0);
+  int found = 0;
+  for (const auto& [s, g] : std::vector<std::pair<Point2, Point2>>{
+           {{2, 10}, {18, 10}}, {{2, 3}, {18, 17}}, {{4, 17}, {17, 2}}, {{9, 2}, {9, 18}}, {{2, 10}, {10, 10}}})
+    for (const double gamma : {0.0, 1.0, 3.0, 10.0}) {
+      const PlanResult a = plain.plan(s, g, gamma), c = alt.plan(s, g, gamma);
+      ASSERT_EQ(a.status, c.status);
+      if (!a.found()) continue;
+      ++found;
+      EXPECT_NEAR(a.cost, c.cost, 1e-9 * a.cost) << "gamma " << gamma;
+      EXPECT_LE(c.expanded, a.expanded);
+    }
+  EXPECT_GT(found, 15);
+}
