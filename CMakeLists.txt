@@ -66,7 +66,7 @@ if(TRG_BUILD_APPS)
   target_link_libraries(trg_points PUBLIC trg)
   target_compile_options(trg_points PRIVATE -Wall -Wextra)
   add_library(trg_io SHARED src/io/raster.cpp src/io/params_yaml.cpp src/io/export.cpp src/io/graph_file.cpp src/io/georef.cpp
-                     src/io/atomic_file.cpp src/io/load_map.cpp src/io/zones_io.cpp)
+                     src/io/atomic_file.cpp src/io/load_map.cpp src/io/zones_io.cpp src/io/traversability_tif.cpp)
   add_library(trg::io ALIAS trg_io)
   target_include_directories(trg_io PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(trg_io PUBLIC trg trg_points PRIVATE GDAL::GDAL yaml-cpp nlohmann_json::nlohmann_json ZLIB::ZLIB)

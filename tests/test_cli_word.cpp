@@ -287,3 +287,42 @@ TEST(CliWord, CompareWritesEachPathAndSmoothedFillsTheCsv) {
   EXPECT_NEAR(smooth.back().first, 45.0, 0.01);
   EXPECT_NEAR(smooth.back().second, 45.0, 0.01);
 }
+
+namespace {
+/// The first line a shell command prints.
+std::string first_line(const std::string& cmd) {
+  std::string out;
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) return out;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
+  pclose(p);
+  return out.substr(0, out.find('\n'));
+}
+}  // namespace
+
+// --traversability F.tif: a GeoTIFF on the map's grid in its CRS (read back with GDAL's tools):
+// the best edge risk where the graph is, -1 where the robot cannot stand, -2 where it could but
+// the graph does not reach
+TEST(CliWord, TraversabilityGeoTiffForGis) {
+  const std::string d = folder("trav");
+  const std::string utm = d + "/olinda_utm.tif", tif = d + "/t.tif";
+  ASSERT_EQ(std::system(("gdal_translate -q -a_srs EPSG:32725 -a_ullr 295000 9116050 295050 9116000 " + kMap + " " + utm).c_str()), 0);
+  CliRun r = trg("plan --map " + utm + " --start 295005,9116025 --goal 295045,9116005 --traversability " + tif);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(has(r, "wrote     " + tif + " (traversability, WGS 84 / UTM zone 25S: the best edge risk on ")) << r.out;
+  for (const std::string& line : {std::string("UTM zone 25S"), std::string("Origin = (295000.000000000000000,9116050.000000000000000)"),
+                                  std::string("Pixel Size = (0.050000000000000,-0.050000000000000)"), std::string("NoData Value=nan")})
+    EXPECT_EQ(first_line("gdalinfo " + tif + " | grep -c -F '" + line + "' | sed 's/^[1-9][0-9]*$/yes/'"), "yes") << line;
+  const double at_start = std::stod(first_line("gdallocationinfo -valonly -geoloc " + tif + " 295005 9116025"));
+  EXPECT_GE(at_start, 0.0);
+  EXPECT_LE(at_start, 1.0);
+  // over the map's edge the robot cannot stand
+  EXPECT_EQ(first_line("gdallocationinfo -valonly -geoloc " + tif + " 295049.98 9116025"), "-1");
+  // a wrong extension is refused before any work
+  r = trg("build --map " + utm + " --start 295005,9116025 --traversability " + d + "/t.png");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_TRUE(has(r, "--traversability: '" + d + "/t.png': unknown output format (use .tif or .tiff)")) << r.out;
+  EXPECT_FALSE(has(r, "map       ")) << r.out;
+}

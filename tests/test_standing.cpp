@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "terrains.hpp"
+#include "trg/builder.hpp"
 #include "trg/standing.hpp"
 
 using namespace trg;
@@ -142,4 +143,57 @@ TEST(Standing, NoStandablePointGivesNone) {
   const ElevationMap m = trg::test::tilted_plane(60 * kDeg, 0.0, 20.0, 0.05);
   const RiskModel risk(m, Params{});
   EXPECT_FALSE(nearest_standable(risk, {10.0, 10.0}, 1e6));
+}
+
+// the traversability raster: per cell the best edge risk of the valid nodes covering it (brute
+// force over the nodes for a sample of cells), -1 where the robot cannot stand, -2 where it could
+// but the graph does not reach (the top of a box it cannot climb), NaN unknown
+TEST(Standing, TraversabilityRasterHoldsTheBestRiskOrWhyNot) {
+  ElevationMap m = make_map(10.0, 10.0, 0.05, [](double x, double y) {
+    if (x >= 4.0 && x <= 7.0 && y >= 4.0 && y <= 7.0) return 0.5;  // a box, its top 3 m x 3 m
+    return 0.02 * x + 0.01 * std::sin(3.0 * y);                    // gentle ground
+  });
+  for (int r = 0; r < 20; ++r)
+    for (int c = 0; c < 20; ++c) m.at(r, c) = std::numeric_limits<float>::quiet_NaN();  // north-west corner unknown
+  const Params params;
+  const BuildResult built = GraphBuilder(m, params).build({2.0, 2.0});
+  ASSERT_EQ(built.status, BuildStatus::Ok);
+  const Graph& g = built.graph;
+  const RiskModel risk(m, params);
+  const std::vector<float> t = traversability(risk, g);
+  ASSERT_EQ(t.size(), static_cast<std::size_t>(m.rows()) * m.cols());
+  const auto at = [&](double x, double y) {
+    const Cell c = m.cell_of({x, y});
+    return t[static_cast<std::size_t>(c.row) * m.cols() + c.col];
+  };
+  EXPECT_TRUE(std::isnan(at(0.2, 9.8)));
+  EXPECT_EQ(at(4.0, 5.5), kNotStandable);  // the box's west edge
+  EXPECT_EQ(at(5.5, 5.5), kNotReached);    // its top: standable, no edge climbs there
+  int checked = 0;
+  for (double x = 0.5; x < 10.0; x += 1.3)
+    for (double y = 0.5; y < 10.0; y += 1.1) {
+      const Cell c = m.cell_of({x, y});
+      const Point2 centre = m.center_of(c);
+      float best = std::numeric_limits<float>::infinity();
+      for (int n = 0; n < g.node_count(); ++n) {
+        const Node& node = g.node(n);
+        if (node.state != NodeState::Valid || std::hypot(node.p.x - centre.x, node.p.y - centre.y) > params.r_robot) continue;
+        float w = std::numeric_limits<float>::infinity();
+        bool any = false;
+        g.for_each_edge(n, [&](int e, int) {
+          w = std::min(w, static_cast<float>(g.edge(e).w));
+          any = true;
+        });
+        best = std::min(best, any ? w : 0.0f);
+      }
+      const float v = at(x, y);
+      if (std::isinf(best)) {
+        EXPECT_TRUE(v == kNotStandable || v == kNotReached || std::isnan(v)) << x << "," << y << ": " << v;
+      } else {
+        EXPECT_FLOAT_EQ(v, best) << x << "," << y;
+        EXPECT_GE(v, 0.0f);
+        ++checked;
+      }
+    }
+  EXPECT_GT(checked, 30);
 }

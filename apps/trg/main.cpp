@@ -37,6 +37,7 @@
 #include "trg/navigator.hpp"
 #include "trg/pointcloud.hpp"
 #include "trg/render.hpp"
+#include "trg/traversability_tif.hpp"
 #include "trg/trg.hpp"
 #include "trg/zones_io.hpp"
 #include "json_text.hpp"
@@ -453,6 +454,7 @@ struct PlanOptions {
   std::vector<std::string> outs;
   bool compare = false;
   bool smoothed = false;  // --smoothed: a CSV --out holds the smoothed path
+  std::string traversability;  // --traversability F.tif
   int image_size = 1200;
   std::optional<double> build_radius;  // build only within this distance of the start [m]
   bool full_build = false;             // build the whole map even when it is big
@@ -572,6 +574,25 @@ trg::io::GraphFile load_graph_file(const std::string& file, const trg::Elevation
   return g;
 }
 
+/// --traversability: the GeoTIFF of trg::traversability() in the map's CRS, and what it holds.
+void write_traversability(const std::string& file, const trg::ElevationMap& map, const trg::Params& params,
+                          const trg::Graph& graph, const trg::io::Crs& crs, const trg::ZoneMask* zones) {
+  const auto t0 = Clock::now();
+  const std::vector<float> t = trg::traversability(trg::RiskModel(map, params, zones), graph);
+  trg::io::write_traversability_tif(file, map, t, crs);
+  std::size_t reached = 0, not_standable = 0, not_reached = 0;
+  for (const float v : t) {
+    reached += v >= 0.0f;
+    not_standable += v == trg::kNotStandable;
+    not_reached += v == trg::kNotReached;
+  }
+  const double n = static_cast<double>(t.size());
+  fmt::print("wrote     {} (traversability{}: the best edge risk on {:.1f} % of the cells, -1 not standable on {:.1f} %, -2 "
+             "standable but not reached on {:.1f} %, NaN unknown; {:.2f} s)\n",
+             file, crs.empty() ? ", local metres" : ", " + crs.name, 100.0 * reached / n, 100.0 * not_standable / n,
+             100.0 * not_reached / n, seconds_since(t0));
+}
+
 /// The file of one --compare strategy's path: "P.csv" -> "P_gamma3.csv".
 std::string compare_file(const std::string& out, double safety) {
   const std::filesystem::path p(out);
@@ -590,6 +611,7 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
       for (const double safety : {1.0, 3.0, 10.0}) files.output("--out (--compare)", compare_file(f, safety), {".csv", ".json", ".geojson"});
   }
   files.output("--image", po.image, {".png"});
+  files.output("--traversability", po.traversability, {".tif", ".tiff"});
   files.check();
   trg::Params params = load_params(mo);
   if (po.safety) set_safety(params, *po.safety);  // a bad --safety before any work
@@ -667,6 +689,7 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
     trg::BuildResult built = build_for_query(map, params, start, goal, mo, po, &zones);
     graph = std::move(built.graph);
   }
+  if (!po.traversability.empty()) write_traversability(po.traversability, map, params, graph, loaded.crs, &zones);
   trg::Planner planner(graph, map, params, &zones);
   const auto t1 = Clock::now();
   const trg::PlanResult plan = planner.plan(start, goal);
@@ -728,7 +751,7 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
 }
 
 struct BuildOptions {
-  std::string start, json, image, save, geojson;
+  std::string start, json, image, save, geojson, traversability;
 };
 
 int run_build(const MapOptions& mo, const BuildOptions& bo) {
@@ -740,6 +763,7 @@ int run_build(const MapOptions& mo, const BuildOptions& bo) {
   files.output("--geojson", bo.geojson, {".geojson", ".json"});
   files.output("--json", bo.json, {".json"});
   files.output("--image", bo.image, {".png"});
+  files.output("--traversability", bo.traversability, {".tif", ".tiff"});
   files.check();
   const trg::Params params = load_params(mo);
   const trg::io::LoadedMap loaded = load_map(mo);
@@ -755,6 +779,7 @@ int run_build(const MapOptions& mo, const BuildOptions& bo) {
   const auto t0 = Clock::now();
   const trg::BuildResult built = build_graph(map, params, start, mo.threads, nullptr, &zones);
   print_graph(built, seconds_since(t0));
+  if (!bo.traversability.empty()) write_traversability(bo.traversability, map, params, built.graph, loaded.crs, &zones);
   const std::string& json = bo.json;
   const std::string& image = bo.image;
   if (!bo.save.empty()) {
@@ -1262,6 +1287,9 @@ int main(int argc, char** argv) {
   plan->add_flag("--compare", plan_opts.compare,
                  "also plan with Gamma = 1, 3 and 10 (optimistic, balanced, conservative), draw all three and write "
                  "each to its own file next to every --out (P_gamma1.csv, P_gamma3.csv, P_gamma10.csv)");
+  plan->add_option("--traversability", plan_opts.traversability,
+                    "write a GeoTIFF on the map's grid and CRS: per cell the best edge risk w of the graph's nodes there, "
+                    "-1 where the robot cannot stand, -2 where it could but the graph does not reach, NaN unknown");
   plan->add_flag("--smoothed", plan_opts.smoothed,
                  "a .csv --out holds the smoothed path (the one the pictures draw) instead of the graph's waypoints; "
                  "its segments' risk is scored on the map");
@@ -1285,6 +1313,9 @@ int main(int argc, char** argv) {
                     "write the graph as GeoJSON in the Nav2 Route Server's graph layout (nodes, directed edges with d, w, cost)");
   build->add_option("--json", build_opts.json, "write nodes (x, y, z, state) and edges (i, j, d, w) as JSON");
   build->add_option("--image", build_opts.image, "write a PNG of terrain and graph");
+  build->add_option("--traversability", build_opts.traversability,
+                    "write a GeoTIFF on the map's grid and CRS: per cell the best edge risk w of the graph's nodes there, "
+                    "-1 where the robot cannot stand, -2 where it could but the graph does not reach, NaN unknown");
 
   MapOptions sim_map;
   SimCliOptions sim_opts;

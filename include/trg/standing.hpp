@@ -6,7 +6,9 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
+#include "trg/graph.hpp"
 #include "trg/risk.hpp"
 
 namespace trg {
@@ -64,5 +66,16 @@ struct StandablePoint {
   double distance = 0.0;  ///< from the point asked about [m]
 };
 std::optional<StandablePoint> nearest_standable(const RiskModel& risk, Point2 p, double radius);
+
+/// Values of traversability() besides a risk in [0, 1].
+constexpr float kNotStandable = -1.0f;  ///< the robot cannot stand there (explain_stand)
+constexpr float kNotReached = -2.0f;    ///< it could stand there, but the graph has no node there
+
+/// A traversability raster on the map's grid (row-major, as ElevationMap): per cell the best risk
+/// the graph offers there, the lowest w of the live edges of the valid nodes whose r_robot circle
+/// holds the cell's centre (a node without live edges counts as 0); where no such node is,
+/// kNotStandable or kNotReached by the node check (eq. 1) at the cell's centre; NaN where the height is
+/// unknown. Work: the nodes' circles, and one node check per cell no node covers.
+std::vector<float> traversability(const RiskModel& risk, const Graph& graph);
 
 }  // namespace trg

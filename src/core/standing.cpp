@@ -182,4 +182,44 @@ std::optional<StandablePoint> nearest_standable(const RiskModel& risk, Point2 p,
   }
 }
 
+std::vector<float> traversability(const RiskModel& risk, const Graph& graph) {
+  const ElevationMap& m = risk.map();
+  const double res = m.resolution(), r = risk.params().r_robot;
+  const float inf = std::numeric_limits<float>::infinity();
+  std::vector<float> out(static_cast<std::size_t>(m.rows()) * m.cols(), inf);
+  // the nodes: their best edge over the cells of their circle
+  for (int n = 0; n < graph.node_count(); ++n) {
+    const Node& node = graph.node(n);
+    if (node.state != NodeState::Valid) continue;
+    float best = inf;
+    bool any = false;
+    graph.for_each_edge(n, [&](int e, int) {
+      best = std::min(best, static_cast<float>(graph.edge(e).w));
+      any = true;
+    });
+    if (!any) best = 0.0f;
+    const Point2 p{node.p.x, node.p.y};
+    const int r0 = std::max(0, static_cast<int>(std::floor((m.y_max() - (p.y + r)) / res)));
+    const int r1 = std::min(m.rows() - 1, static_cast<int>(std::floor((m.y_max() - (p.y - r)) / res)));
+    for (int row = r0; row <= r1; ++row) {
+      const double cy = m.y_max() - (row + 0.5) * res - p.y;
+      const double half2 = r * r - cy * cy;
+      if (half2 < 0.0) continue;
+      const double half = std::sqrt(half2);
+      const int lo = std::max(0, static_cast<int>(std::ceil((p.x - half - m.x_min()) / res - 0.5)));
+      const int hi = std::min(m.cols() - 1, static_cast<int>(std::floor((p.x + half - m.x_min()) / res - 0.5)));
+      float* line = out.data() + static_cast<std::size_t>(row) * m.cols();
+      for (int col = lo; col <= hi; ++col) line[col] = std::min(line[col], best);
+    }
+  }
+  // the cells no node covers: can the robot stand there at all
+  for (int row = 0; row < m.rows(); ++row)
+    for (int col = 0; col < m.cols(); ++col) {
+      float& v = out[static_cast<std::size_t>(row) * m.cols() + col];
+      if (std::isnan(m.at(row, col))) v = std::numeric_limits<float>::quiet_NaN();
+      else if (v == inf) v = risk.evaluate_node(m.center_of({row, col})).stable ? kNotReached : kNotStandable;
+    }
+  return out;
+}
+
 }  // namespace trg

@@ -1,0 +1,61 @@
+// The traversability raster as a GeoTIFF (trg/traversability_tif.hpp).
+#include "trg/traversability_tif.hpp"
+
+#include <cpl_vsi.h>
+#include <gdal_priv.h>
+
+#include <atomic>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <unistd.h>
+
+#include "trg/atomic_file.hpp"
+
+namespace trg::io {
+
+void write_traversability_tif(const std::string& file, const ElevationMap& map, const std::vector<float>& values,
+                              const Crs& crs) {
+  if (map.empty()) throw IoError("traversability '" + file + "': the map is empty");
+  if (values.size() != static_cast<std::size_t>(map.rows()) * map.cols())
+    throw IoError("traversability '" + file + "': " + std::to_string(values.size()) + " values for a map of " +
+                  std::to_string(map.rows()) + " x " + std::to_string(map.cols()) + " cells");
+  GDALAllRegister();
+  GDALDriver* gtiff = GetGDALDriverManager()->GetDriverByName("GTiff");
+  if (!gtiff) throw IoError("traversability '" + file + "': GDAL has no GTiff driver");
+  // GDAL writes to a file name: a per-call in-memory file, then its bytes atomically to `file`
+  static std::atomic<unsigned> counter{0};
+  const std::string mem = "/vsimem/trg_traversability_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + ".tif";
+  char** options = nullptr;
+  options = CSLSetNameValue(options, "COMPRESS", "DEFLATE");
+  options = CSLSetNameValue(options, "PREDICTOR", "3");
+  options = CSLSetNameValue(options, "TILED", "YES");
+  GDALDataset* ds = gtiff->Create(mem.c_str(), map.cols(), map.rows(), 1, GDT_Float32, options);
+  CSLDestroy(options);
+  if (!ds) throw IoError("traversability '" + file + "': GDAL cannot create the GeoTIFF: " + CPLGetLastErrorMsg());
+  double gt[6] = {map.x_min(), map.resolution(), 0.0, map.y_max(), 0.0, -map.resolution()};
+  bool ok = ds->SetGeoTransform(gt) == CE_None;
+  if (ok && !crs.empty()) ok = ds->SetProjection(crs.wkt.c_str()) == CE_None;
+  GDALRasterBand* band = ds->GetRasterBand(1);
+  ok = ok && band->SetNoDataValue(std::nan("")) == CE_None;
+  band->SetDescription("traversability: best edge risk w in [0, 1]; -1 not standable; -2 standable, not reached");
+  ok = ok && band->RasterIO(GF_Write, 0, 0, map.cols(), map.rows(), const_cast<float*>(values.data()), map.cols(), map.rows(),
+                            GDT_Float32, 0, 0) == CE_None;
+  GDALClose(ds);  // flushes the file (GDAL 3.6: no status returned; a failed flush shows in the buffer check)
+  vsi_l_offset size = 0;
+  GByte* bytes = ok ? VSIGetMemFileBuffer(mem.c_str(), &size, FALSE) : nullptr;
+  const std::string err = CPLGetLastErrorMsg();
+  if (!bytes) {
+    VSIUnlink(mem.c_str());
+    throw IoError("traversability '" + file + "': GDAL cannot write the GeoTIFF: " + err);
+  }
+  try {
+    write_file_atomically(file, [&](std::ostream& out) { out.write(reinterpret_cast<const char*>(bytes), static_cast<std::streamsize>(size)); });
+  } catch (...) {
+    VSIUnlink(mem.c_str());
+    throw;
+  }
+  VSIUnlink(mem.c_str());
+}
+
+}  // namespace trg::io
