@@ -586,6 +586,20 @@ PYBIND11_MODULE(trg, m) {
           py::arg("local"), py::arg("robot"),
           "Integrates a local measurement (a map on the same grid) and runs one management step around the robot;\n"
           "returns the UpdateStats (invalidated, edges_removed, nodes_added, frontier, ...; .to_dict()).")
+      .def(
+          "set_zones",
+          [](PyManager& g, const ZoneMask& zones) {
+            return g.locked([&](GraphManager& m) {
+              try {
+                return m.set_zones(zones);
+              } catch (const std::invalid_argument& e) {
+                throw ParamError(e.what());
+              }
+            });
+          },
+          py::arg("zones"),
+          "Sets the zones (a ZoneMask on the map's grid; an empty one clears them) and re-checks only where they\n"
+          "changed; returns the UpdateStats (invalidated, revalidated, edges_removed, edges_added).")
       .def_property_readonly("graph", [](PyManager& g) { return g.locked([](GraphManager& m) { return Graph(m.graph()); }); },
                              "A copy of the graph as it is now (later updates do not change it).")
       .def_property_readonly("map", [](PyManager& g) { return g.locked([](GraphManager& m) { return ElevationMap(m.map()); }); },

@@ -61,3 +61,17 @@ def test_avoid_zones_and_bad_zone_files(tmp_path):
     hand = trg.ZoneMask(m)
     hand.mark(3, 4, "keep_out")
     assert hand.forbidden(3, 4) and not hand.forbidden(3, 5) and hand.keep_out_cells == 1
+
+
+def test_a_manager_takes_zones_at_run_time_and_gives_back_what_they_took(tmp_path):
+    m = trg.load_map(OLINDA)
+    mgr = trg.GraphManager(m, trg.Params())
+    mgr.build_from((10, 25))
+    before = mgr.graph
+    z = trg.load_zones(m, keep_out=[square(tmp_path / "k.geojson", 22, 17, 28, 33)])
+    st = mgr.set_zones(z)
+    assert st.invalidated > 100 and st.edges_removed > 500
+    with_zone = mgr.graph
+    assert with_zone.edge_count == before.edge_count - st.edges_removed + st.edges_added
+    back = mgr.set_zones(trg.ZoneMask(m))
+    assert back.revalidated == st.invalidated
