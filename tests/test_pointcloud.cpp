@@ -285,6 +285,16 @@ TEST(PointCloudErrors, InMemoryInputsAndOptions) {
   EXPECT_NE(error_of([] { io::elevation_from_points(nullptr, 0, opts(0.1)); }).find("no points"), std::string::npos);
   EXPECT_NE(msg({{kNaN, 0, 0}, {1, kNaN, 0}, {1, 1, std::numeric_limits<double>::infinity()}}, opts(0.1)).find("non-finite"),
             std::string::npos);
+  // a z no float holds is skipped too (it would be an infinite height), with either method
+  for (const auto method : {io::GroundMethod::Quantile, io::GroundMethod::Morphological}) {
+    io::PointCloudOptions o = opts(0.5, 1);
+    o.ground_method = method;
+    io::PointCloudInfo info;
+    const ElevationMap m = io::elevation_from_points({{0.1, 0.1, 1.0}, {0.2, 0.2, 1e39}, {0.3, 0.3, -1e300}}, o, &info);
+    EXPECT_EQ(info.points, 1u);
+    EXPECT_EQ(m.height_at({0.1, 0.1}), 1.0f);
+    EXPECT_NE(msg({{0.2, 0.2, 1e39}}, o).find("non-finite"), std::string::npos);
+  }
   EXPECT_NE(msg(one, opts(0.0)).find("resolution must be a positive"), std::string::npos);
   EXPECT_NE(msg(one, opts(-0.1)).find("resolution must be a positive"), std::string::npos);
   EXPECT_NE(msg(one, opts(kNaN)).find("resolution must be a positive"), std::string::npos);

@@ -161,7 +161,7 @@ int min_points_for_density(double median_points_per_cell);
 inline constexpr double kMaxPointCloudCells = 2.0e9;
 
 /// An elevation map from `n` points stored row-major as x0 y0 z0 x1 y1 z1 ... [m]. Points with a
-/// non-finite coordinate are skipped. Throws IoError for: no points, no finite point, a
+/// non-finite coordinate, or a z beyond float's range (heights are floats), are skipped. Throws IoError for: no points, no finite point, a
 /// resolution that is not a positive number, min_points < 0, a quantile outside [0, 1],
 /// negative fill_holes, invalid bounds, bounds containing no point, or a map of more than
 /// kMaxPointCloudCells cells (the message names the size), a filter parameter out of range

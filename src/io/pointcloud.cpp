@@ -132,6 +132,10 @@ void fill_small_holes(ElevationMap& m, int max_size) {
   }
 }
 
+// A z the map can hold: finite as a float (heights are floats; a finite double beyond float's
+// range would become an infinite height).
+bool fits_float(double z) { return std::abs(z) <= std::numeric_limits<float>::max(); }
+
 // --- the progressive morphological filter ---------------------------------------------------
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
@@ -284,14 +288,14 @@ ElevationMap from_points(std::size_t n, const PointCloudOptions& o, PointCloudIn
   for (std::size_t i = 0; i < n; ++i) {
     double x, y, z;
     get(i, x, y, z);
-    if (!(std::isfinite(x) && std::isfinite(y) && std::isfinite(z))) continue;
+    if (!(std::isfinite(x) && std::isfinite(y) && fits_float(z))) continue;
     ++finite;
     if (o.bounds && !o.bounds->contains({x, y})) continue;
     ++inside;
     lo_x = std::min(lo_x, x), hi_x = std::max(hi_x, x), lo_y = std::min(lo_y, y), hi_y = std::max(hi_y, y);
   }
   if (finite == 0)
-    throw IoError("point cloud: all " + std::to_string(n) + " points have non-finite (NaN or inf) coordinates");
+    throw IoError("point cloud: all " + std::to_string(n) + " points have non-finite (NaN or inf) coordinates or a z beyond float range");
   if (inside == 0)
     throw IoError("point cloud: none of the " + std::to_string(finite) + " points lies inside the bounds");
   if (inside > std::numeric_limits<std::uint32_t>::max())
@@ -328,7 +332,7 @@ ElevationMap from_points(std::size_t n, const PointCloudOptions& o, PointCloudIn
     const auto cell_index = [&](std::size_t i, double& z) {
       double x, y;
       get(i, x, y, z);
-      if (!(std::isfinite(x) && std::isfinite(y) && std::isfinite(z))) return cells;
+      if (!(std::isfinite(x) && std::isfinite(y) && fits_float(z))) return cells;
       if (o.bounds && !o.bounds->contains({x, y})) return cells;
       const Cell c = map.cell_of({x, y});
       if (!map.contains(c)) return cells;
