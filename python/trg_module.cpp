@@ -251,7 +251,9 @@ PYBIND11_MODULE(trg, m) {
       "band: the raster band to read (default 1). min_points, ground_quantile, fill_holes, ground and the\n"
       "ground_* filter options as in map_from_points\n"
       "(None: the library's defaults). Raises trg.MapOptionError (a ValueError) naming the option that does not\n"
-      "fit the file, trg.IoError naming the file and the problem otherwise (also for a map with no known height).");
+      "fit the file, trg.PointCloudOptionError (a ValueError) naming a point-cloud option out of range (checked\n"
+      "before the file is read) or a min_points no cell reaches (saying what to set), trg.IoError naming the file\n"
+      "and the problem otherwise (also for a raster with no known height).");
 
   m.def(
       "map_from_points",
