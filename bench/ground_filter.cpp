@@ -341,7 +341,7 @@ int main(int argc, char** argv) {
                       s.build == "ok" || s.build == "-" ? "" : (" " + s.build).c_str(), per_million);
           std::fflush(stdout);
           if (out)
-            out << maps[mi] << ',' << d << ',' << c << ',' << label << ',' << n << ',' << s.median << ',' << s.p99 << ','
+            out << maps[mi] << ',' << d << ',' << c << ",\"" << label << "\"," << n << ',' << s.median << ',' << s.p99 << ','
                 << s.known << ',' << s.nodes << ',' << dem_nodes << ',' << s.build << ',' << seconds << ',' << per_million
                 << '\n';
         }
