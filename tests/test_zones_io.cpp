@@ -286,6 +286,36 @@ TEST(ZonesIo, BadZonesAreRefusedWithOneLineNamingTheProblem) {
   refused(mask_tif("big.tif", 20, 20, 0, 50, 2.5, 0, [](int, int) { return 1; }), "cells", ZoneKind::KeepOut, 0.0, cells);
 }
 
+TEST(ZonesIo, PolygonsFarBeyondTheMapAreClippedToIt) {
+  const io::LoadedMap lm = io::load_map(kOlinda);
+  const std::size_t all = static_cast<std::size_t>(lm.map.rows()) * lm.map.cols();
+  // triangles holding the whole map with corners at +-1e300 m and +-1e15 m: GDAL's rasteriser
+  // hung on the first and marked no cell for the second ("covers no cell")
+  for (const std::string big : {"1e300", "1e15"}) {
+    const std::string f = write("huge.geojson", R"({"type":"Feature","properties":{},"geometry":{"type":"Polygon","coordinates":[[[-)" +
+                                                    big + ",-" + big + "],[" + big + ",-" + big + "],[0," + big + "],[-" + big + ",-" +
+                                                    big + "]]]}}");
+    const ZoneMask z = io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, f, 0.0}});
+    EXPECT_EQ(z.keep_out_cells(), all) << big;
+  }
+  // a far square plus one on the map: only the one on the map's cells, as when given alone
+  const std::string two = write("far_and_near.geojson", R"({"type":"Feature","properties":{},"geometry":{"type":"MultiPolygon",
+    "coordinates":[[[[1e12,1e12],[2e12,1e12],[2e12,2e12],[1e12,2e12],[1e12,1e12]]],
+                   [[[20.02,20.02],[29.98,20.02],[29.98,29.98],[20.02,29.98],[20.02,20.02]]]]}})");
+  EXPECT_EQ(io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, two, 0.0}}).keep_out_cells(), 200u * 200u);
+  // a frame round the map with the map in its hole: nothing on the map
+  const std::string frame = write("frame.geojson", R"({"type":"Feature","properties":{},"geometry":{"type":"Polygon",
+    "coordinates":[[[-1e6,-1e6],[1e6,-1e6],[1e6,1e6],[-1e6,1e6],[-1e6,-1e6]],[[-10,-10],[60,-10],[60,60],[-10,60],[-10,-10]]]}})");
+  const std::string e = error_of([&] { io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, frame, 0.0}}); });
+  EXPECT_NE(e.find("covers no cell"), std::string::npos) << e;
+  // a JSON text over the size limit is refused by its size, before GDAL parses it (it is not even GeoJSON)
+  io::ZoneLoadOptions tiny;
+  tiny.limits.max_file_bytes = 100;
+  const std::string junk = write("junk.geojson", "\xEF\xBB\xBF  {" + std::string(200, ' ') + "\"not geojson\"");
+  const std::string j = error_of([&] { io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, junk, 0.0}}, tiny); });
+  EXPECT_NE(j.find("bytes, more than the limit"), std::string::npos) << j;
+}
+
 TEST(ZonesIo, ACrsThatCannotBeTransformedIsRefused) {
   const io::LoadedMap lm = io::load_map(utm_tif());
   // an engineering (local) CRS has no relation PROJ knows to UTM

@@ -100,6 +100,22 @@ void add_vector(GDALDataset& ds, ZoneMask& mask, const ElevationMap& map, const 
   std::vector<GeometryPtr> polys;
   std::size_t features = 0, vertices = 0;
   OGREnvelope all;
+  OGREnvelope clip;
+  const double margin = 2.0 * map.resolution();
+  clip.MinX = map.x_min() - margin;
+  clip.MaxX = map.x_max() + margin;
+  clip.MinY = map.y_min() - margin;
+  clip.MaxY = map.y_max() + margin;
+  OGRPolygon clip_box;
+  {
+    auto ring = std::make_unique<OGRLinearRing>();
+    ring->addPoint(clip.MinX, clip.MinY);
+    ring->addPoint(clip.MaxX, clip.MinY);
+    ring->addPoint(clip.MaxX, clip.MaxY);
+    ring->addPoint(clip.MinX, clip.MaxY);
+    ring->addPoint(clip.MinX, clip.MinY);
+    clip_box.addRingDirectly(ring.release());
+  }
   for (OGRLayer* layer : ds.GetLayers()) {
     std::unique_ptr<OGRCoordinateTransformation, TransformDeleter> ct;
     bool geographic = false;
@@ -159,14 +175,24 @@ void add_vector(GDALDataset& ds, ZoneMask& mask, const ElevationMap& map, const 
       OGREnvelope e;
       copy->getEnvelope(&e);
       all.Merge(e);
+      // clipped to the map grown by two cells: GDAL's rasteriser walks (and overflows on) whatever
+      // extent it is given, so a triangle of +-1e300 m hung it and one of +-1e15 m marked nothing
+      if (!(e.MinX >= clip.MinX && e.MaxX <= clip.MaxX && e.MinY >= clip.MinY && e.MaxY <= clip.MaxY)) {
+        if (!(e.MaxX >= clip.MinX && e.MinX <= clip.MaxX && e.MaxY >= clip.MinY && e.MinY <= clip.MaxY)) continue;
+        GeometryPtr cut(copy->Intersection(&clip_box));
+        if (!cut) throw IoError(which + ": cannot clip the polygon to the map" + gdal::last_error());
+        if (cut->IsEmpty()) continue;
+        copy = std::move(cut);
+      }
       polys.push_back(std::move(copy));
     }
   }
-  if (polys.empty()) throw IoError(what + ": no polygon in the file");
+  if (features == 0) throw IoError(what + ": no polygon in the file");
   if (all.MaxX < map.x_min() || all.MinX > map.x_max() || all.MaxY < map.y_min() || all.MinY > map.y_max())
     throw IoError(what + ": the zone lies wholly off the map (its extent x " + num(all.MinX) + " .. " + num(all.MaxX) +
                   ", y " + num(all.MinY) + " .. " + num(all.MaxY) + "; the map's x " + num(map.x_min()) + " .. " +
                   num(map.x_max()) + ", y " + num(map.y_min()) + " .. " + num(map.y_max()) + ")");
+  if (polys.empty()) throw IoError(what + ": the zone covers no cell of the map (wholly off it)");
   gdal::Dataset grid = grid_dataset(map, GDT_Byte);
   std::vector<OGRGeometryH> handles;
   for (const GeometryPtr& g : polys) handles.push_back(OGRGeometry::ToHandle(g.get()));
@@ -239,6 +265,18 @@ void add_raster(GDALDataset& src, ZoneMask& mask, const ElevationMap& map, const
 
 std::string describe_file(const ZoneFile& f) { return std::string(to_string(f.kind)) + " zone '" + f.path + "'"; }
 
+/// True when the file's first byte past blanks (and a UTF-8 byte order mark) opens a JSON text.
+bool looks_like_json(const std::string& path) {
+  std::FILE* fp = std::fopen(path.c_str(), "rb");
+  if (!fp) return false;
+  unsigned char head[256];
+  const std::size_t n = std::fread(head, 1, sizeof head, fp);
+  std::fclose(fp);
+  std::size_t k = n >= 3 && head[0] == 0xEF && head[1] == 0xBB && head[2] == 0xBF ? 3 : 0;
+  while (k < n && (head[k] == ' ' || head[k] == '\t' || head[k] == '\n' || head[k] == '\r')) ++k;
+  return k < n && (head[k] == '{' || head[k] == '[');
+}
+
 void check_mask(const ZoneMask& mask, const ElevationMap& map, const std::string& what) {
   if (mask.rows() == 0 || !mask.fits(map)) throw IoError(what + ": the zone mask does not lie on the map's grid");
 }
@@ -254,15 +292,22 @@ void add_zone_file(ZoneMask& mask, const ElevationMap& map, const Crs& crs, cons
   if (!fs::exists(file.path, ec)) throw IoError(what + ": no such file");
   if (!fs::is_regular_file(file.path, ec)) throw IoError(what + ": not a regular file");
   const std::uintmax_t bytes = fs::file_size(file.path, ec);
+  const bool over = !ec && bytes > options.limits.max_file_bytes;
+  const auto too_big = [&] {
+    return IoError(what + ": " + std::to_string(bytes) + " bytes, more than the limit for a polygon file (" +
+                   std::to_string(options.limits.max_file_bytes) + ")");
+  };
+  // GDAL's GeoJSON driver reads the whole file when it opens it: a text too big is refused
+  // before that (300 MB took 16 s to be refused after it)
+  if (over && looks_like_json(file.path)) throw too_big();
   gdal::register_once();
   CPLErrorReset();
   static const char* const vector_drivers[] = {"GeoJSON", "ESRI Shapefile", "GPKG", nullptr};
-  gdal::Dataset vec(GDALDataset::FromHandle(
-      GDALOpenEx(file.path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY, vector_drivers, nullptr, nullptr)));
+  static const char* const lazy_vector_drivers[] = {"ESRI Shapefile", "GPKG", nullptr};
+  gdal::Dataset vec(GDALDataset::FromHandle(GDALOpenEx(file.path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY,
+                                                       over ? lazy_vector_drivers : vector_drivers, nullptr, nullptr)));
   if (vec && vec->GetLayerCount() > 0) {
-    if (!ec && bytes > options.limits.max_file_bytes)
-      throw IoError(what + ": " + std::to_string(bytes) + " bytes, more than the limit for a polygon file (" +
-                    std::to_string(options.limits.max_file_bytes) + ")");
+    if (over) throw too_big();
     add_vector(*vec, mask, map, crs, file, options, what);
     return;
   }
