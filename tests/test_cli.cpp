@@ -1,6 +1,8 @@
 // End-to-end tests of the `trg` command: real runs and every error case exits non-zero with
 // one clear line.
 #include <gtest/gtest.h>
+
+#include "cli_harness.hpp"
 #include <unistd.h>
 #include <sys/wait.h>
 
@@ -16,28 +18,15 @@
 #include <vector>
 
 namespace {
-struct CliRun {
-  int code = -1;
-  std::string out;  // stdout and stderr
-};
-
-CliRun trg(const std::string& args) {
-  const std::string cmd = std::string(TRG_CLI) + " " + args + " 2>&1";
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using trg_test::CliRun;
+using trg_test::has;
+using trg_test::slurp;
+using trg_test::trg;
+using trg_test::csv_xy;
 
 const std::string kMap = std::string(TRG_DATA_DIR) + "/olinda_50m.tif";
 std::string tmp(const std::string& name) { return (std::filesystem::path(::testing::TempDir()) / ("trg_cli_" + std::to_string(::getpid()) + "_" + name)).string(); }
 
-bool has(const CliRun& r, const std::string& s) { return r.out.find(s) != std::string::npos; }
 }  // namespace
 
 TEST(Cli, PlanWritesSummaryPathAndPicture) {
@@ -122,14 +111,6 @@ TEST(Cli, BenchPaperWritesRunsReportAndPictures) {
   EXPECT_NE(trg("bench paper --map " + kMap + " --scenarios 0 --out " + out).code, 0);
 }
 
-namespace {
-std::string slurp(const std::string& f) {
-  std::ifstream in(f, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-}  // namespace
 
 TEST(Cli, SavedGraphPlansExactlyLikeABuiltOneAndBadFilesAreRefused) {
   const std::string g = tmp("olinda.trg"), nav2 = tmp("olinda_route.geojson");
@@ -281,17 +262,6 @@ std::string field_asc(const std::string& file, bool walled) {
   return file;
 }
 
-/// The x,y rows of a path CSV.
-std::vector<std::pair<double, double>> csv_xy(const std::string& file) {
-  std::vector<std::pair<double, double>> v;
-  std::ifstream in(file);
-  std::string line;
-  std::getline(in, line);
-  double x, y;
-  while (std::getline(in, line))
-    if (std::sscanf(line.c_str(), "%lf,%lf", &x, &y) == 2) v.push_back({x, y});
-  return v;
-}
 }  // namespace
 
 TEST(Cli, AFullDiskOrAPlantedSymlinkNeverCostsAGoodFile) {

@@ -4,6 +4,8 @@
 // map), the summary line that says how the ground was found, and every bad value refused before
 // the cloud is read, naming the option.
 #include <gtest/gtest.h>
+
+#include "cli_harness.hpp"
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -17,28 +19,14 @@
 #include <string>
 
 namespace {
-struct CliRun {
-  int code = -1;
-  std::string out;  // stdout and stderr
-};
-
-CliRun trg(const std::string& args) {
-  const std::string cmd = std::string(TRG_CLI) + " " + args + " 2>&1";
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using trg_test::CliRun;
+using trg_test::has;
+using trg_test::slurp;
+using trg_test::trg;
 
 std::string tmp(const std::string& name) {
   return (std::filesystem::path(::testing::TempDir()) / ("trg_cli_ground_" + std::to_string(::getpid()) + "_" + name)).string();
 }
-bool has(const CliRun& r, const std::string& s) { return r.out.find(s) != std::string::npos; }
 
 // 12 m x 12 m gently sloped ground at 0.1 m cells, one point per cell (inner 90 % of the cell),
 // and a crown 1 m across, 3-5 m up, 6 points per cell, over cells that have no ground return.

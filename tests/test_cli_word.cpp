@@ -2,6 +2,8 @@
 // options and outputs checked before any work, refused starts and goals explained in robot
 // terms with the nearest standable point, --snap, robot profiles.
 #include <gtest/gtest.h>
+
+#include "cli_harness.hpp"
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -15,23 +17,11 @@
 #include <vector>
 
 namespace {
-struct CliRun {
-  int code = -1;
-  std::string out;  // stdout and stderr
-};
-
-CliRun trg(const std::string& args) {
-  const std::string cmd = std::string(TRG_CLI) + " " + args + " 2>&1";
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using trg_test::CliRun;
+using trg_test::has;
+using trg_test::slurp;
+using trg_test::trg;
+using trg_test::csv_xy;
 
 const std::string kMap = std::string(TRG_DATA_DIR) + "/olinda_50m.tif";
 
@@ -43,14 +33,6 @@ std::string folder(const std::string& name) {
   return d;
 }
 
-bool has(const CliRun& r, const std::string& s) { return r.out.find(s) != std::string::npos; }
-
-std::string slurp(const std::string& f) {
-  std::ifstream in(f, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 /// An ESRI ASCII grid of 20 m x 20 m at 0.05 m: flat ground, a box 0.5 m high on x, y in [4, 6],
 /// a 35 deg ramp rising east from x = 12, and unknown ground where x < 2 and y > 18.
@@ -73,17 +55,6 @@ std::string course(const std::string& file) {
   return file;
 }
 
-/// The x,y rows of a path CSV.
-std::vector<std::pair<double, double>> csv_xy(const std::string& file) {
-  std::vector<std::pair<double, double>> v;
-  std::ifstream in(file);
-  std::string line;
-  std::getline(in, line);
-  double x, y;
-  while (std::getline(in, line))
-    if (std::sscanf(line.c_str(), "%lf,%lf", &x, &y) == 2) v.push_back({x, y});
-  return v;
-}
 }  // namespace
 
 // README's table: 0 done, 1 a file that cannot be read or holds bad data, 2 a usage error (a bad

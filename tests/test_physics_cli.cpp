@@ -2,6 +2,8 @@
 // travelled in physics from both of trg plan's formats, and every bad input refused with one
 // clear line.
 #include <gtest/gtest.h>
+
+#include "cli_harness.hpp"
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -14,30 +16,16 @@
 #include <string>
 
 namespace {
-struct CliRun {
-  int code = -1;
-  std::string out;  // stdout and stderr
-};
-
-CliRun trg(const std::string& args) {
-  const std::string cmd = std::string(TRG_CLI) + " " + args + " 2>&1";
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using trg_test::CliRun;
+using trg_test::has;
+using trg_test::slurp;
+using trg_test::trg;
 
 const std::string kMap = std::string(TRG_DATA_DIR) + "/olinda_50m.tif";
 const std::string kRover = std::string(TRG_SOURCE_DIR) + "/config/robots/rover.yaml";
 std::string tmp(const std::string& name) {
   return (std::filesystem::path(::testing::TempDir()) / ("trg_physics_cli_" + std::to_string(::getpid()) + "_" + name)).string();
 }
-bool has(const CliRun& r, const std::string& s) { return r.out.find(s) != std::string::npos; }
 std::string write(const std::string& name, const std::string& text) {
   const std::string p = tmp(name);
   std::ofstream(p) << text;
