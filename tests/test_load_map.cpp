@@ -3,6 +3,7 @@
 #include <gdal_priv.h>
 #include <gtest/gtest.h>
 #include <ogr_spatialref.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -190,6 +191,30 @@ TEST(LoadMap, AMapWithNoKnownHeightIsRefused) {
   EXPECT_EQ(field, "") << msg;
   EXPECT_TRUE(has(msg, "every height is unknown")) << msg;
   EXPECT_TRUE(has(msg, tmp("void.tif"))) << msg;
+}
+
+TEST(LoadMap, AFifoInAMapsPlaceIsRefusedNotWaitedOn) {
+  // GDAL and the cloud readers opened a FIFO and waited for a writer for ever (trg build --map fifo.tif hung)
+  for (const std::string name : {"fifo.tif", "fifo.pcd", "fifo.ply"}) {
+    const std::string f = tmp(name);
+    fs::remove(f);
+    ASSERT_EQ(::mkfifo(f.c_str(), 0600), 0) << f;
+    io::MapLoadOptions o;
+    o.resolution = 0.1;
+    const auto [field, msg] = option_error(f, o);
+    EXPECT_EQ(field, "") << msg;
+    EXPECT_TRUE(has(msg, "not a regular file")) << msg;
+    EXPECT_TRUE(has(msg, f)) << msg;
+    // the raster reader behind io::load_raster too
+    std::string raster;
+    try {
+      io::load_raster(f);
+    } catch (const io::IoError& e) {
+      raster = e.what();
+    }
+    EXPECT_TRUE(has(raster, "not a regular file")) << raster;
+    fs::remove(f);
+  }
 }
 
 TEST(LoadMap, PointCloudsTakeAResolutionAndNoRasterOptions) {

@@ -303,6 +303,16 @@ TEST(Serve, PlanFindsThePathTheLibraryFindsAndSafetyTradesLengthForRisk) {
   const PlanResult lib = planner.plan({5, 25}, {45, 5}, 3.0);
   EXPECT_NEAR(a["metrics"]["length_m"].get<double>(), lib.metrics.length, 1e-9);
   EXPECT_EQ(path.size(), lib.path.points.size());
+  // per segment the library's risk and zone, per point its margin (issue 16)
+  ASSERT_EQ(a["segments"].size(), lib.risk.segments.size());
+  ASSERT_EQ(a["node_margin"].size(), lib.risk.node_margin.size());
+  for (std::size_t k = 0; k < lib.risk.segments.size(); ++k) {
+    EXPECT_NEAR(a["segments"][k]["w"].get<double>(), lib.risk.segments[k].w, 1e-9);
+    EXPECT_NEAR(a["segments"][k]["r_lat"].get<double>(), lib.risk.segments[k].r_lat, 1e-9);
+    EXPECT_NEAR(a["segments"][k]["slope_deg"].get<double>(), lib.risk.segments[k].slope_deg, 1e-9);
+    EXPECT_EQ(a["segments"][k]["zone"], "none");
+  }
+  EXPECT_NEAR(a["node_margin"][0].get<double>(), lib.risk.node_margin[0], 1e-9);
 
   const json g1 = post_plan(srv.port, {{"start", {5, 25}}, {"goal", {45, 5}}, {"safety", 1}});
   const json g10 = post_plan(srv.port, {{"start", {5, 25}}, {"goal", {45, 5}}, {"safety", 10}});

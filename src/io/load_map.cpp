@@ -187,6 +187,11 @@ MapKind map_kind_of(const std::string& path) {
 
 LoadedMap load_map(const std::string& path, const MapLoadOptions& options) {
   check_numbers(path, options);
+  // a FIFO (or a socket, a device) would be waited on for ever by GDAL's and the clouds' readers
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (!ec && std::filesystem::exists(st) && !std::filesystem::is_regular_file(st) && !std::filesystem::is_directory(st))
+    throw IoError("map '" + path + "': not a regular file (a FIFO, socket or device); give a raster or point-cloud file");
   return map_kind_of(path) == MapKind::PointCloud ? load_cloud(path, options) : load_raster_map(path, options);
 }
 

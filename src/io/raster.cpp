@@ -36,6 +36,8 @@ Dataset open(const std::string& path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw IoError("map '" + path + "': no such file");
   if (fs::is_directory(path, ec)) throw IoError("map '" + path + "': is a directory, not a raster file");
+  if (!fs::is_regular_file(path, ec))  // a FIFO: GDAL would wait on it for ever
+    throw IoError("map '" + path + "': not a regular file (a FIFO, socket or device)");
   register_once();
   CPLErrorReset();
   Dataset ds(GDALDataset::FromHandle(GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr, nullptr, nullptr)));

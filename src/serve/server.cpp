@@ -602,6 +602,14 @@ struct Server::Impl {
                    {"direct_distance_m", r.metrics.direct_distance},
                    {"waypoints", r.metrics.nodes},
                    {"expanded", r.expanded}}}};
+    // per segment of the path its risk and the zone it crosses, per point the stability margin (issue 16)
+    json segments = json::array(), margins = json::array();
+    for (const SegmentRisk& sg : r.risk.segments)
+      segments.push_back({{"r_lon", sg.r_lon}, {"r_lat", sg.r_lat}, {"w", sg.w}, {"slope_deg", sg.slope_deg},
+                          {"avoid", sg.avoid}, {"zone", to_string(sg.zone)}});
+    for (const double m : r.risk.node_margin) margins.push_back(std::isfinite(m) ? json(m) : json(nullptr));
+    head["segments"] = std::move(segments);
+    head["node_margin"] = std::move(margins);
     std::string out = dump(head);
     out.pop_back();
     out += ",\"path\":";
