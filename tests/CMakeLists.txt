@@ -142,6 +142,10 @@ if(TRG_BUILD_APPS)
   add_test(NAME Web.ViewerPlansAndReplans
            COMMAND node ${PROJECT_SOURCE_DIR}/tests/web/viewer.test.mjs $<TARGET_FILE:trg_cli> ${PROJECT_BINARY_DIR}/viewer.png)
   set_tests_properties(Web.ViewerPlansAndReplans PROPERTIES TIMEOUT 150)
+  # big graphs by level of detail: tiles, finer tiles over the view, the view's edges when zoomed in
+  add_test(NAME Web.ViewerShowsBigGraphsByLevelOfDetail
+           COMMAND node ${PROJECT_SOURCE_DIR}/tests/web/lod.test.mjs $<TARGET_FILE:trg_cli> ${PROJECT_BINARY_DIR}/viewer_lod.png)
+  set_tests_properties(Web.ViewerShowsBigGraphsByLevelOfDetail PROPERTIES TIMEOUT 210)
   # trg plan + trg traverse (rover, MuJoCo) + trg serve --traverse: the page replays the run
   if(TARGET trg_physics)
     add_test(NAME Web.ViewerReplaysATraverse
@@ -156,10 +160,6 @@ if(TARGET trg_python)
   add_test(NAME Package.PythonModuleImportsFromThePrefix
            COMMAND sh -c "rm -rf ${_pypkg} && cmake --install ${PROJECT_BINARY_DIR} --prefix ${_pypkg} >/dev/null && \
 cd / && PYTHONPATH=${_pypkg}/${TRG_PYTHON_INSTALL_DIR} ${Python3_EXECUTABLE} -c \"import trg, numpy; m = trg.ElevationMap(numpy.zeros((60, 60), numpy.float32), 0.05); print('installed', trg.__file__, trg.plan(m, (0.5, 1.5), (2.5, 1.5)).status)\"")
-  # big graphs by level of detail: tiles, finer tiles over the view, the view's edges when zoomed in
-  add_test(NAME Web.ViewerShowsBigGraphsByLevelOfDetail
-           COMMAND node ${PROJECT_SOURCE_DIR}/tests/web/lod.test.mjs $<TARGET_FILE:trg_cli> ${PROJECT_BINARY_DIR}/viewer_lod.png)
-  set_tests_properties(Web.ViewerShowsBigGraphsByLevelOfDetail PROPERTIES TIMEOUT 210)
   set_tests_properties(Package.PythonModuleImportsFromThePrefix PROPERTIES
                        PASS_REGULAR_EXPRESSION "installed ${_pypkg}/.*trg.*found")
 endif()
