@@ -1,6 +1,7 @@
 // Tests for trg::render::render_png and render_chart_png: renders synthetic scenes and charts and
 // reads the PNGs back with cairo.
 #include "trg/render.hpp"
+#include "trg/zones.hpp"
 
 #include <cairo.h>
 #include <gtest/gtest.h>
@@ -575,6 +576,209 @@ TEST(RenderPng, AGraphFineOnThePictureIsDrawnPerPixelAndACoarseOneAsLines) {
   EXPECT_TRUE(info.graph_as_pixels);
   EXPECT_NEAR(info.median_edge_px, 1.6, 1e-6);
   EXPECT_EQ(info.edges_drawn, 49);
+}
+
+// ---- zones (issue 16) ------------------------------------------------------------------------
+// On the reference map (2 x 2 pixels per cell at 400 px): a keep-out square of cells rows
+// 55..84, cols 60..99 = pixels v 110..169, u 120..199, and a white edge across it along v = 140.
+
+using trg::ZoneKind;
+using trg::ZoneMask;
+
+constexpr int kKoV0 = 110, kKoV1 = 169, kKoU0 = 120, kKoU1 = 199;
+
+ZoneMask keep_out_square(const ElevationMap& map) {
+  ZoneMask z(map);
+  for (int r = 55; r <= 84; ++r)
+    for (int c = 60; c <= 99; ++c) z.mark(r, c, ZoneKind::KeepOut);
+  return z;
+}
+
+Graph edge_across_the_square() {
+  Graph g(kXMin, kYMax - kRows * kRes, kXMin + kCols * kRes, kYMax, 0.5);
+  g.add_edge(g.add_node({px_x(100), px_y(140), 0.0}), g.add_node({px_x(220), px_y(140), 0.0}), 3.0, 0.0);
+  return g;
+}
+
+RenderOptions zone_test_options(GraphDrawing drawing) {
+  RenderOptions o;
+  o.max_side_px = kSide;
+  o.axes = false;
+  o.graph_drawing = drawing;
+  return o;
+}
+
+// the zone's blend of a terrain channel t at opacity a (render.cpp: dark red 0.55, 0.02, 0.02)
+double blend(int t, double zone, double a) { return t + a * (zone * 255.0 - t); }
+bool is_keep_out_blend(const Rgb& p, const Rgb& t, double a) {
+  return std::abs(p.r - blend(t.r, 0.55, a)) <= 1.5 && std::abs(p.g - blend(t.g, 0.02, a)) <= 1.5 &&
+         std::abs(p.b - blend(t.b, 0.02, a)) <= 1.5;
+}
+
+TEST(RenderZones, KeepOutCellsHaveTheZoneColourUnderTheGraphInBothDrawings) {
+  const ElevationMap map = reference_map();
+  const ZoneMask zones = keep_out_square(map);
+  const Graph g = edge_across_the_square();
+  for (const GraphDrawing drawing : {GraphDrawing::Lines, GraphDrawing::Pixels}) {
+    SCOPED_TRACE(drawing == GraphDrawing::Lines ? "Lines" : "Pixels");
+    RenderOptions o = zone_test_options(drawing);
+    const std::string plain_file = temp_file("zones_plain.png"), zone_file = temp_file("zones_ko.png");
+    render_png(plain_file, map, &g, {}, o);
+    o.zones = &zones;
+    const RenderInfo info = render_png(zone_file, map, &g, {}, o);
+    EXPECT_EQ(info.graph_as_pixels, drawing == GraphDrawing::Pixels);
+    EXPECT_EQ(info.zone_legend_rows, 1);
+    const Image with(zone_file), without(plain_file);
+    ASSERT_TRUE(with.ok() && without.ok());
+    int tinted = 0, hatched = 0, other = 0, outside_changed = 0;
+    for (int v = 0; v < 200; ++v)
+      for (int u = 0; u < 400; ++u) {
+        const Rgb p = with.at(u, v), t = without.at(u, v);
+        const bool inside = v >= kKoV0 + 2 && v <= kKoV1 - 2 && u >= kKoU0 + 2 && u <= kKoU1 - 2;
+        const bool near_edge = std::abs(v - 140) <= 2 && u >= 98 && u <= 222;
+        const bool legend = u < 200 && v < 40;
+        const bool in_square = v >= kKoV0 && v <= kKoV1 && u >= kKoU0 && u <= kKoU1;
+        if (inside && !near_edge) {
+          if (is_keep_out_blend(p, t, 0.45)) ++tinted;
+          else if (is_keep_out_blend(p, t, 0.85)) ++hatched;
+          else ++other;
+        }
+        if (!in_square && !legend && (p.r != t.r || p.g != t.g || p.b != t.b)) ++outside_changed;
+      }
+    EXPECT_EQ(other, 0) << "every pixel inside the square is the translucent red or its hatch";
+    EXPECT_GT(tinted, 2000);
+    EXPECT_GT(hatched, 500);
+    EXPECT_EQ(outside_changed, 0) << "outside the square and the legend the picture is as without zones";
+    // the edge stays on top of the zone, white
+    const Rgb on_edge = with.at(160, 140);
+    EXPECT_GT(std::min({on_edge.r, on_edge.g, on_edge.b}), 245);
+    // the boundary is outlined in the dark red (0.33, 0, 0), on the zone's side
+    for (const auto& [u, v] : {std::pair{150, kKoV0}, std::pair{150, kKoV1}, std::pair{kKoU0, 125}, std::pair{kKoU1, 125}}) {
+      const Rgb b = with.at(u, v);
+      EXPECT_NEAR(b.r, 84, 1) << u << "," << v;
+      EXPECT_LE(b.g + b.b, 1) << u << "," << v;
+    }
+    const Rgb just_outside = with.at(150, kKoV0 - 1), plain = without.at(150, kKoV0 - 1);
+    EXPECT_EQ(just_outside.r, plain.r);
+    // the legend: a panel in the top-left corner (light) that is not there without zones
+    int legend_changed = 0;
+    for (int v = 0; v < 40; ++v)
+      for (int u = 0; u < 200; ++u) {
+        const Rgb p = with.at(u, v), t = without.at(u, v);
+        legend_changed += (p.r != t.r || p.g != t.g || p.b != t.b);
+      }
+    EXPECT_GT(legend_changed, 500);
+  }
+}
+
+TEST(RenderZones, NoZonesOrEmptyZonesGiveTheSameBytesAsBefore) {
+  const ElevationMap map = reference_map();
+  const Graph graph = reference_graph();
+  for (const GraphDrawing drawing : {GraphDrawing::Lines, GraphDrawing::Pixels}) {
+    RenderOptions o = reference_options();
+    o.graph_drawing = drawing;
+    const std::string before = temp_file("zones_none.png"), empty = temp_file("zones_empty.png");
+    const RenderInfo a = render_png(before, map, &graph, reference_paths(), o);
+    const ZoneMask nothing(map);
+    o.zones = &nothing;
+    const RenderInfo b = render_png(empty, map, &graph, reference_paths(), o);
+    EXPECT_EQ(a.zone_legend_rows, 0);
+    EXPECT_EQ(b.zone_legend_rows, 0);
+    EXPECT_EQ(read_bytes(before), read_bytes(empty));
+    // and a mask with zones does change the picture (the comparison can fail)
+    const ZoneMask some = keep_out_square(map);
+    o.zones = &some;
+    render_png(empty, map, &graph, reference_paths(), o);
+    EXPECT_NE(read_bytes(before), read_bytes(empty));
+  }
+}
+
+TEST(RenderZones, OutsideTheAllowedAreaIsGreyedAndAvoidIsOrangeByFactor) {
+  const ElevationMap map = reference_map();
+  // allowed: the left half (cols < 100, pixels u < 200); avoid: rows 60..89, cols 20..49
+  // (pixels v 120..179, u 40..99), inside the allowed area
+  const auto zones_with = [&](float factor) {
+    ZoneMask z(map);
+    for (int r = 0; r < kRows; ++r)
+      for (int c = 0; c < 100; ++c) z.mark(r, c, ZoneKind::Allowed);
+    for (int r = 60; r < 90; ++r)
+      for (int c = 20; c < 50; ++c) z.mark(r, c, ZoneKind::Avoid, factor);
+    return z;
+  };
+  const ZoneMask low = zones_with(1.0f), high = zones_with(8.0f);
+  RenderOptions o = zone_test_options(GraphDrawing::Automatic);
+  const std::string plain_file = temp_file("zones_plain2.png"), low_file = temp_file("zones_low.png"),
+                    high_file = temp_file("zones_high.png");
+  render_png(plain_file, map, nullptr, {}, o);
+  o.zones = &low;
+  EXPECT_EQ(render_png(low_file, map, nullptr, {}, o).zone_legend_rows, 2);
+  o.zones = &high;
+  EXPECT_EQ(render_png(high_file, map, nullptr, {}, o).zone_legend_rows, 2);
+  const Image plain(plain_file), a(low_file), b(high_file);
+  ASSERT_TRUE(plain.ok() && a.ok() && b.ok());
+  // outside the allowed area (the unknown block at u 300..359, v 40..79 aside): grey
+  for (const auto& [u, v] : {std::pair{250, 100}, std::pair{380, 150}, std::pair{220, 190}}) {
+    EXPECT_GT(spread(plain.at(u, v)), 30) << "the terrain is coloured there";
+    EXPECT_LE(spread(a.at(u, v)), 1) << u << "," << v;
+  }
+  EXPECT_EQ(a.at(150, 100).r, plain.at(150, 100).r) << "inside the allowed area, away from the avoid zone";
+  // avoid: orange over the terrain, the stronger the larger the factor
+  const auto orange_shift = [&](const Image& img, int u, int v) {
+    const Rgb p = img.at(u, v), t = plain.at(u, v);
+    return (p.r - t.r) - (p.b - t.b);  // towards (1, 0.55, 0): red up, blue down
+  };
+  for (const auto& [u, v] : {std::pair{70, 150}, std::pair{50, 130}}) {
+    EXPECT_GT(orange_shift(a, u, v), 20) << u << "," << v;
+    EXPECT_GT(orange_shift(b, u, v), orange_shift(a, u, v) + 10) << u << "," << v;
+  }
+}
+
+TEST(RenderZones, LegendRowsOnlyForTheKindsPresent) {
+  const ElevationMap map = reference_map();
+  RenderOptions o = zone_test_options(GraphDrawing::Automatic);
+  ZoneMask avoid_only(map);
+  avoid_only.mark(50, 100, ZoneKind::Avoid, 2.0f);
+  ZoneMask all = keep_out_square(map);
+  all.mark(50, 100, ZoneKind::Avoid, 2.0f);
+  all.mark(50, 101, ZoneKind::Avoid, 5.0f);
+  for (int r = 0; r < kRows; ++r)
+    for (int c = 0; c < 150; ++c) all.mark(r, c, ZoneKind::Allowed);
+  const std::string none_file = temp_file("zl_none.png"), one_file = temp_file("zl_one.png"), all_file = temp_file("zl_all.png");
+  EXPECT_EQ(render_png(none_file, map, nullptr, {}, o).zone_legend_rows, 0);
+  o.zones = &avoid_only;
+  EXPECT_EQ(render_png(one_file, map, nullptr, {}, o).zone_legend_rows, 1);
+  o.zones = &all;
+  EXPECT_EQ(render_png(all_file, map, nullptr, {}, o).zone_legend_rows, 3);
+  // the legend panel (rows of 1.5 x 13 x 0.75 px from v = 6 + 4.5): one row ends above v = 26,
+  // three rows reach past v = 40; at u = 8 (inside the panel, left of the swatches) the panel is
+  // near white where it is and terrain where it is not
+  const Image none(none_file), one(one_file), three(all_file);
+  ASSERT_TRUE(none.ok() && one.ok() && three.ok());
+  const auto panel_at = [&](const Image& img, int v) {
+    const Rgb p = img.at(8, v), t = none.at(8, v);
+    return p.r != t.r || p.g != t.g || p.b != t.b;
+  };
+  EXPECT_FALSE(panel_at(none, 15));
+  EXPECT_TRUE(panel_at(one, 15));
+  EXPECT_FALSE(panel_at(one, 40));
+  EXPECT_TRUE(panel_at(three, 15));
+  EXPECT_TRUE(panel_at(three, 40));
+}
+
+TEST(RenderZones, ZonesOnAnotherGridAreRefused) {
+  const ElevationMap map = reference_map();
+  const ElevationMap other(50, 50, kRes, kXMin, kYMax, std::vector<float>(2500, 1.0f));
+  ZoneMask z(other);
+  z.mark(1, 1, ZoneKind::KeepOut);
+  RenderOptions o;
+  o.max_side_px = kSide;
+  o.zones = &z;
+  try {
+    render_png(temp_file("zones_grid.png"), map, nullptr, {}, o);
+    FAIL() << "a mask on another grid was drawn";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("another grid"), std::string::npos) << e.what();
+  }
 }
 
 // ---- graph tiles (graph_tile_png) --------------------------------------------------------------

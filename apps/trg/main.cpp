@@ -653,6 +653,7 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
   print_robot(params);
   trg::render::RenderOptions ro;
   ro.max_side_px = po.image_size;
+  ro.zones = &zones;  // drawn under the graph (issue 16)
   // outputs that say there is no path (JSON/GeoJSON: the status and message, no path; CSV: the
   // header only), so that no earlier "found" file is left under these names
   const auto no_path = [&](const trg::PlanResult& plan) {
@@ -800,6 +801,7 @@ int run_build(const MapOptions& mo, const BuildOptions& bo) {
   if (!image.empty()) {
     trg::render::RenderOptions ro;
     ro.start = start;
+    ro.zones = &zones;
     draw_picture(image, map, &built.graph, {}, ro);
     fmt::print("wrote     {}\n", image);
   }
@@ -1004,6 +1006,7 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
     ro.start = opt.start;
     ro.goal = opt.goal;
     ro.title = fmt::format("t = {:.1f} s, {} nodes", f.t, f.manager.graph().node_count());
+    ro.zones = &f.manager.zones();  // those in force at this time (--zones-at)
     std::vector<trg::render::PathLayer> layers;
     if (f.driven.size() >= 2) layers.push_back(path_layer(f.driven, magenta, 2.0, ""));
     if (f.plan.plan.found()) layers.push_back(path_layer(f.plan.plan.smoothed, green, 2.0, ""));
@@ -1111,6 +1114,7 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   ro.goal = opt.goal;
   ro.title = fmt::format("trg sim: {} at t = {:.1f} s, {:.1f} m driven, {} replans (prior {})", trg::sim::to_string(r.outcome), r.duration,
                          r.distance_driven, r.replans, so.prior);
+  ro.zones = &sim.manager().zones();
   std::vector<trg::render::PathLayer> layers;
   layers.push_back(path_layer(r.driven, magenta, 3.0, fmt::format("driven: {:.1f} m", r.distance_driven)));
   if (!r.last_path.empty())

@@ -9,6 +9,10 @@
 #include "trg/graph.hpp"
 #include "trg/terrain.hpp"
 
+namespace trg {
+class ZoneMask;
+}
+
 namespace trg::render {
 
 /// An RGB colour with components in [0, 1].
@@ -57,6 +61,13 @@ struct RenderOptions {
   /// Called now and then with the share of the picture done, in [0, 1] (a progress display).
   /// It may throw to abandon the picture (an earlier file stays as it was).
   std::function<void(double fraction)> progress;
+  /// Keep-out zones, allowed areas and avoid zones (issue 16) on the map's grid, drawn per cell
+  /// over the terrain and under the graph and paths: keep-out cells dark red, hatched; cells
+  /// outside the allowed areas greyed; avoid cells orange, stronger with the factor; the
+  /// boundaries between kinds outlined; a legend row for each kind present. Null or an empty
+  /// mask: the picture is as without zones, byte for byte. A mask on another grid than the
+  /// map's is refused (std::invalid_argument). The caller keeps it alive during the call.
+  const ZoneMask* zones = nullptr;
 };
 
 /// What render_png drew.
@@ -65,6 +76,7 @@ struct RenderInfo {
   bool graph_as_pixels = false;  ///< the graph was drawn per pixel (GraphDrawing::Pixels)
   double median_edge_px = 0.0;   ///< median length of the live edges on the picture [px]
   int edges_drawn = 0;           ///< live edges with finite ends
+  int zone_legend_rows = 0;      ///< legend rows for zone kinds (keep-out, outside allowed, avoid)
 };
 
 /// Draws a hillshade of the map (unknown cells hatched grey), the graph's edges coloured

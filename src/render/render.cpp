@@ -18,6 +18,7 @@
 #include <cairo.h>
 
 #include "trg/atomic_file.hpp"
+#include "trg/zones.hpp"
 
 #include <functional>
 #include <algorithm>
@@ -117,10 +118,9 @@ Colour height_tint(double t) {
   return {a.r + f * (b.r - a.r), a.g + f * (b.g - a.g), a.b + f * (b.b - a.b)};
 }
 
-/// Writes the terrain straight into the pixels of an ARGB32 surface.
-void draw_terrain(cairo_surface_t* surface, const ElevationMap& map, const View& view,
-                  const std::function<void(double)>& progress) {
-  // the cell under each pixel centre; rows and columns map independently
+/// The cell under each pixel centre: its column per pixel column and its row per pixel row (rows
+/// and columns map independently).
+std::pair<std::vector<int>, std::vector<int>> cells_under_pixels(const ElevationMap& map, const View& view) {
   std::vector<int> col_of(view.width), row_of(view.height);
   for (int u = 0; u < view.width; ++u) {
     const double x = map.x_min() + (u + 0.5) / view.scale;
@@ -130,6 +130,13 @@ void draw_terrain(cairo_surface_t* surface, const ElevationMap& map, const View&
     const double y = map.y_max() - (v + 0.5) / view.scale;
     row_of[v] = std::clamp(map.cell_of({map.x_min(), y}).row, 0, map.rows() - 1);
   }
+  return {std::move(col_of), std::move(row_of)};
+}
+
+/// Writes the terrain straight into the pixels of an ARGB32 surface.
+void draw_terrain(cairo_surface_t* surface, const ElevationMap& map, const View& view,
+                  const std::function<void(double)>& progress) {
+  const auto [col_of, row_of] = cells_under_pixels(map, view);
   const auto [lo, hi] = map.height_range();
   const double span = (hi > lo) ? static_cast<double>(hi) - lo : 0.0;
 
@@ -155,6 +162,125 @@ void draw_terrain(cairo_surface_t* surface, const ElevationMap& map, const View&
     }
   }
   cairo_surface_mark_dirty(surface);
+}
+
+// ---- zones (issue 16) ------------------------------------------------------------------------
+//
+// Per pixel, the zone of the cell under its centre, composited over the terrain (so both graph
+// drawings show it under the graph): keep-out cells dark red at kKeepOutAlpha with opaque
+// diagonal stripes (a hatch that reads as "never" also where the tint is faint), cells outside
+// every allowed area greyed (desaturated and flattened towards mid grey), avoid cells orange at
+// an opacity growing with log(1 + factor). The zone side of every boundary between kinds gets
+// an outline about ui px wide in the kind's dark colour; a zone's edge at the picture's edge
+// gets none.
+
+enum ZoneClass : std::uint8_t { kNoZone = 0, kKeepOutZone = 1, kOutsideAllowed = 2, kAvoidZone = 3 };
+
+constexpr Colour kKeepOutColour{0.55, 0.02, 0.02}, kKeepOutLine{0.33, 0.0, 0.0};
+constexpr Colour kOutsideLine{0.18, 0.18, 0.18};
+constexpr Colour kAvoidColour{1.0, 0.55, 0.0}, kAvoidLine{0.72, 0.33, 0.0};
+constexpr double kKeepOutAlpha = 0.45, kHatchAlpha = 0.85;
+
+/// Opacity of the orange of an avoid cell: 0.25 at factor -> 0 up to 0.7 at factor >= 10.
+double avoid_alpha(double factor) {
+  return 0.25 + 0.45 * std::clamp(std::log1p(std::max(0.0, factor)) / std::log1p(10.0), 0.0, 1.0);
+}
+
+Colour mix(const Colour& dst, const Colour& src, double a) {
+  return {dst.r + a * (src.r - dst.r), dst.g + a * (src.g - dst.g), dst.b + a * (src.b - dst.b)};
+}
+
+/// A colour greyed as the cells outside the allowed areas are.
+Colour greyed(const Colour& c) {
+  const double lum = 0.3 * c.r + 0.59 * c.g + 0.11 * c.b, g = 0.35 + 0.45 * lum;
+  return {g, g, g};
+}
+
+/// The zone's pixel colour over `under` at pixel (u, v) (the hatch depends on the position).
+Colour zone_colour(const Colour& under, ZoneClass k, float factor, int u, int v, int hatch_period, int hatch_width) {
+  switch (k) {
+    case kKeepOutZone: {
+      const int d = ((u - v) % hatch_period + hatch_period) % hatch_period;
+      return mix(under, kKeepOutColour, d < hatch_width ? kHatchAlpha : kKeepOutAlpha);
+    }
+    case kOutsideAllowed: return greyed(under);
+    case kAvoidZone: return mix(under, kAvoidColour, avoid_alpha(factor));
+    default: return under;
+  }
+}
+
+/// What the legend shows of the zones.
+struct ZoneLegend {
+  bool keep_out = false, outside = false, avoid = false;
+  float avoid_min = 0.0f, avoid_max = 0.0f;
+  int rows() const { return int{keep_out} + int{outside} + int{avoid}; }
+};
+
+ZoneClass zone_class(const ZoneMask& z, int r, int c) {
+  if (z.keep_out(r, c)) return kKeepOutZone;
+  if (z.has_allowed() && !z.allowed(r, c)) return kOutsideAllowed;
+  if (z.avoid(r, c) > 0.0f) return kAvoidZone;
+  return kNoZone;
+}
+
+/// Draws the zones into the pixels of the (opaque) terrain picture; returns the kinds drawn.
+ZoneLegend draw_zones(cairo_surface_t* surface, const ElevationMap& map, const ZoneMask& zones, const View& view) {
+  const auto [col_of, row_of] = cells_under_pixels(map, view);
+  const int w = view.width, h = view.height;
+  std::vector<std::uint8_t> cls(static_cast<std::size_t>(w) * h);
+  std::vector<float> factor(zones.has_avoid() ? cls.size() : 0);
+  ZoneLegend legend;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * w + u;
+      const ZoneClass k = zone_class(zones, row_of[v], col_of[u]);
+      cls[i] = k;
+      if (k == kKeepOutZone) legend.keep_out = true;
+      if (k == kOutsideAllowed) legend.outside = true;
+      if (k == kAvoidZone) {
+        const float f = zones.avoid(row_of[v], col_of[u]);
+        factor[i] = f;
+        legend.avoid_min = legend.avoid ? std::min(legend.avoid_min, f) : f;
+        legend.avoid_max = legend.avoid ? std::max(legend.avoid_max, f) : f;
+        legend.avoid = true;
+      }
+    }
+  if (legend.rows() == 0) return legend;
+
+  cairo_surface_flush(surface);
+  unsigned char* data = cairo_image_surface_get_data(surface);
+  const int stride = cairo_image_surface_get_stride(surface);
+  const int line = std::max(1, static_cast<int>(std::lround(view.ui)));
+  const int hatch_period = std::max(6, static_cast<int>(std::lround(10.0 * view.ui)));
+  const int hatch_width = std::max(1, static_cast<int>(std::lround(2.0 * view.ui)));
+  const auto differs = [&](int u, int v, std::uint8_t k) {
+    for (int d = 1; d <= line; ++d) {
+      if (u - d >= 0 && cls[static_cast<std::size_t>(v) * w + u - d] != k) return true;
+      if (u + d < w && cls[static_cast<std::size_t>(v) * w + u + d] != k) return true;
+      if (v - d >= 0 && cls[static_cast<std::size_t>(v - d) * w + u] != k) return true;
+      if (v + d < h && cls[static_cast<std::size_t>(v + d) * w + u] != k) return true;
+    }
+    return false;
+  };
+  for (int v = 0; v < h; ++v) {
+    auto* px = reinterpret_cast<std::uint32_t*>(data + static_cast<std::size_t>(v) * stride);
+    for (int u = 0; u < w; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * w + u;
+      const auto k = static_cast<ZoneClass>(cls[i]);
+      if (k == kNoZone) continue;
+      Colour c;
+      if (differs(u, v, k)) {
+        c = k == kKeepOutZone ? kKeepOutLine : k == kOutsideAllowed ? kOutsideLine : kAvoidLine;
+      } else {
+        const std::uint32_t p = px[u];
+        const Colour under{((p >> 16) & 0xFF) / 255.0, ((p >> 8) & 0xFF) / 255.0, (p & 0xFF) / 255.0};
+        c = zone_colour(under, k, factor.empty() ? 0.0f : factor[i], u, v, hatch_period, hatch_width);
+      }
+      px[u] = argb(c.r, c.g, c.b);
+    }
+  }
+  cairo_surface_mark_dirty(surface);
+  return legend;
 }
 
 // ---- graph and paths -------------------------------------------------------------------------
@@ -610,7 +736,8 @@ std::string point_label(const char* what, Point2 p) {
 
 /// Legend box in the top-left corner: a colour swatch and the label of each labelled path, then
 /// the start and goal markers with their coordinates.
-void draw_path_legend(cairo_t* cr, const std::vector<PathLayer>& paths, const RenderOptions& o, const View& view) {
+void draw_path_legend(cairo_t* cr, const std::vector<PathLayer>& paths, const RenderOptions& o, const ZoneLegend& zl,
+                      const View& view) {
   const double font = 13.0 * view.ui, pad = 6.0 * view.ui, row = 1.5 * font;
   const double swatch = 24.0 * view.ui, gap = 6.0 * view.ui;
   select_font(cr, font);
@@ -625,6 +752,23 @@ void draw_path_legend(cairo_t* cr, const std::vector<PathLayer>& paths, const Re
   if (o.start && std::isfinite(o.start->x) && std::isfinite(o.start->y)) markers.push_back({Marker::Start, point_label("start", *o.start)});
   if (o.goal && std::isfinite(o.goal->x) && std::isfinite(o.goal->y)) markers.push_back({Marker::Goal, point_label("goal", *o.goal)});
   for (const auto& [m, label] : markers) {
+    text_w = std::max(text_w, text_advance(cr, label));
+    ++rows;
+  }
+  // the zone kinds present: a swatch of the kind over a mid terrain colour
+  std::vector<std::pair<ZoneClass, std::string>> zone_rows;
+  if (zl.keep_out) zone_rows.push_back({kKeepOutZone, "keep-out zone"});
+  if (zl.outside) zone_rows.push_back({kOutsideAllowed, "outside the allowed area"});
+  if (zl.avoid) {
+    char text[96];
+    if (zl.avoid_min == zl.avoid_max)
+      std::snprintf(text, sizeof text, "avoid zone (factor %g)", static_cast<double>(zl.avoid_max));
+    else
+      std::snprintf(text, sizeof text, "avoid zone (factor %g to %g)", static_cast<double>(zl.avoid_min),
+                    static_cast<double>(zl.avoid_max));
+    zone_rows.push_back({kAvoidZone, text});
+  }
+  for (const auto& [k, label] : zone_rows) {
     text_w = std::max(text_w, text_advance(cr, label));
     ++rows;
   }
@@ -648,6 +792,40 @@ void draw_path_legend(cairo_t* cr, const std::vector<PathLayer>& paths, const Re
   }
   for (const auto& [m, label] : markers) {
     draw_marker_at(cr, m, x0 + pad + 0.5 * swatch, y, 0.3 * row, view);
+    cairo_move_to(cr, x0 + pad + swatch + gap, y + 0.35 * font);
+    cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
+    cairo_show_text(cr, label.c_str());
+    y += row;
+  }
+  const Colour ground = mix({0, 0, 0}, height_tint(0.5), 0.89);
+  for (const auto& [k, label] : zone_rows) {
+    const double sx = x0 + pad, sy = y - 0.3 * row, sh = 0.6 * row;
+    cairo_new_path(cr);
+    cairo_rectangle(cr, sx, sy, swatch, sh);
+    const Colour fill = k == kKeepOutZone ? mix(ground, kKeepOutColour, kKeepOutAlpha)
+                        : k == kOutsideAllowed ? greyed(ground)
+                                               : mix(ground, kAvoidColour, avoid_alpha(zl.avoid_max));
+    set_colour(cr, fill);
+    cairo_fill_preserve(cr);
+    if (k == kKeepOutZone) {  // the hatch, clipped to the swatch
+      cairo_save(cr);
+      cairo_clip_preserve(cr);
+      cairo_new_path(cr);
+      const double period = std::max(6.0, 10.0 * view.ui);
+      for (double d = -sh; d < swatch; d += period) {
+        cairo_move_to(cr, sx + d, sy);
+        cairo_line_to(cr, sx + d + sh, sy + sh);
+      }
+      set_colour(cr, mix(ground, kKeepOutColour, kHatchAlpha));
+      cairo_set_line_width(cr, std::max(1.0, 2.0 * view.ui) / std::sqrt(2.0) * 1.4);
+      cairo_stroke(cr);
+      cairo_restore(cr);
+      cairo_new_path(cr);
+      cairo_rectangle(cr, sx, sy, swatch, sh);
+    }
+    set_colour(cr, k == kKeepOutZone ? kKeepOutLine : k == kOutsideAllowed ? kOutsideLine : kAvoidLine);
+    cairo_set_line_width(cr, std::max(1.0, view.ui));
+    cairo_stroke(cr);
     cairo_move_to(cr, x0 + pad + swatch + gap, y + 0.35 * font);
     cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
     cairo_show_text(cr, label.c_str());
@@ -1051,6 +1229,10 @@ RenderInfo render_png(const std::string& file, const ElevationMap& map, const Gr
   if (options.max_side_px < 16 || options.max_side_px > 8192)
     throw std::invalid_argument("render_png: max_side_px must be in [16, 8192], got " +
                                 std::to_string(options.max_side_px));
+  if (options.zones != nullptr && !options.zones->empty() && !options.zones->fits(map))
+    throw std::invalid_argument("render_png: the zones lie on another grid than the map's (" +
+                                std::to_string(options.zones->rows()) + " x " + std::to_string(options.zones->cols()) +
+                                " cells, the map " + std::to_string(map.rows()) + " x " + std::to_string(map.cols()) + ")");
 
   // the longest side gets exactly max_side_px pixels, the other one keeps the aspect
   View view;
@@ -1084,6 +1266,9 @@ RenderInfo render_png(const std::string& file, const ElevationMap& map, const Gr
   std::function<void(double)> terrain_progress;
   if (options.progress) terrain_progress = [&](double x) { report(0.3 * x); };
   draw_terrain(surface.get(), map, view, terrain_progress);
+  ZoneLegend zone_legend;
+  if (options.zones != nullptr && !options.zones->empty()) zone_legend = draw_zones(surface.get(), map, *options.zones, view);
+  info.zone_legend_rows = zone_legend.rows();
   report(0.3);
 
   if (info.graph_as_pixels) {
@@ -1105,7 +1290,7 @@ RenderInfo render_png(const std::string& file, const ElevationMap& map, const Gr
 
   if (options.axes) draw_axes(cr, map, view);
   if (!options.title.empty()) draw_title(cr, options.title, view);
-  draw_path_legend(cr, paths, options, view);
+  draw_path_legend(cr, paths, options, zone_legend, view);
   draw_scale_bar(cr, view, options.axes);
   if (edges) draw_risk_legend(cr, options.w_full_red, view);
 
