@@ -3,7 +3,10 @@
 #include <gdal_priv.h>
 #include <gtest/gtest.h>
 #include <ogr_spatialref.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
+#include <zlib.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -215,6 +218,63 @@ TEST(LoadMap, AFifoInAMapsPlaceIsRefusedNotWaitedOn) {
     EXPECT_TRUE(has(raster, "not a regular file")) << raster;
     fs::remove(f);
   }
+}
+
+TEST(LoadMap, ATruncatedImageFailsBeforeFillingItsDeclaredGrid) {
+  // a 118-byte PNG declaring 20000 x 20000 grey pixels with one row of data: the reader zero-filled
+  // the whole 1.6 GB grid before GDAL found the data missing; now it reads strip by strip
+  const auto be32 = [](std::string& s, std::uint32_t v) {
+    for (int k = 3; k >= 0; --k) s += static_cast<char>((v >> (8 * k)) & 0xFF);
+  };
+  const auto chunk = [&](std::string& png, const std::string& type, const std::string& data) {
+    be32(png, static_cast<std::uint32_t>(data.size()));
+    const std::string td = type + data;
+    png += td;
+    be32(png, static_cast<std::uint32_t>(crc32(0, reinterpret_cast<const Bytef*>(td.data()), static_cast<uInt>(td.size()))));
+  };
+  constexpr std::uint32_t side = 20000;
+  std::string png = "\x89PNG\r\n\x1a\n", ihdr, row(side + 1, '\x80');
+  be32(ihdr, side);
+  be32(ihdr, side);
+  ihdr += std::string("\x08\x00\x00\x00\x00", 5);  // 8-bit grey
+  chunk(png, "IHDR", ihdr);
+  row[0] = '\0';  // filter type of the row
+  std::vector<Bytef> z(compressBound(static_cast<uLong>(row.size())));
+  uLongf zn = static_cast<uLongf>(z.size());
+  ASSERT_EQ(compress(z.data(), &zn, reinterpret_cast<const Bytef*>(row.data()), static_cast<uLong>(row.size())), Z_OK);
+  chunk(png, "IDAT", std::string(reinterpret_cast<const char*>(z.data()), zn));
+  chunk(png, "IEND", "");
+  const std::string f = tmp("truncated.png");
+  std::ofstream(f, std::ios::binary) << png;
+  // in a child process, whose peak resident memory the kernel reports
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::close(fds[0]);
+    io::MapLoadOptions o;
+    o.resolution = 0.1;
+    o.z_range = std::make_pair(0.0, 1.0);
+    std::string msg = "no error";
+    try {
+      io::load_map(f, o);
+    } catch (const std::exception& e) {
+      msg = e.what();
+    }
+    (void)!::write(fds[1], msg.data(), msg.size());
+    ::_exit(0);
+  }
+  ::close(fds[1]);
+  std::string msg;
+  char buf[512];
+  for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) msg.append(buf, static_cast<std::size_t>(n));
+  ::close(fds[0]);
+  int status = 0;
+  struct rusage use {};
+  ASSERT_EQ(::wait4(child, &status, 0, &use), child);
+  EXPECT_TRUE(has(msg, "truncated") || has(msg, "reading the heights failed")) << msg;
+  EXPECT_LT(use.ru_maxrss, 400L * 1024) << "peak resident memory " << use.ru_maxrss / 1024 << " MB for a " << png.size() << "-byte file";
 }
 
 TEST(LoadMap, PointCloudsTakeAResolutionAndNoRasterOptions) {

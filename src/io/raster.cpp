@@ -126,16 +126,28 @@ ElevationMap read_heights(GDALDataset& dataset, const std::string& path, const R
 
   std::vector<float> h;
   try {
-    h.resize(static_cast<std::size_t>(rows) * cols);
+    h.reserve(static_cast<std::size_t>(rows) * cols);  // address space only: pages are touched as strips are read
   } catch (const std::bad_alloc&) {
     throw IoError("map '" + path + "': not enough memory for " + std::to_string(cols) + " x " + std::to_string(rows) + " cells");
   }
+  // read in strips of whole blocks (about 16 M cells): a file that ends early fails having filled
+  // the memory its data covers, not the whole declared grid (a 118-byte PNG declaring 40000 x
+  // 40000 pixels took 6.4 GB and 50 s to be found truncated)
+  int block_w = 0, block_h = 0;
+  band->GetBlockSize(&block_w, &block_h);
+  block_h = std::clamp(block_h, 1, rows);
+  const int strip = std::min(rows, std::max(block_h, static_cast<int>((16 << 20) / cols) / block_h * block_h));
   CPLErrorReset();
-  if (band->RasterIO(GF_Read, 0, 0, cols, rows, h.data(), cols, rows, GDT_Float32, 0, 0) != CE_None)
-    throw IoError("map '" + path + "': reading the heights failed (corrupt or truncated file?)" + last_error());
-  // a decoder that recovers from damage reports it as a warning: the heights are not the file's
-  if (CPLGetLastErrorType() != CE_None)
-    throw IoError("map '" + path + "': GDAL reported a problem while decoding the heights (corrupt file?)" + last_error());
+  for (int r0 = 0; r0 < rows; r0 += strip) {
+    const int n = std::min(strip, rows - r0);
+    h.resize(static_cast<std::size_t>(r0 + n) * cols);
+    float* at = h.data() + static_cast<std::size_t>(r0) * cols;
+    if (band->RasterIO(GF_Read, 0, r0, cols, n, at, cols, n, GDT_Float32, 0, 0) != CE_None)
+      throw IoError("map '" + path + "': reading the heights failed (corrupt or truncated file?)" + last_error());
+    // a decoder that recovers from damage reports it as a warning: the heights are not the file's
+    if (CPLGetLastErrorType() != CE_None)
+      throw IoError("map '" + path + "': GDAL reported a problem while decoding the heights (corrupt file?)" + last_error());
+  }
 
   int has_nodata = 0;
   const double nodata = band->GetNoDataValue(&has_nodata);
