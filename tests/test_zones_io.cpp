@@ -334,6 +334,16 @@ TEST(ZonesIo, AvoidSpecsAreFileColonFactor) {
   for (const char* bad : {"meadow.geojson", "meadow.geojson:", ":2", "meadow.geojson:two", "m.geojson:0", "m.geojson:-1",
                           "m.geojson:inf", "m.geojson:nan", "m.geojson:2000000", "m.geojson:2x"})
     EXPECT_THROW(io::parse_avoid_spec(bad), io::IoError) << bad;
+  // below float range: 1e-320 reached ZoneMask::mark as 0 and failed there without naming the file
+  const std::string tiny = error_of([] { io::parse_avoid_spec("m.geojson:1e-320"); });
+  EXPECT_NE(tiny.find("too small"), std::string::npos) << tiny;
+  const std::string huge = error_of([] { io::parse_avoid_spec("m.geojson:1e309"); });
+  EXPECT_NE(huge.find("out of range"), std::string::npos) << huge;
+  const io::LoadedMap lm = io::load_map(kOlinda);
+  const std::string sq = write("tiny_factor.geojson", polygon(square(20.02, 20.02, 29.98, 29.98)));
+  const std::string e = error_of([&] { io::load_zones(lm.map, lm.crs, {{ZoneKind::Avoid, sq, 1e-40}}); });
+  EXPECT_NE(e.find("too small"), std::string::npos) << e;
+  EXPECT_NE(e.find(sq), std::string::npos) << e;
 }
 
 // ---- graph files record the zones (format version 2) ----------------------------------------

@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <unistd.h>
 
@@ -42,6 +43,10 @@ void check_factor(const ZoneFile& f, const std::string& what) {
   if (f.kind != ZoneKind::Avoid) return;
   if (!std::isfinite(f.factor) || !(f.factor > 0.0) || f.factor > kMaxAvoidFactor)
     throw IoError(what + ": avoid factor " + num(f.factor) + " must be a finite number in (0, " + num(kMaxAvoidFactor) + "]");
+  // the mask keeps floats: 1e-320 passed the check above and ZoneMask::mark refused the 0 it became
+  if (!(static_cast<float>(f.factor) >= std::numeric_limits<float>::min()))
+    throw IoError(what + ": avoid factor " + num(f.factor) + " is too small to hold (at least " +
+                  num(std::numeric_limits<float>::min()) + ")");
 }
 
 /// A MEM raster on the map's grid (north-up, the map's corner and resolution).
@@ -359,6 +364,8 @@ ZoneFile parse_avoid_spec(const std::string& spec) {
   const std::string tail = spec.substr(colon + 1);
   double v = 0.0;
   const auto [end, ec] = std::from_chars(tail.data(), tail.data() + tail.size(), v);
+  if (ec == std::errc::result_out_of_range && end == tail.data() + tail.size())
+    throw IoError("--avoid '" + spec + "': the factor '" + tail + "' is out of range (give one in (0, " + num(kMaxAvoidFactor) + "])");
   if (ec != std::errc() || end != tail.data() + tail.size())
     throw IoError("--avoid '" + spec + "': the factor '" + tail + "' is not a number");
   f.factor = v;
