@@ -31,6 +31,7 @@
 #include "trg/io.hpp"
 #include "trg/render.hpp"
 #include "trg/trg.hpp"
+#include "trg/zones_io.hpp"
 
 using namespace trg;
 using nlohmann::json;
@@ -326,6 +327,210 @@ TEST(Serve, PlanningOutcomesAreStatusesNotErrors) {
   Running srv(olinda_service(), Params{});
   EXPECT_EQ(post_plan(srv.port, {{"start", {100, 5}}, {"goal", {45, 5}}})["status"], "start_off_map");
   EXPECT_EQ(post_plan(srv.port, {{"start", {5, 25}}, {"goal", {45, -5}}})["status"], "goal_off_map");
+}
+
+// ---- zones (issue 16) -----------------------------------------------------------------------
+
+namespace {
+json square(double x0, double y0, double x1, double y1) {
+  return {{"type", "Polygon"}, {"coordinates", {{{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}, {x0, y0}}}}};
+}
+/// The shortest distance from (px, py) to the box [x0, x1] x [y0, y1] (0 inside).
+double box_distance(double px, double py, double x0, double y0, double x1, double y1) {
+  const double dx = std::max({x0 - px, 0.0, px - x1}), dy = std::max({y0 - py, 0.0, py - y1});
+  return std::hypot(dx, dy);
+}
+}  // namespace
+
+TEST(Serve, ZonesPostedAtRunTimeReroutePlansAndDeletingThemBringsThePathBack) {
+  Running srv(olinda_service(), Params{});
+  const json route = {{"start", {10, 25}}, {"goal", {40, 25}}};
+  const json before = post_plan(srv.port, route);
+  ASSERT_EQ(before["status"], "found");
+  // the straight route crosses x = 22..28 near y = 25
+  bool crosses = false;
+  for (const auto& p : before["path"]) crosses |= box_distance(p[0], p[1], 22, 17, 28, 33) == 0.0;
+  ASSERT_TRUE(crosses) << "the route does not cross the square; the test proves nothing";
+  Answer z = get(srv.port, "/api/zones");
+  ASSERT_EQ(z.status, 200) << z.body;
+  EXPECT_EQ(z.j()["type"], "FeatureCollection");
+  EXPECT_TRUE(z.j()["features"].empty());
+  const std::uint64_t rev0 = get(srv.port, "/api/info").j()["graph"]["revision"];
+
+  // a 6 m x 16 m keep-out square across it (a Feature with its kind in the properties)
+  const json feature = {{"type", "Feature"}, {"geometry", square(22, 17, 28, 33)}, {"properties", {{"kind", "keep_out"}}}};
+  Answer a = call(srv.port, "POST", "/api/zones", feature.dump());
+  ASSERT_EQ(a.status, 200) << a.body;
+  const json ch = a.j();
+  EXPECT_EQ(ch["mode"], "add");
+  EXPECT_EQ(ch["features"], 1);
+  // 120 x 320 cells, all touched: at least the square's cells
+  EXPECT_GE(ch["cells"]["keep_out"].get<int>(), 120 * 320);
+  EXPECT_GT(ch["changed"]["nodes_rechecked"].get<int>(), 0);
+  EXPECT_GT(ch["changed"]["nodes_invalidated"].get<int>(), 0);
+  EXPECT_GT(ch["changed"]["edges_removed"].get<int>(), 0);
+  EXPECT_GT(ch["graph"]["revision"].get<std::uint64_t>(), rev0);
+  EXPECT_EQ(get(srv.port, "/api/info").j()["graph"]["revision"], ch["graph"]["revision"]);  // info and tiles follow
+  // GET shows it as given, in the map frame
+  z = get(srv.port, "/api/zones");
+  ASSERT_EQ(z.j()["features"].size(), 1u);
+  EXPECT_EQ(z.j()["features"][0]["properties"]["kind"], "keep_out");
+  EXPECT_EQ(z.j()["features"][0]["geometry"], square(22, 17, 28, 33));
+
+  const json detour = post_plan(srv.port, route);
+  ASSERT_EQ(detour["status"], "found") << detour.dump();
+  EXPECT_GT(detour["metrics"]["length_m"].get<double>(), before["metrics"]["length_m"].get<double>() + 1.0);
+  for (const auto& p : detour["path"])
+    ASSERT_GT(box_distance(p[0], p[1], 22, 17, 28, 33), Params{}.r_robot - 1e-9) << p.dump();
+  // a goal inside it is named as such
+  EXPECT_EQ(post_plan(srv.port, {{"start", {10, 25}}, {"goal", {25, 25}}})["status"], "goal_in_zone");
+
+  // DELETE clears them: every node back, the first path again
+  a = call(srv.port, "DELETE", "/api/zones");
+  ASSERT_EQ(a.status, 200) << a.body;
+  EXPECT_EQ(a.j()["mode"], "delete");
+  EXPECT_EQ(a.j()["cells"]["keep_out"], 0);
+  EXPECT_EQ(a.j()["changed"]["nodes_revalidated"], ch["changed"]["nodes_invalidated"]);
+  EXPECT_TRUE(get(srv.port, "/api/zones").j()["features"].empty());
+  // the path comes back across the square; not necessarily edge for edge: the re-check joins the
+  // nodes it gives back by the local update's rule, not the build's, so it may differ by a few dm
+  const json back = post_plan(srv.port, route);
+  ASSERT_EQ(back["status"], "found");
+  bool crosses_again = false;
+  for (const auto& p : back["path"]) crosses_again |= box_distance(p[0], p[1], 22, 17, 28, 33) == 0.0;
+  EXPECT_TRUE(crosses_again);
+  EXPECT_LT(back["metrics"]["length_m"].get<double>(), detour["metrics"]["length_m"].get<double>());
+  EXPECT_NEAR(back["metrics"]["length_m"].get<double>(), before["metrics"]["length_m"].get<double>(),
+              0.02 * before["metrics"]["length_m"].get<double>());
+}
+
+TEST(Serve, ZonesAddOrReplaceAndAvoidZonesCarryTheirFactor) {
+  Running srv(olinda_service(), Params{});
+  // a bare Polygon with its kind in the query
+  Answer a = call(srv.port, "POST", "/api/zones?kind=keep_out", square(22, 17, 28, 33).dump());
+  ASSERT_EQ(a.status, 200) << a.body;
+  // a collection of an avoid zone and an allowed area, added
+  const json fc = {{"type", "FeatureCollection"},
+                   {"features",
+                    {{{"type", "Feature"}, {"geometry", square(5, 5, 15, 15)}, {"properties", {{"kind", "avoid"}, {"factor", 2.5}}}},
+                     {{"type", "Feature"}, {"geometry", square(1, 1, 49, 49)}, {"properties", {{"kind", "allowed"}}}}}}};
+  a = call(srv.port, "POST", "/api/zones?mode=add", fc.dump());
+  ASSERT_EQ(a.status, 200) << a.body;
+  EXPECT_EQ(a.j()["features"], 3);
+  EXPECT_GT(a.j()["cells"]["avoid"].get<int>(), 0);
+  EXPECT_GT(a.j()["cells"]["allowed"].get<int>(), 0);
+  json z = get(srv.port, "/api/zones").j();
+  ASSERT_EQ(z["features"].size(), 3u);
+  EXPECT_EQ(z["features"][1]["properties"]["kind"], "avoid");
+  EXPECT_DOUBLE_EQ(z["features"][1]["properties"]["factor"].get<double>(), 2.5);
+  EXPECT_FALSE(z["features"][0]["properties"].contains("factor"));
+  // a plan through the avoid zone names it per segment
+  const json p = post_plan(srv.port, {{"start", {6, 10}}, {"goal", {14, 10}}});
+  ASSERT_EQ(p["status"], "found") << p.dump();
+  bool avoid_seen = false;
+  for (const auto& s : p["segments"]) avoid_seen |= s["zone"] == "avoid" && s["avoid"].get<double>() > 0.0;
+  EXPECT_TRUE(avoid_seen);
+  // replace: only the new one is left, and the keep-out square's ground is back
+  a = call(srv.port, "POST", "/api/zones?mode=replace&kind=avoid&factor=1", square(30, 30, 35, 35).dump());
+  ASSERT_EQ(a.status, 200) << a.body;
+  EXPECT_EQ(a.j()["mode"], "replace");
+  EXPECT_EQ(a.j()["features"], 1);
+  EXPECT_EQ(a.j()["cells"]["keep_out"], 0);
+  EXPECT_EQ(a.j()["cells"]["allowed"], 0);
+  EXPECT_EQ(post_plan(srv.port, {{"start", {10, 25}}, {"goal", {25, 25}}})["status"], "found");
+}
+
+TEST(Serve, BadZonesAre400WithOneLineAndNothingChanges) {
+  serve::ServerOptions o;
+  o.max_zone_features = 3;
+  o.max_zone_vertices = 50;
+  Running srv(olinda_service(), Params{}, o);
+  const std::uint64_t rev0 = get(srv.port, "/api/info").j()["graph"]["revision"];
+  const auto refused = [&](const std::string& target, const std::string& body, const std::string& needle) {
+    const Answer a = call(srv.port, "POST", target, body);
+    ASSERT_TRUE(a.ok);
+    EXPECT_EQ(a.status, 400) << target << " " << body << ": " << a.body;
+    const std::string msg = a.j().value("error", "");
+    EXPECT_NE(msg.find(needle), std::string::npos) << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+  };
+  const std::string sq = square(22, 17, 28, 33).dump();
+  refused("/api/zones", sq, "no zone kind");
+  refused("/api/zones?kind=lava", sq, "unknown zone kind 'lava'");
+  refused("/api/zones?kind=avoid", sq, "needs a numeric 'factor'");
+  refused("/api/zones?kind=avoid&factor=0", sq, "factor out of range");
+  refused("/api/zones?kind=avoid&factor=2e6", sq, "factor out of range");
+  refused("/api/zones?kind=avoid&factor=abc", sq, "'factor' must be a number");
+  refused("/api/zones?kind=keep_out&mode=merge", sq, "'mode' must be add or replace");
+  // a bow tie (self-intersecting), a ring of two points, off the map, not a polygon, not JSON
+  const json bowtie = {{"type", "Polygon"}, {"coordinates", {{{20, 20}, {30, 30}, {30, 20}, {20, 30}, {20, 20}}}}};
+  refused("/api/zones?kind=keep_out", bowtie.dump(), "keep_out zone feature 0");
+  const json two = {{"type", "Polygon"}, {"coordinates", {{{20, 20}, {30, 30}}}}};
+  refused("/api/zones?kind=keep_out", two.dump(), "feature 0");
+  refused("/api/zones?kind=keep_out", square(100, 100, 110, 110).dump(), "off the map");
+  refused("/api/zones?kind=keep_out", json{{"type", "LineString"}, {"coordinates", {{0, 0}, {1, 1}}}}.dump(), "Polygon or MultiPolygon");
+  refused("/api/zones?kind=keep_out", json{{"type", "Polygon"}, {"coordinates", 5}}.dump(), "invalid polygon");
+  refused("/api/zones?kind=keep_out", "{\"type\":", "not JSON");
+  refused("/api/zones?kind=keep_out", std::string(200, '[') + std::string(200, ']'), "not JSON");  // nesting cap
+  // the caps: features per request, vertices
+  json many = {{"type", "FeatureCollection"}, {"features", json::array()}};
+  for (int k = 0; k < 4; ++k)
+    many["features"].push_back({{"type", "Feature"}, {"geometry", square(1 + k, 1, 2 + k, 2)}, {"properties", {{"kind", "keep_out"}}}});
+  refused("/api/zones", many.dump(), "4 features, more than the 3");
+  json ring = json::array();
+  for (int k = 0; k < 60; ++k) ring.push_back({25 + 5 * std::cos(k * 0.1), 25 + 5 * std::sin(k * 0.1)});
+  ring.push_back(ring[0]);
+  refused("/api/zones?kind=keep_out", json{{"type", "Polygon"}, {"coordinates", {ring}}}.dump(), "more than 50 vertices");
+  // a collection whose second feature is bad: none of it is applied
+  json mixed = {{"type", "FeatureCollection"},
+                {"features",
+                 {{{"type", "Feature"}, {"geometry", square(22, 17, 28, 33)}, {"properties", {{"kind", "keep_out"}}}},
+                  {{"type", "Feature"}, {"geometry", square(100, 100, 110, 110)}, {"properties", {{"kind", "keep_out"}}}}}}};
+  refused("/api/zones", mixed.dump(), "feature 1");
+  // the methods and the type
+  Answer a = call(srv.port, "PUT", "/api/zones", sq);
+  EXPECT_EQ(a.status, 405);
+  EXPECT_EQ(a.field("allow"), "GET, POST, DELETE");
+  a = call(srv.port, "POST", "/api/zones?kind=keep_out", sq, "Content-Type: text/plain\r\n");
+  EXPECT_EQ(a.status, 415);
+  // nothing changed, and the server lives on
+  EXPECT_TRUE(get(srv.port, "/api/zones").j()["features"].empty());
+  EXPECT_EQ(get(srv.port, "/api/info").j()["graph"]["revision"], rev0);
+  EXPECT_EQ(post_plan(srv.port, {{"start", {10, 25}}, {"goal", {25, 25}}})["status"], "found");
+}
+
+TEST(Serve, StartZonesAreInForceAndShownAsGiven) {
+  // as trg serve --keep-out F does: the file's mask on the service, the file for GET
+  const fs::path d = scratch_dir("startzones");
+  const fs::path f = d / "keep.geojson";
+  const json feature = {{"type", "Feature"}, {"properties", json::object()}, {"geometry", square(22, 17, 28, 33)}};
+  std::ofstream(f) << feature.dump();
+  auto svc = std::make_shared<service::PlanningService>(olinda(), Params{});
+  const ZoneMask mask = io::load_zones(olinda(), io::Crs{}, {{ZoneKind::KeepOut, f.string(), 0.0}});
+  svc->set_zones(mask);
+  ASSERT_EQ(svc->build_from({10, 25}), BuildStatus::Ok);
+  serve::ServerOptions o;
+  o.start_zones.push_back({ZoneKind::KeepOut, 0.0, f.string(), true});
+  o.start_mask = mask;
+  Running srv(svc, Params{}, o);
+  json z = get(srv.port, "/api/zones").j();
+  ASSERT_EQ(z["features"].size(), 1u);
+  EXPECT_EQ(z["features"][0]["geometry"], square(22, 17, 28, 33));
+  EXPECT_EQ(z["features"][0]["properties"]["source"], f.string());
+  EXPECT_EQ(z["cells"]["keep_out"].get<std::size_t>(), mask.keep_out_cells());
+  EXPECT_EQ(post_plan(srv.port, {{"start", {10, 25}}, {"goal", {25, 25}}})["status"], "goal_in_zone");
+  // adding keeps them; DELETE clears them too
+  ASSERT_EQ(call(srv.port, "POST", "/api/zones?kind=avoid&factor=3", square(5, 5, 8, 8).dump()).status, 200);
+  EXPECT_EQ(get(srv.port, "/api/zones").j()["features"].size(), 2u);
+  const Answer del = call(srv.port, "DELETE", "/api/zones");
+  ASSERT_EQ(del.status, 200);
+  EXPECT_EQ(del.j()["cells"]["keep_out"], 0);
+  EXPECT_EQ(del.j()["features"], 0);
+  EXPECT_TRUE(get(srv.port, "/api/zones").j()["features"].empty());
+  // the goal is no longer in a zone (the graph built round the square has no nodes in it to give
+  // back: set_zones re-checks the nodes there are, it does not grow the graph into the hole)
+  EXPECT_NE(post_plan(srv.port, {{"start", {10, 25}}, {"goal", {25, 25}}})["status"], "goal_in_zone");
+  fs::remove_all(d);
 }
 
 TEST(Serve, StartEqualsGoalIsAZeroMetrePathAsInTheCli) {

@@ -1179,11 +1179,14 @@ struct ServeOptions {
 };
 
 int run_serve(const MapOptions& mo, const ServeOptions& so) {
+  const std::vector<trg::io::ZoneFile> zone_list = zone_files(mo);  // a bad --avoid before any work
   const trg::io::LoadedMap loaded = load_map(mo);
   const trg::ElevationMap& map = loaded.map;
   print_map(loaded, mo.map);
   trg::Params params = load_params(mo);
+  const trg::ZoneMask zones = load_zone_mask(zone_list, loaded);  // in force from the start; POST/DELETE /api/zones change them
   auto service = std::make_shared<trg::service::PlanningService>(map, params);
+  service->set_zones(zones);
   trg::serve::ServerOptions opt;
   opt.host = so.host;
   opt.port = so.port;
@@ -1193,10 +1196,13 @@ int run_serve(const MapOptions& mo, const ServeOptions& so) {
   opt.token = so.token;
   opt.allow_hosts = so.allow_hosts;
   opt.map_name = std::filesystem::path(mo.map).filename().string();
+  for (const auto& f : zone_list) opt.start_zones.push_back({f.kind, f.factor, f.path, loaded.crs.empty()});
+  opt.start_mask = zones;
   if (!so.graph.empty()) {
-    trg::io::GraphFile g = load_graph_file(so.graph, map, so.allow_map_mismatch);
+    trg::io::GraphFile g = load_graph_file(so.graph, map, so.allow_map_mismatch, &zones);
     params = g.params;
     service = std::make_shared<trg::service::PlanningService>(map, params);
+    service->set_zones(zones);
     service->adopt(std::move(g.graph));
     opt.graph_source = "file";
   } else {
@@ -1369,6 +1375,7 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   servec->add_option("--start", serve_opts.start, "build the graph from X,Y [m] (default: the map centre)");
   add_build_threads(servec, serve_map);
+  add_zone_options(servec, serve_map);  // the zones at start; GET/POST/DELETE /api/zones (docs/zones.md)
   servec->add_flag("--allow-map-mismatch", serve_opts.allow_map_mismatch,
                    "serve a --graph built on another map: re-check every node and edge against this map and drop what fails");
   servec->add_option("--landmarks", serve_opts.landmarks, "ALT landmarks kept in the background for faster plans, 0 to 64 (default 8)")

@@ -39,6 +39,7 @@
 #include "serve/http_rules.hpp"
 #include "serve/traverse_replay.hpp"
 #include "trg/render.hpp"
+#include "trg/zones_io.hpp"
 
 namespace trg::serve {
 
@@ -189,7 +190,7 @@ bool is_json_type(std::string_view ct) {
   return beast::iequals(t, "application/json");
 }
 
-enum class Route { Info, Terrain, Graph, Plan, Sim, Traverse, Tile, Static, NotFound };
+enum class Route { Info, Terrain, Graph, Plan, Sim, Traverse, Tile, Zones, Static, NotFound };
 
 // ---- graph tiles (level of detail for big graphs) ----------------------------------------------
 // Level z splits the square of side `side` whose north-west corner is the map's into 2^z x 2^z
@@ -620,6 +621,236 @@ struct Server::Impl {
     return out;
   }
 
+  // ---- zones (issue 16): GET/POST/DELETE /api/zones ------------------------------------------
+  struct ZoneEntry {
+    ZoneKind kind = ZoneKind::KeepOut;
+    double factor = 0.0;
+    json geometry;       // map metres, as given (null: not shown, e.g. a raster mask)
+    std::string source;  // "api" or the start file
+  };
+  std::mutex zones_mutex;           // serialises zone changes (held while they are rasterised and set)
+  bool start_in_force = true;       // the start files' zones (opt.start_mask) are part of the zones
+  std::vector<ZoneEntry> start_entries;
+  std::vector<ZoneEntry> posted;    // added through the API
+  std::size_t posted_vertices = 0;
+  std::mutex zones_json_mutex;      // guards zones_json (GET answers without waiting for a change)
+  std::string zones_json;
+
+  static std::size_t count_vertices(const json& coords, int depth) {
+    if (!coords.is_array()) return 0;
+    if (depth == 0) return 1;
+    std::size_t n = 0;
+    for (const json& c : coords) n += count_vertices(c, depth - 1);
+    return n;
+  }
+
+  /// The zones' FeatureCollection now (call with zones_mutex held).
+  std::string zones_collection() const {
+    json features = json::array();
+    const auto add = [&](const ZoneEntry& z) {
+      json props = {{"kind", to_string(z.kind)}, {"source", z.source}};
+      if (z.kind == ZoneKind::Avoid) props["factor"] = z.factor;
+      features.push_back({{"type", "Feature"}, {"geometry", z.geometry}, {"properties", std::move(props)}});
+    };
+    if (start_in_force)
+      for (const ZoneEntry& z : start_entries) add(z);
+    for (const ZoneEntry& z : posted) add(z);
+    const ZoneMask& m = current_mask_counts;
+    return dump(json{{"type", "FeatureCollection"},
+                     {"frame", "map"},
+                     {"cells", {{"keep_out", m.keep_out_cells()}, {"allowed", m.allowed_cells()}, {"avoid", m.avoid_cells()}}},
+                     {"features", std::move(features)}});
+  }
+  ZoneMask current_mask_counts;  // the mask in force (for its cell counts)
+
+  void init_zones() {
+    current_mask_counts = opt.start_mask;
+    for (const ServerOptions::StartZone& f : opt.start_zones) {
+      ZoneEntry e{f.kind, f.factor, nullptr, f.file};
+      // a GeoJSON file in map metres: its polygons as given (bounded as the zone loader bounds it)
+      std::error_code ec;
+      const auto size = std::filesystem::file_size(f.file, ec);
+      if (f.map_frame && !ec && size <= opt.max_body_bytes * 16) {
+        std::ifstream in(f.file, std::ios::binary);
+        std::stringstream ss;
+        ss << in.rdbuf();
+        try {
+          const json doc = rules::parse_json(ss.str(), kJsonDepth);
+          json geoms = json::array();
+          const auto take = [&](const json& g) {
+            if (g.is_object() && g.contains("type") && (g["type"] == "Polygon" || g["type"] == "MultiPolygon")) geoms.push_back(g);
+          };
+          if (doc.is_object() && doc.value("type", "") == "FeatureCollection" && doc.contains("features") && doc["features"].is_array()) {
+            for (const json& ft : doc["features"])
+              if (ft.is_object() && ft.contains("geometry")) take(ft["geometry"]);
+          } else if (doc.is_object() && doc.value("type", "") == "Feature" && doc.contains("geometry")) {
+            take(doc["geometry"]);
+          } else {
+            take(doc);
+          }
+          if (geoms.size() == 1) e.geometry = geoms[0];
+          else if (!geoms.empty()) e.geometry = {{"type", "GeometryCollection"}, {"geometries", geoms}};
+        } catch (const rules::JsonError&) {
+          // not JSON (a Shapefile, GeoPackage or raster): shown without geometry
+        }
+      }
+      start_entries.push_back(std::move(e));
+    }
+    zones_json = zones_collection();
+  }
+
+  std::string zones_answer() {
+    std::lock_guard lock(zones_json_mutex);
+    return zones_json;
+  }
+
+  static ZoneKind zone_kind(const json& v, const std::string& where) {
+    if (!v.is_string()) throw HttpError(http::status::bad_request, where + ": 'kind' must be keep_out, allowed or avoid, got " + rules::excerpt_json(v));
+    const std::string k = v.get<std::string>();
+    if (k == "keep_out") return ZoneKind::KeepOut;
+    if (k == "allowed") return ZoneKind::Allowed;
+    if (k == "avoid") return ZoneKind::Avoid;
+    throw HttpError(http::status::bad_request, where + ": unknown zone kind '" + excerpt(k) + "' (keep_out, allowed or avoid)");
+  }
+
+  /// The zones of a POST body: a Polygon/MultiPolygon, a Feature or a FeatureCollection in map
+  /// metres; kind and factor from each feature's properties, else from ?kind=&factor=.
+  std::vector<ZoneEntry> parse_zones(const std::string& body, std::string_view query, std::size_t* vertices) const {
+    json doc;
+    try {
+      doc = rules::parse_json(body, kJsonDepth);
+    } catch (const rules::JsonError& e) {
+      throw HttpError(http::status::bad_request, std::string("the request body is not JSON: ") + e.what());
+    }
+    if (!doc.is_object() || !doc.contains("type") || !doc["type"].is_string())
+      throw HttpError(http::status::bad_request, "the request body must be a GeoJSON Polygon, MultiPolygon, Feature or FeatureCollection (map metres)");
+    json q_kind = nullptr, q_factor = nullptr;
+    if (const auto k = rules::query_param(query, "kind")) q_kind = *k;
+    if (const auto f = rules::query_param(query, "factor")) {
+      char* end = nullptr;
+      const double v = std::strtod(f->c_str(), &end);
+      if (f->empty() || *end != '\0') throw HttpError(http::status::bad_request, "query parameter 'factor' must be a number, got '" + excerpt(*f) + "'");
+      q_factor = v;
+    }
+    std::vector<std::pair<const json*, const json*>> items;  // geometry, properties (or nullptr)
+    const std::string type = doc["type"].get<std::string>();
+    if (type == "FeatureCollection") {
+      if (!doc.contains("features") || !doc["features"].is_array())
+        throw HttpError(http::status::bad_request, "a FeatureCollection needs a 'features' array");
+      if (doc["features"].size() > opt.max_zone_features)
+        throw HttpError(http::status::bad_request, std::to_string(doc["features"].size()) + " features, more than the " +
+                                                       std::to_string(opt.max_zone_features) + " one request may hold");
+      for (const json& f : doc["features"]) {
+        if (!f.is_object() || f.value("type", json("")) != "Feature" || !f.contains("geometry"))
+          throw HttpError(http::status::bad_request, "feature " + std::to_string(items.size()) + " is not a GeoJSON Feature with a geometry");
+        items.emplace_back(&f["geometry"], f.contains("properties") ? &f["properties"] : nullptr);
+      }
+    } else if (type == "Feature") {
+      if (!doc.contains("geometry")) throw HttpError(http::status::bad_request, "the Feature has no 'geometry'");
+      items.emplace_back(&doc["geometry"], doc.contains("properties") ? &doc["properties"] : nullptr);
+    } else {
+      items.emplace_back(&doc, nullptr);
+    }
+    if (items.empty()) throw HttpError(http::status::bad_request, "the FeatureCollection holds no feature");
+    std::vector<ZoneEntry> out;
+    *vertices = 0;
+    for (std::size_t i = 0; i < items.size(); ++i) {
+      const std::string where = items.size() == 1 && type != "FeatureCollection" ? std::string("the zone") : "feature " + std::to_string(i);
+      const json& g = *items[i].first;
+      const json* props = items[i].second && items[i].second->is_object() ? items[i].second : nullptr;
+      if (!g.is_object() || !g.contains("type") || !(g["type"] == "Polygon" || g["type"] == "MultiPolygon"))
+        throw HttpError(http::status::bad_request, where + ": the geometry must be a Polygon or MultiPolygon, got " +
+                                                       rules::excerpt_json(g.is_object() && g.contains("type") ? g["type"] : g));
+      if (!g.contains("coordinates") || !g["coordinates"].is_array())
+        throw HttpError(http::status::bad_request, where + ": invalid polygon: no 'coordinates' array");
+      *vertices += count_vertices(g["coordinates"], g["type"] == "Polygon" ? 2 : 3);
+      if (*vertices > opt.max_zone_vertices)
+        throw HttpError(http::status::bad_request, "more than " + std::to_string(opt.max_zone_vertices) + " vertices in one request");
+      const json kind_v = props && props->contains("kind") ? (*props)["kind"] : q_kind;
+      if (kind_v.is_null()) throw HttpError(http::status::bad_request, where + ": no zone kind (properties.kind or ?kind=keep_out|allowed|avoid)");
+      ZoneEntry e{zone_kind(kind_v, where), 0.0, g, "api"};
+      const json factor_v = props && props->contains("factor") ? (*props)["factor"] : q_factor;
+      if (e.kind == ZoneKind::Avoid) {
+        if (!factor_v.is_number()) throw HttpError(http::status::bad_request, where + ": an avoid zone needs a numeric 'factor' in (0, 1e6], got " + rules::excerpt_json(factor_v));
+        e.factor = factor_v.get<double>();
+        if (!std::isfinite(e.factor) || !(e.factor > 0.0) || e.factor > io::kMaxAvoidFactor)
+          throw HttpError(http::status::bad_request, where + ": avoid factor out of range: " + rules::excerpt_json(factor_v) + " (it must lie in (0, 1e6])");
+      }
+      out.push_back(std::move(e));
+    }
+    return out;
+  }
+
+  /// Rasterises `zones` onto a mask on the map's grid (from `base` when given); HttpError 400
+  /// naming the zone when one is refused (invalid polygon, off the map).
+  ZoneMask rasterise(const std::vector<ZoneEntry>& zones, const ZoneMask* base, std::size_t first_index) {
+    return service->with_manager([&](const GraphManager& m) {
+      ZoneMask mask = base && base->rows() > 0 ? *base : ZoneMask(m.map());
+      io::ZoneLoadOptions o;
+      o.frame = io::ZoneFrame::Map;
+      o.limits.max_file_bytes = opt.max_body_bytes;
+      o.limits.max_features = opt.max_zone_features;
+      o.limits.max_vertices = opt.max_zone_vertices;
+      for (std::size_t i = 0; i < zones.size(); ++i) {
+        try {
+          io::add_zone_geojson(mask, m.map(), io::Crs{}, dump(zones[i].geometry), zones[i].kind, zones[i].factor,
+                               "feature " + std::to_string(i >= first_index ? i - first_index : i), o);
+        } catch (const io::IoError& e) {
+          throw HttpError(http::status::bad_request, e.what());
+        }
+      }
+      return mask;
+    });
+  }
+
+  /// POST (add or replace) and DELETE: the new zones put in force, with what they changed.
+  std::string change_zones(const std::string* body, std::string_view query) {
+    bool replace = body == nullptr;
+    if (body) {
+      const std::string mode = rules::query_param(query, "mode").value_or("add");
+      if (mode != "add" && mode != "replace")
+        throw HttpError(http::status::bad_request, "query parameter 'mode' must be add or replace, got '" + excerpt(mode) + "'");
+      replace = mode == "replace";
+    }
+    std::lock_guard lock(zones_mutex);
+    std::vector<ZoneEntry> incoming;
+    std::size_t vertices = 0;
+    if (body) incoming = parse_zones(*body, query, &vertices);
+    if (!replace && (posted.size() + incoming.size() > opt.max_zone_features || posted_vertices + vertices > opt.max_zone_vertices))
+      throw HttpError(http::status::bad_request, "too many zones: at most " + std::to_string(opt.max_zone_features) + " features and " +
+                                                     std::to_string(opt.max_zone_vertices) + " vertices in force from the API (replace or delete some)");
+    std::vector<ZoneEntry> next = replace ? std::vector<ZoneEntry>{} : posted;
+    const std::size_t first = next.size();
+    next.insert(next.end(), incoming.begin(), incoming.end());
+    const bool keep_start = start_in_force && !replace;
+    // a mask of everything in force: the start files' mask, then every API zone (rasterised again:
+    // a mask keeps no record of which zone marked a cell)
+    ZoneMask mask = rasterise(next, keep_start ? &opt.start_mask : nullptr, first);
+    const std::uint64_t rev0 = service->info().revision;
+    const UpdateStats st = service->set_zones(mask);
+    const service::GraphInfo gi = service->info();
+    posted = std::move(next);
+    posted_vertices = replace ? vertices : posted_vertices + vertices;
+    start_in_force = keep_start;
+    current_mask_counts = std::move(mask);
+    {
+      std::lock_guard jl(zones_json_mutex);
+      zones_json = zones_collection();
+    }
+    return dump(json{{"mode", body ? (replace ? "replace" : "add") : "delete"},
+                     {"features", (start_in_force ? start_entries.size() : 0) + posted.size()},
+                     {"cells", {{"keep_out", current_mask_counts.keep_out_cells()}, {"allowed", current_mask_counts.allowed_cells()},
+                                {"avoid", current_mask_counts.avoid_cells()}}},
+                     {"changed",
+                      {{"nodes_rechecked", st.local_nodes},
+                       {"nodes_invalidated", st.invalidated},
+                       {"nodes_revalidated", st.revalidated},
+                       {"edges_rechecked", st.edges_checked},
+                       {"edges_removed", st.edges_removed},
+                       {"edges_added", st.edges_added}}},
+                     {"graph", {{"nodes", gi.nodes}, {"edges", gi.edges}, {"revision", gi.revision}, {"revision_before", rev0}}}});
+  }
+
   void accept();
   void on_accept(beast::error_code ec, tcp::socket socket);
   void close_all();
@@ -780,6 +1011,7 @@ struct Server::Impl::Session : std::enable_shared_from_this<Session> {
     if (path == "/api/plan") return Route::Plan;
     if (path == "/api/sim") return Route::Sim;
     if (path == "/api/traverse") return Route::Traverse;
+    if (path == "/api/zones") return Route::Zones;
     if (path.rfind("/api/tiles/", 0) == 0) return Route::Tile;
     if (path == "/api" || path.rfind("/api/", 0) == 0) return Route::NotFound;
     return Route::Static;
@@ -832,6 +1064,23 @@ struct Server::Impl::Session : std::enable_shared_from_this<Session> {
           return no;
         }
       }
+      if (r == Route::Zones) {
+        const http::verb m = req.method();
+        if (m != http::verb::get && m != http::verb::post && m != http::verb::delete_) {
+          Reply no = error_reply(http::status::method_not_allowed,
+                                 "use GET (the zones in force), POST (a GeoJSON zone, ?mode=add|replace) or DELETE (clear them)");
+          no.fields.emplace_back(http::field::allow, "GET, POST, DELETE");
+          return no;
+        }
+        if (m == http::verb::post) {
+          const auto ct = req.find(http::field::content_type);
+          if (ct == req.end() || !is_json_type(ct->value()))
+            return error_reply(http::status::unsupported_media_type,
+                               "POST /api/zones needs 'Content-Type: application/json' (got '" +
+                                   (ct == req.end() ? std::string("none") : excerpt(ct->value())) + "')");
+        }
+        return std::nullopt;
+      }
       const http::verb want = r == Route::Plan ? http::verb::post : http::verb::get;
       if (r != Route::NotFound && req.method() != want) {
         Reply no = error_reply(http::status::method_not_allowed,
@@ -874,6 +1123,9 @@ struct Server::Impl::Session : std::enable_shared_from_this<Session> {
           return send(error_reply(http::status::not_found,
                                   "no traverse run: start trg serve with --traverse DIR (a trg traverse --out directory)"));
         break;
+      case Route::Zones:
+        if (parser->get().method() == http::verb::get) return send(guarded([&] { return json_reply(srv.zones_answer()); }));
+        break;
       case Route::Terrain:
       case Route::Graph:
       case Route::Plan:
@@ -898,6 +1150,11 @@ struct Server::Impl::Session : std::enable_shared_from_this<Session> {
         // a tile made before is answered here; a new one is drawn on the pool
         if (auto png = srv.cached_tile(t, &rev)) return send(tile_reply(png, rev, true));
         job = [&s = srv, t] { return s.tile(t); };
+      } else if (r == Route::Zones) {
+        const bool del = parser->get().method() == http::verb::delete_;
+        job = [&s = srv, del, q = std::string(query), body = std::move(parser->get().body())] {
+          return json_reply(s.change_zones(del ? nullptr : &body, q));
+        };
       } else {
         job = [&s = srv, body = std::move(parser->get().body())] { return json_reply(s.plan(body)); };
       }
@@ -917,6 +1174,7 @@ struct Server::Impl::Session : std::enable_shared_from_this<Session> {
                        : r == Route::Graph   ? "graph"
                        : r == Route::Traverse ? "traverse"
                        : r == Route::Tile    ? "tile"
+                       : r == Route::Zones   ? "zones"
                                              : "terrain";
     auto work = [self = shared_from_this(), job = std::move(job), what, guard = asio::make_work_guard(srv.ioc)]() mutable {
       if (self->srv.opt.before_heavy) self->srv.opt.before_heavy(what);
@@ -1181,6 +1439,7 @@ Server::Server(std::shared_ptr<service::PlanningService> service, const Params& 
   }
   m.tiles = m.service->with_manager([](const GraphManager& g) { return tile_scheme(g.map()); });
   m.tile_cache = std::make_unique<TileCache>(o.tile_cache_bytes);
+  m.init_zones();  // the start files' zones, as GET /api/zones shows them
   m.info();  // computed once now (a scan of the map), then again only when the graph changes
   m.pool.emplace(static_cast<std::size_t>(o.workers));
   m.big_lane.emplace(m.pool->get_executor());

@@ -20,6 +20,7 @@
 #include "service/service.hpp"
 #include "trg/params.hpp"
 #include "trg/terrain.hpp"
+#include "trg/zones.hpp"
 
 namespace trg::serve {
 
@@ -55,8 +56,24 @@ struct ServerOptions {
   /// status, milliseconds, body bytes; and "stopped after N requests" when listen() returns.
   /// Unset: the lines go to stderr. Called from the server's threads.
   std::function<void(const std::string&)> log;
+  /// Zones in force at start (issue 16; the caller has put `start_mask` on the service with
+  /// PlanningService::set_zones): one entry per file, shown by GET /api/zones. `map_frame`: the
+  /// file's coordinates are map metres (a map without a CRS), so that a GeoJSON file's polygons
+  /// can be shown as given; otherwise (and for raster masks) the entry has no geometry.
+  struct StartZone {
+    ZoneKind kind = ZoneKind::KeepOut;
+    double factor = 0.0;
+    std::string file;
+    bool map_frame = false;
+  };
+  std::vector<StartZone> start_zones;
+  ZoneMask start_mask;
+  /// POST /api/zones: features per request and kept in all, vertices per request and in all.
+  std::size_t max_zone_features = 1000;
+  std::size_t max_zone_vertices = 200000;
+
   /// For tests: called on a worker thread before each plan/graph/terrain answer is computed,
-  /// with "plan", "graph", "terrain", "traverse" or "tile".
+  /// with "plan", "graph", "terrain", "traverse", "tile" or "zones".
   std::function<void(const std::string&)> before_heavy;
 };
 

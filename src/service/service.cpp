@@ -11,7 +11,7 @@ PlanningService::PlanningService(ElevationMap known, const Params& params)
     : params_(params),
       manager_(std::move(known), params),
       navigator_(manager_, params),
-      planner_(manager_.graph(), manager_.map(), params) {}
+      planner_(manager_.graph(), manager_.map(), params, &manager_.zones()) {}
 
 PlanningService::~PlanningService() {
   {
@@ -79,6 +79,16 @@ UpdateStats PlanningService::update(const ElevationMap& local, Point2 robot) {
 PlanResult PlanningService::plan(Point2 start, Point2 goal, double safety_factor) {
   const auto lock = read_lock();  // the graph does not change while we read it
   return planner_.plan(start, goal, safety_factor);
+}
+
+UpdateStats PlanningService::set_zones(ZoneMask zones) {
+  UpdateStats st;
+  {
+    WriteLock lock(*this);
+    st = manager_.set_zones(std::move(zones));
+  }
+  landmarks_wake_.notify_all();
+  return st;
 }
 
 void PlanningService::set_goal(Point2 goal) {

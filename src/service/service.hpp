@@ -66,6 +66,10 @@ class PlanningService {
   NavPlan navigate(Point2 robot, std::optional<ReplanReason>* why = nullptr);
   /// Graph size now.
   GraphInfo info() const;
+  /// Puts `zones` (on the map's grid; empty: none) in force through GraphManager::set_zones,
+  /// which re-checks only the nodes and edges where they changed; exclusive, as an update.
+  /// Plans from then on honour them (the planner reads the manager's zones at each plan).
+  UpdateStats set_zones(ZoneMask zones);
 
  private:
   /// Exclusive access that new readers cannot starve: a writer takes the gate first, so
