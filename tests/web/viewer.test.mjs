@@ -153,6 +153,20 @@ async function main() {
   const [c1, , c10] = cmp;
   check(c1.metrics.length_m <= c10.metrics.length_m + 1e-6 && c1.metrics.normalised_risk >= c10.metrics.normalised_risk - 1e-6,
     'the conservative path is no shorter and no riskier than the optimistic one');
+  // zones (issue 16): a keep-out square POSTed to the server is drawn from GET api/zones; DELETE clears it
+  const zoneStatus = await page.evaluate(async () => {
+    const sq = { type: 'Polygon', coordinates: [[[22, 17], [28, 17], [28, 33], [22, 33], [22, 17]]] };
+    const r = await fetch('api/zones?kind=keep_out', { method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify(sq) });
+    await window.__trg.refreshZones();
+    return r.status;
+  });
+  const z1 = await page.evaluate(() => window.__trg.zones);
+  check(zoneStatus === 200 && z1.lines === 1 && z1.counts.keep_out === 1,
+    `a POSTed keep-out square is drawn (POST ${zoneStatus}, ${z1.lines} zone line(s), ${JSON.stringify(z1.counts)})`);
+  check((await page.textContent('#zones-info')).includes('1 keep_out'), '#zones-info names the keep-out zone');
+  await page.evaluate(async () => { await fetch('api/zones', { method: 'DELETE' }); await window.__trg.refreshZones(); });
+  const z0 = await page.evaluate(() => window.__trg.zones);
+  check(z0.lines === 0 && z0.features.length === 0, `DELETE api/zones clears the drawing (${z0.lines} zone lines)`);
   check(pageErrors.length === 0, `still no page errors${pageErrors.length ? `: ${pageErrors.join('; ')}` : ''}`);
 
   await waitRendered(page);

@@ -1070,6 +1070,60 @@ function timed(name, f) {
   return r instanceof Promise ? r.then(done) : done(r);
 }
 
+// ---------- zones (issue 16): GET api/zones drawn over the terrain ----------
+const ZONE_COLORS = { keep_out: 0xef4444, allowed: 0x22c55e, avoid: 0xf97316 };
+const zoneLines = [];
+/** the rings of a Polygon / MultiPolygon / GeometryCollection geometry */
+function zoneRings(g) {
+  if (!g) return [];
+  if (g.type === 'Polygon') return g.coordinates || [];
+  if (g.type === 'MultiPolygon') return (g.coordinates || []).flat();
+  if (g.type === 'GeometryCollection') return (g.geometries || []).flatMap(zoneRings);
+  return [];
+}
+/** a ring with points every terrain cell or so (at most 2000), so that its line follows the ground */
+function densify(ring) {
+  let perim = 0;
+  for (let k = 1; k < ring.length; ++k) perim += Math.hypot(ring[k][0] - ring[k - 1][0], ring[k][1] - ring[k - 1][1]);
+  const step = Math.max(S.terrain ? S.terrain.cell : 1, perim / 2000);
+  const out = [];
+  for (let k = 1; k < ring.length; ++k) {
+    const [x0, y0] = ring[k - 1], [x1, y1] = ring[k];
+    const n = Math.max(1, Math.ceil(Math.hypot(x1 - x0, y1 - y0) / step));
+    for (let i = 0; i < n; ++i) out.push([x0 + (x1 - x0) * i / n, y0 + (y1 - y0) * i / n]);
+  }
+  if (ring.length) out.push([ring[ring.length - 1][0], ring[ring.length - 1][1]]);
+  return out;
+}
+function drawZones(fc) {
+  while (zoneLines.length) disposeLine(zoneLines.pop());
+  const counts = { keep_out: 0, allowed: 0, avoid: 0 };
+  let hidden = 0;
+  for (const f of (fc && fc.features) || []) {
+    const kind = f.properties && f.properties.kind;
+    if (!(kind in counts)) continue;
+    counts[kind] += 1;
+    const rings = zoneRings(f.geometry);
+    if (!rings.length) hidden += 1;
+    for (const ring of rings) {
+      if (!Array.isArray(ring) || ring.length < 2) continue;
+      const line = makeLine(densify(ring), ZONE_COLORS[kind], kind === 'keep_out' ? 4 : 3, 0.12);
+      line.userData.zone = kind;
+      world.add(line);
+      zoneLines.push(line);
+    }
+  }
+  const parts = Object.entries(counts).filter(([, n]) => n > 0).map(([k, n]) => `${n} ${k}`);
+  $('zones-info').textContent = parts.length ? parts.join(', ') + (hidden ? ` (${hidden} not drawable: no polygon in map metres)` : '') : 'none';
+  api.zones = { features: (fc && fc.features) || [], lines: zoneLines.length, counts };
+  requestRender();
+}
+async function refreshZones() {
+  try { drawZones(await getJson('api/zones')); } catch (e) { console.warn('zones:', e.message); }
+}
+api.refreshZones = () => refreshZones();
+$('zones-reload').addEventListener('click', () => refreshZones());
+
 async function main() {
   resize();
   requestAnimationFrame(loop);
@@ -1105,6 +1159,7 @@ async function main() {
     }
     requestRender();
 
+    await refreshZones();
     if (S.info.sim) {
       try { buildSim(await getJson('api/sim')); } catch (e) { if (e.status !== 404) console.warn('sim:', e.message); }
     }
