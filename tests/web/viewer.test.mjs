@@ -167,6 +167,22 @@ async function main() {
   await page.evaluate(async () => { await fetch('api/zones', { method: 'DELETE' }); await window.__trg.refreshZones(); });
   const z0 = await page.evaluate(() => window.__trg.zones);
   check(z0.lines === 0 && z0.features.length === 0, `DELETE api/zones clears the drawing (${z0.lines} zone lines)`);
+  // the polygon tool: four corners clicked, a double-click closes and POSTs it; 'clear zones' DELETEs
+  await page.click('#zone-draw');
+  for (const [x, y] of [[22, 17], [28, 17], [28, 33], [22, 33]]) {
+    const q = await page.evaluate(([x, y]) => window.__trg.worldToScreen(x, y), [x, y]);
+    await page.mouse.click(q.x, q.y);
+  }
+  const q4 = await page.evaluate(() => window.__trg.worldToScreen(22, 33));
+  await page.mouse.dblclick(q4.x, q4.y);
+  await page.waitForFunction(() => window.__trg.zones && window.__trg.zones.lines === 1, null, { timeout: 30000 });
+  const drawn = await page.evaluate(() => window.__trg.zones.features[0]);
+  const ring = drawn.geometry.coordinates[0];
+  check(drawn.properties.kind === 'keep_out' && ring.length === 5 && Math.abs(ring[1][0] - 28) < 0.5 && Math.abs(ring[1][1] - 17) < 0.5,
+    `the polygon tool sends the clicked square (${JSON.stringify(ring)})`);
+  await page.click('#zones-clear');
+  await page.waitForFunction(() => window.__trg.zones && window.__trg.zones.lines === 0, null, { timeout: 30000 });
+  check(true, "'clear zones' removes it");
   check(pageErrors.length === 0, `still no page errors${pageErrors.length ? `: ${pageErrors.join('; ')}` : ''}`);
 
   await waitRendered(page);

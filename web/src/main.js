@@ -690,6 +690,7 @@ renderer.domElement.addEventListener('pointerup', (e) => {
   const p = screenToWorld(e.clientX, e.clientY);
   if (!p) { setStatus('click on the terrain'); return; }
   const xy = [Number(p.x.toFixed(3)), Number(p.y.toFixed(3))];
+  if (draw.on) { addDrawPoint(xy); return; }
   if (!S.start || S.goal) {
     S.start = xy; S.goal = null;
     S.planSeq++;
@@ -702,6 +703,62 @@ renderer.domElement.addEventListener('pointerup', (e) => {
     replan();
   }
 });
+
+// ---------- the polygon tool: click points, double-click to close, POST api/zones ----------
+const draw = { on: false, points: [], line: null };
+function drawPreview() {
+  disposeLine(draw.line);
+  draw.line = null;
+  if (draw.points.length >= 2) {
+    const kind = $('zone-kind').value;
+    draw.line = makeLine(densify([...draw.points, draw.points[0]]), ZONE_COLORS[kind] ?? 0xffffff, 2, 0.15);
+    world.add(draw.line);
+  }
+  requestRender();
+}
+function addDrawPoint(xy) {
+  const last = draw.points[draw.points.length - 1];
+  if (last && last[0] === xy[0] && last[1] === xy[1]) return; // the clicks of a double-click
+  draw.points.push(xy);
+  setStatus(`zone: ${draw.points.length} point(s); double-click to close`);
+  drawPreview();
+}
+function setDrawing(on) {
+  draw.on = on;
+  draw.points = [];
+  drawPreview();
+  $('zone-draw').textContent = on ? 'cancel drawing' : 'draw a zone';
+  if (on) setStatus('zone: click its corners on the terrain, double-click to close');
+}
+async function closeZone() {
+  if (!draw.on) return;
+  const pts = draw.points.slice();
+  if (pts.length < 3) { setStatus('a zone needs at least three points', 'error'); return; }
+  const kind = $('zone-kind').value;
+  const props = { kind };
+  if (kind === 'avoid') props.factor = Number($('zone-factor').value);
+  const body = { type: 'Feature', geometry: { type: 'Polygon', coordinates: [[...pts, pts[0]]] }, properties: props };
+  setDrawing(false);
+  try {
+    const res = await fetch('api/zones?mode=add', { method: 'POST', headers: { ...authHeaders(), 'content-type': 'application/json' }, body: JSON.stringify(body) });
+    const j = await res.json().catch(() => ({}));
+    if (!res.ok) { setStatus(`zone refused: ${j.error ?? res.status}`, 'error'); return; }
+    const c = j.changed || {};
+    setStatus(`zone added: ${c.nodes_invalidated ?? 0} nodes and ${c.edges_removed ?? 0} edges taken (${c.nodes_rechecked ?? 0} nodes re-checked)`);
+  } catch (e) { setStatus(`zone: ${e.message}`, 'error'); return; }
+  await refreshZones();
+  if (S.start && S.goal) replan();
+}
+async function clearZones() {
+  try { await fetch('api/zones', { method: 'DELETE', headers: authHeaders() }); } catch (e) { setStatus(`zones: ${e.message}`, 'error'); }
+  await refreshZones();
+  if (S.start && S.goal) replan();
+}
+renderer.domElement.addEventListener('dblclick', () => { closeZone(); });
+$('zone-draw').addEventListener('click', () => setDrawing(!draw.on));
+$('zone-kind').addEventListener('change', () => drawPreview());
+$('zones-clear').addEventListener('click', () => clearZones());
+api.draw = { get points() { return draw.points.slice(); }, get on() { return draw.on; } };
 
 // ---------- controls ----------
 let sliderTimer = null;
