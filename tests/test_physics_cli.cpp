@@ -78,7 +78,7 @@ TEST(PhysicsCli, BadInputIsRefusedWithOneLine) {
   refused(base + write("garbage.csv", "x,y,z,s,w\n1,1,0,0,0\n2,oops,0,1,0\n"), 1, "line 3");
   refused(base + write("noheader.csv", "1,1\n2,2\n"), 1, "header starting with x,y");
   refused(base + write("one.csv", "x,y\n1,1\n"), 1, "fewer than two points");
-  refused(base + write("off.csv", "x,y\n-5,-5\n10,10\n"), 1, "off the map");
+  refused(base + write("off.csv", "x,y\n-5,-5\n10,10\n"), 3, "off the map");  // no path (README exit codes)
   refused(base + write("nopath.json", "{\"status\": \"ok\"}"), 1, "no \"path\"");
   refused(base + write("badpt.json", "{\"path\": [[1, 1, 0], [2, \"x\"]]}"), 1, "\"path\"[1]");
   refused(base + write("notjson.json", "{\"path\": [[1, 1"), 1, "not valid JSON");

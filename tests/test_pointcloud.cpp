@@ -893,6 +893,13 @@ TEST(PointCloudMorphological, Deterministic) {
 // treats the border as cells without points, and in float rounding: both must call the same
 // points ground nearly everywhere, and trg must keep at least the ground PCL keeps.
 TEST(PointCloudMorphological, AgreesWithPclsApproximateFilter) {
+#if defined(__SANITIZE_ADDRESS__)
+  // Eigen's aligned allocation differs by build: under ASan our code uses Eigen's handmade
+  // aligned malloc/free (Eigen/src/Core/util/Memory.h: no EIGEN_GLIBC_MALLOC_ALREADY_ALIGNED with
+  // __SANITIZE_ADDRESS__) while Debian's unsanitized libpcl_segmentation uses plain malloc, so a
+  // cloud PCL resizes is freed the wrong way. Not a defect of either outside ASan; `make test` runs this.
+  GTEST_SKIP() << "PCL's library and an ASan build disagree on Eigen's aligned allocation";
+#endif
   const ElevationMap& m = olinda();
   const double res = m.resolution(), x0 = 20.0, y0 = 20.0, side = 10.0;
   const auto g = [&](double x, double y) { return surface(m, x0 + x, y0 + y); };
