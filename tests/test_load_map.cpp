@@ -221,6 +221,11 @@ TEST(LoadMap, AFifoInAMapsPlaceIsRefusedNotWaitedOn) {
 }
 
 TEST(LoadMap, ATruncatedImageFailsBeforeFillingItsDeclaredGrid) {
+#if defined(__SANITIZE_ADDRESS__)
+  // ASan's allocator and shadow memory make a child's peak RSS say nothing about what the reader
+  // touches (1 GB under ASan for this file); `make test` measures it
+  GTEST_SKIP() << "peak memory is not the reader's under AddressSanitizer";
+#endif
   // a 118-byte PNG declaring 20000 x 20000 grey pixels with one row of data: the reader zero-filled
   // the whole 1.6 GB grid before GDAL found the data missing; now it reads strip by strip
   const auto be32 = [](std::string& s, std::uint32_t v) {
