@@ -655,16 +655,18 @@ struct Server::Impl {
     if (start_in_force)
       for (const ZoneEntry& z : start_entries) add(z);
     for (const ZoneEntry& z : posted) add(z);
-    const ZoneMask& m = current_mask_counts;
-    return dump(json{{"type", "FeatureCollection"},
-                     {"frame", "map"},
-                     {"cells", {{"keep_out", m.keep_out_cells()}, {"allowed", m.allowed_cells()}, {"avoid", m.avoid_cells()}}},
-                     {"features", std::move(features)}});
+    return dump(json{{"type", "FeatureCollection"}, {"frame", "map"}, {"cells", cells_json(in_force)}, {"features", std::move(features)}});
   }
-  ZoneMask current_mask_counts;  // the mask in force (for its cell counts)
+  /// The mask in force: the start files' (while in force) and every API zone drawn on it. A
+  /// change draws only what it adds (zones only ever add marks), see change_zones.
+  ZoneMask in_force;
+
+  static json cells_json(const ZoneMask& m) {
+    return {{"keep_out", m.keep_out_cells()}, {"allowed", m.allowed_cells()}, {"avoid", m.avoid_cells()}};
+  }
 
   void init_zones() {
-    current_mask_counts = opt.start_mask;
+    in_force = opt.start_mask;
     for (const ServerOptions::StartZone& f : opt.start_zones) {
       ZoneEntry e{f.kind, f.factor, nullptr, f.file};
       // a GeoJSON file in map metres: its polygons as given (bounded as the zone loader bounds it)
@@ -783,7 +785,7 @@ struct Server::Impl {
 
   /// Rasterises `zones` onto a mask on the map's grid (from `base` when given); HttpError 400
   /// naming the zone when one is refused (invalid polygon, off the map).
-  ZoneMask rasterise(const std::vector<ZoneEntry>& zones, const ZoneMask* base, std::size_t first_index) {
+  ZoneMask rasterise(const std::vector<ZoneEntry>& zones, const ZoneMask* base) {
     return service->with_manager([&](const GraphManager& m) {
       ZoneMask mask = base && base->rows() > 0 ? *base : ZoneMask(m.map());
       io::ZoneLoadOptions o;
@@ -794,7 +796,7 @@ struct Server::Impl {
       for (std::size_t i = 0; i < zones.size(); ++i) {
         try {
           io::add_zone_geojson(mask, m.map(), io::Crs{}, dump(zones[i].geometry), zones[i].kind, zones[i].factor,
-                               "feature " + std::to_string(i >= first_index ? i - first_index : i), o);
+                               "feature " + std::to_string(i), o);
         } catch (const io::IoError& e) {
           throw HttpError(http::status::bad_request, e.what());
         }
@@ -819,28 +821,26 @@ struct Server::Impl {
     if (!replace && (posted.size() + incoming.size() > opt.max_zone_features || posted_vertices + vertices > opt.max_zone_vertices))
       throw HttpError(http::status::bad_request, "too many zones: at most " + std::to_string(opt.max_zone_features) + " features and " +
                                                      std::to_string(opt.max_zone_vertices) + " vertices in force from the API (replace or delete some)");
-    std::vector<ZoneEntry> next = replace ? std::vector<ZoneEntry>{} : posted;
-    const std::size_t first = next.size();
-    next.insert(next.end(), incoming.begin(), incoming.end());
     const bool keep_start = start_in_force && !replace;
-    // a mask of everything in force: the start files' mask, then every API zone (rasterised again:
-    // a mask keeps no record of which zone marked a cell)
-    ZoneMask mask = rasterise(next, keep_start ? &opt.start_mask : nullptr, first);
+    // zones only ever add marks (ZoneMask::mark sets flags and keeps the largest avoid factor, in
+    // any order), so an add draws only the new zones onto the mask in force; replace and delete
+    // start from no zones (the start files' too)
+    ZoneMask mask = rasterise(incoming, replace ? nullptr : &in_force);
     const std::uint64_t rev0 = service->info().revision;
     const UpdateStats st = service->set_zones(mask);
     const service::GraphInfo gi = service->info();
-    posted = std::move(next);
+    if (replace) posted.clear();
+    posted.insert(posted.end(), std::make_move_iterator(incoming.begin()), std::make_move_iterator(incoming.end()));
     posted_vertices = replace ? vertices : posted_vertices + vertices;
     start_in_force = keep_start;
-    current_mask_counts = std::move(mask);
+    in_force = std::move(mask);
     {
       std::lock_guard jl(zones_json_mutex);
       zones_json = zones_collection();
     }
     return dump(json{{"mode", body ? (replace ? "replace" : "add") : "delete"},
                      {"features", (start_in_force ? start_entries.size() : 0) + posted.size()},
-                     {"cells", {{"keep_out", current_mask_counts.keep_out_cells()}, {"allowed", current_mask_counts.allowed_cells()},
-                                {"avoid", current_mask_counts.avoid_cells()}}},
+                     {"cells", cells_json(in_force)},
                      {"changed",
                       {{"nodes_rechecked", st.local_nodes},
                        {"nodes_invalidated", st.invalidated},
