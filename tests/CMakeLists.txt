@@ -102,9 +102,17 @@ echo physics-bench-ok")
   # the ground options for point clouds, end to end
   add_executable(trg_cli_ground_tests test_cli_ground.cpp)
   target_link_libraries(trg_cli_ground_tests PRIVATE GTest::gtest GTest::gtest_main)
-  target_compile_definitions(trg_cli_ground_tests PRIVATE TRG_CLI="$<TARGET_FILE:trg_cli>")
+  target_compile_definitions(trg_cli_ground_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data" TRG_CLI="$<TARGET_FILE:trg_cli>")
   add_dependencies(trg_cli_ground_tests trg_cli)
   gtest_discover_tests(trg_cli_ground_tests DISCOVERY_TIMEOUT 60)
+
+  # attack pass: options accepted and silently doing nothing (each case fails until main.cpp
+  # refuses them: WILL_FAIL until then, drop it with the fix)
+  add_executable(trg_cli_attack_tests test_cli_attack_options.cpp)
+  target_link_libraries(trg_cli_attack_tests PRIVATE GTest::gtest GTest::gtest_main)
+  target_compile_definitions(trg_cli_attack_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data" TRG_CLI="$<TARGET_FILE:trg_cli>")
+  add_dependencies(trg_cli_attack_tests trg_cli)
+  gtest_discover_tests(trg_cli_attack_tests DISCOVERY_TIMEOUT 60 PROPERTIES WILL_FAIL TRUE)
 
   # the Python module: pytest, and the example end to end (Debian's python3, numpy, matplotlib)
   if(TARGET trg_python)

@@ -2,10 +2,13 @@
 // arguments through the shell, capture stdout + stderr and the exit code; read files back.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -19,9 +22,9 @@ struct CliRun {
   std::string out;  // stdout and stderr
 };
 
-/// Runs `TRG_CLI args 2>&1` (args as a shell would split them); code -1 when it did not exit.
-inline CliRun trg(const std::string& args) {
-  const std::string cmd = std::string(TRG_CLI) + " " + args + " 2>&1";
+/// Runs a shell command line with stderr joined to stdout; code -1 when it did not exit.
+inline CliRun run_shell(const std::string& line) {
+  const std::string cmd = line + " 2>&1";
   CliRun r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
@@ -31,6 +34,30 @@ inline CliRun trg(const std::string& args) {
   const int status = pclose(p);
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+/// Runs `TRG_CLI args` (args as a shell would split them).
+inline CliRun trg(const std::string& args) { return run_shell(std::string(TRG_CLI) + " " + args); }
+
+/// Runs a shell command line in which $TRG is the trg command.
+inline CliRun shell(const std::string& line) { return run_shell("TRG='" + std::string(TRG_CLI) + "'; " + line); }
+
+/// The bundled olinda terrain, the maps most CLI tests plan on.
+inline const std::string kOlinda = std::string(TRG_DATA_DIR) + "/olinda_50m.tif";
+
+/// A scratch path of this test process: TempDir/trg_PREFIX_PID_NAME (ctest runs cases in parallel
+/// processes, so names never collide).
+inline std::string scratch(const std::string& prefix, const std::string& name) {
+  return (std::filesystem::path(::testing::TempDir()) /
+          ("trg_" + prefix + "_" + std::to_string(::getpid()) + "_" + name)).string();
+}
+
+/// scratch(prefix, name) as a fresh, empty folder.
+inline std::string fresh_folder(const std::string& prefix, const std::string& name) {
+  const std::string d = scratch(prefix, name);
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
 }
 
 inline bool has(const CliRun& r, const std::string& s) { return r.out.find(s) != std::string::npos; }

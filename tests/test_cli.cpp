@@ -24,8 +24,8 @@ using trg_test::slurp;
 using trg_test::trg;
 using trg_test::csv_xy;
 
-const std::string kMap = std::string(TRG_DATA_DIR) + "/olinda_50m.tif";
-std::string tmp(const std::string& name) { return (std::filesystem::path(::testing::TempDir()) / ("trg_cli_" + std::to_string(::getpid()) + "_" + name)).string(); }
+const std::string& kMap = trg_test::kOlinda;
+std::string tmp(const std::string& name) { return trg_test::scratch("cli", name); }
 
 }  // namespace
 
@@ -218,27 +218,9 @@ TEST(Cli, ServeRefusesBadSetupsWithOneLine) {
 // ---- issue 12: files -------------------------------------------------------------------------
 
 namespace {
-/// Runs a shell command line (with the trg command as $TRG), stdout and stderr together.
-CliRun shell(const std::string& line) {
-  const std::string cmd = "TRG='" + std::string(TRG_CLI) + "'; " + line + " 2>&1";
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using trg_test::shell;
 
-/// A fresh folder of this process.
-std::string folder(const std::string& name) {
-  const std::string d = tmp(name);
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d;
-}
+std::string folder(const std::string& name) { return trg_test::fresh_folder("cli", name); }
 
 std::vector<std::string> names_in(const std::string& d) {
   std::vector<std::string> v;

@@ -24,9 +24,7 @@ using trg_test::has;
 using trg_test::slurp;
 using trg_test::trg;
 
-std::string tmp(const std::string& name) {
-  return (std::filesystem::path(::testing::TempDir()) / ("trg_cli_ground_" + std::to_string(::getpid()) + "_" + name)).string();
-}
+std::string tmp(const std::string& name) { return trg_test::scratch("cli_ground", name); }
 
 // 12 m x 12 m gently sloped ground at 0.1 m cells, one point per cell (inner 90 % of the cell),
 // and a crown 1 m across, 3-5 m up, 6 points per cell, over cells that have no ground return.

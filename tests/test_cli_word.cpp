@@ -23,15 +23,9 @@ using trg_test::slurp;
 using trg_test::trg;
 using trg_test::csv_xy;
 
-const std::string kMap = std::string(TRG_DATA_DIR) + "/olinda_50m.tif";
+const std::string& kMap = trg_test::kOlinda;
 
-/// A fresh folder of this process.
-std::string folder(const std::string& name) {
-  const std::string d = (std::filesystem::path(::testing::TempDir()) / ("trg_word_" + std::to_string(::getpid()) + "_" + name)).string();
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d;
-}
+std::string folder(const std::string& name) { return trg_test::fresh_folder("word", name); }
 
 
 /// An ESRI ASCII grid of 20 m x 20 m at 0.05 m: flat ground, a box 0.5 m high on x, y in [4, 6],

@@ -2,6 +2,8 @@
 // on olinda: the detour, the per-segment outputs, the graph file's zones, run-time zones in sim,
 // and bad zone options.
 #include <gtest/gtest.h>
+
+#include "cli_harness.hpp"
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -15,35 +17,13 @@
 #include <string>
 
 namespace {
-struct CliRun {
-  int code = -1;
-  std::string out;  // stdout and stderr
-};
+using trg_test::CliRun;
+using trg_test::has;
+using trg_test::slurp;
+using trg_test::trg;
 
-CliRun trg(const std::string& args) {
-  const std::string cmd = std::string(TRG_CLI) + " " + args + " 2>&1";
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-const std::string kMap = std::string(TRG_DATA_DIR) + "/olinda_50m.tif";
-std::string tmp(const std::string& name) {
-  return (std::filesystem::path(::testing::TempDir()) / ("trg_cli_zones_" + std::to_string(::getpid()) + "_" + name)).string();
-}
-bool has(const CliRun& r, const std::string& s) { return r.out.find(s) != std::string::npos; }
-std::string slurp(const std::string& f) {
-  std::ifstream in(f);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+const std::string& kMap = trg_test::kOlinda;
+std::string tmp(const std::string& name) { return trg_test::scratch("cli_zones", name); }
 
 /// A square polygon in olinda's map frame (metres; the map has no CRS).
 std::string square_file(const std::string& name, double x0, double y0, double x1, double y1) {

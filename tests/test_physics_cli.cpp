@@ -21,11 +21,9 @@ using trg_test::has;
 using trg_test::slurp;
 using trg_test::trg;
 
-const std::string kMap = std::string(TRG_DATA_DIR) + "/olinda_50m.tif";
+const std::string& kMap = trg_test::kOlinda;
 const std::string kRover = std::string(TRG_SOURCE_DIR) + "/config/robots/rover.yaml";
-std::string tmp(const std::string& name) {
-  return (std::filesystem::path(::testing::TempDir()) / ("trg_physics_cli_" + std::to_string(::getpid()) + "_" + name)).string();
-}
+std::string tmp(const std::string& name) { return trg_test::scratch("physics_cli", name); }
 std::string write(const std::string& name, const std::string& text) {
   const std::string p = tmp(name);
   std::ofstream(p) << text;
