@@ -31,6 +31,7 @@ using trg::render::Panel;
 using trg::render::PathLayer;
 using trg::render::RenderOptions;
 using trg::render::Series;
+using trg::render::GraphDrawing;
 using trg::render::render_chart_png;
 using trg::render::render_png;
 
@@ -308,7 +309,9 @@ TEST(RenderPng, AxesMarkTheMapsMetres) {
   EXPECT_GT(differ_band, 200) << "tick labels drawn";
 }
 
-TEST(RenderPng, DrawsNodesByState) {
+namespace {
+/// Three nodes (valid, frontier, invalid) on the reference map, drawn with `drawing`; the picture.
+Image nodes_by_state(GraphDrawing drawing, const std::string& name) {
   const ElevationMap map = reference_map();
   Graph g(kXMin, 20.0, 20.0, kYMax, 0.5);
   g.add_node({px_x(100), px_y(150), 0.0}, NodeState::Valid);
@@ -317,10 +320,15 @@ TEST(RenderPng, DrawsNodesByState) {
   RenderOptions o;
   o.max_side_px = kSide;
   o.draw_nodes = true;
-  const std::string file = temp_file("nodes.png");
-  render_png(file, map, &g, {}, o);
-  const Image img(file);
-  ASSERT_TRUE(img.ok());
+  o.graph_drawing = drawing;
+  const std::string file = temp_file(name);
+  const bool as_pixels = render_png(file, map, &g, {}, o).graph_as_pixels;
+  if (drawing != GraphDrawing::Automatic) EXPECT_EQ(as_pixels, drawing == GraphDrawing::Pixels);
+  return Image(file);
+}
+
+/// Valid nodes blue, frontier orange, invalid black.
+void expect_node_colours(const Image& img) {
   const Rgb valid = img.at(100, 150), frontier = img.at(150, 150), invalid = img.at(200, 150);
   EXPECT_GT(valid.b, valid.r + 60);
   EXPECT_LT(valid.r, 60);
@@ -329,6 +337,13 @@ TEST(RenderPng, DrawsNodesByState) {
   EXPECT_LT(frontier.g, 180);
   EXPECT_LT(frontier.b, 50);
   EXPECT_LT(invalid.r + invalid.g + invalid.b, 40);
+}
+}  // namespace
+
+TEST(RenderPng, DrawsNodesByState) {
+  const Image img = nodes_by_state(GraphDrawing::Automatic, "nodes.png");
+  ASSERT_TRUE(img.ok());
+  expect_node_colours(img);
 }
 
 TEST(RenderPng, HillshadeLitFromNorthWest) {
@@ -460,27 +475,9 @@ TEST(RenderPng, PixelsDrawTheReferenceSceneAsLinesDo) {
 }
 
 TEST(RenderPng, PixelsDrawNodesByState) {
-  const ElevationMap map = reference_map();
-  Graph g(kXMin, 20.0, 20.0, kYMax, 0.5);
-  g.add_node({px_x(100), px_y(150), 0.0}, NodeState::Valid);
-  g.add_node({px_x(150), px_y(150), 0.0}, NodeState::Frontier);
-  g.add_node({px_x(200), px_y(150), 0.0}, NodeState::Invalid);
-  RenderOptions o;
-  o.max_side_px = kSide;
-  o.draw_nodes = true;
-  o.graph_drawing = GraphDrawing::Pixels;
-  const std::string file = temp_file("nodes_pixels.png");
-  EXPECT_TRUE(render_png(file, map, &g, {}, o).graph_as_pixels);
-  const Image img(file);
+  const Image img = nodes_by_state(GraphDrawing::Pixels, "nodes_pixels.png");
   ASSERT_TRUE(img.ok());
-  const Rgb valid = img.at(100, 150), frontier = img.at(150, 150), invalid = img.at(200, 150);
-  EXPECT_GT(valid.b, valid.r + 60);
-  EXPECT_LT(valid.r, 60);
-  EXPECT_GT(frontier.r, 220);
-  EXPECT_GT(frontier.g, 100);
-  EXPECT_LT(frontier.g, 180);
-  EXPECT_LT(frontier.b, 50);
-  EXPECT_LT(invalid.r + invalid.g + invalid.b, 40);
+  expect_node_colours(img);
   // a disc of radius 1.5 px (at 400 px): in at 1 px from the centre, out at 4 px
   EXPECT_LT(img.at(201, 150).r + img.at(201, 150).g + img.at(201, 150).b, 40);
   EXPECT_GT(spread(img.at(204, 150)), 25) << "terrain 4 px from the node";
