@@ -22,6 +22,8 @@
 // quantile = Quantile with min_points from the density; morph = Morphological (the defaults);
 // pcl = PCL's ApproximateProgressiveMorphologicalFilter with the same parameters (on its own
 // grid, float coordinates), its ground points then mapped like quantile (needs PCL).
+#include <CLI/CLI.hpp>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -43,27 +45,16 @@
 #include "trg/io.hpp"
 #include "trg/pointcloud.hpp"
 #include "trg/trg.hpp"
+#include "dem_surface.hpp"
+#include "trg/atomic_file.hpp"
 
 using namespace trg;
 
 namespace {
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  for (std::string item; std::getline(ss, item, ',');)
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
 
-// Bilinear interpolation between cell centres (clamped at the border); NaN next to unknown cells.
-double surface(const ElevationMap& m, double x, double y) {
-  const double u = std::clamp((x - m.x_min()) / m.resolution() - 0.5, 0.0, m.cols() - 1.0);
-  const double v = std::clamp((m.y_max() - y) / m.resolution() - 0.5, 0.0, m.rows() - 1.0);
-  const int c = std::min(static_cast<int>(u), m.cols() - 2), r = std::min(static_cast<int>(v), m.rows() - 2);
-  const double fu = u - c, fv = v - r;
-  return (1 - fv) * ((1 - fu) * m.at(r, c) + fu * m.at(r, c + 1)) + fv * ((1 - fu) * m.at(r + 1, c) + fu * m.at(r + 1, c + 1));
-}
+// the terrain surface the clouds are sampled from (tests/dem_surface.hpp)
+using trg_test::dem_surface;
 
 struct Cloud {
   std::vector<double> xyz;
@@ -104,7 +95,7 @@ Cloud make_cloud(const ElevationMap& m, int density, double canopy_percent, Poin
     const auto n = static_cast<std::size_t>(1.5 * density * M_PI * rad * rad / cell_area);
     for (std::size_t k = 0; k < n; ++k) {
       const double a = 2 * M_PI * unit(rng), d = rad * std::sqrt(unit(rng));
-      const double x = o.x + d * std::cos(a), y = o.y + d * std::sin(a), g = surface(m, x, y);
+      const double x = o.x + d * std::cos(a), y = o.y + d * std::sin(a), g = dem_surface(m, x, y);
       if (std::isnan(g)) continue;
       add(x, y, g + 0.5 + 4.5 * unit(rng));
       ++cloud.above;
@@ -118,7 +109,7 @@ Cloud make_cloud(const ElevationMap& m, int density, double canopy_percent, Poin
     const double hx = 0.4 + 0.6 * unit(rng), hy = 0.4 + 0.6 * unit(rng), up = 1.0 + 1.5 * unit(rng);
     const auto n = static_cast<std::size_t>(2.0 * density * 4 * hx * hy / cell_area);
     for (std::size_t k = 0; k < n; ++k) {
-      const double x = o.x + hx * (2 * unit(rng) - 1), y = o.y + hy * (2 * unit(rng) - 1), g = surface(m, x, y);
+      const double x = o.x + hx * (2 * unit(rng) - 1), y = o.y + hy * (2 * unit(rng) - 1), g = dem_surface(m, x, y);
       if (std::isnan(g)) continue;
       add(x, y, g + up);
       ++cloud.above;
@@ -136,7 +127,7 @@ Cloud make_cloud(const ElevationMap& m, int density, double canopy_percent, Poin
       for (int k = 0; k < density; ++k) {
         const double x = x0 + unit(rng) * res, y = y0 + unit(rng) * res;
         const bool kept = unit(rng) < keep;
-        const double g = surface(m, x, y);
+        const double g = dem_surface(m, x, y);
         if (!kept || std::isnan(g)) continue;
         add(x, y, g);
         ++cloud.ground;
@@ -211,46 +202,46 @@ Point2 find_start(const ElevationMap& m, const Params& p) {
 
 }  // namespace
 
+namespace {
+int run(const std::vector<std::string>& maps, const std::vector<int>& densities, const std::vector<double>& canopies,
+        const std::vector<std::string>& methods, std::uint64_t seed, bool graph, const std::string& csv);
+}  // namespace
+
 int main(int argc, char** argv) {
   std::vector<std::string> maps = {"olinda", "luxembourg"}, methods = {"old", "quantile", "morph"};
   std::vector<int> densities = {1, 2, 5, 20};
   std::vector<double> canopies = {0, 2, 5, 10};
   std::uint64_t seed = 1;
-  bool graph = true;
+  bool no_graph = false;
   std::string csv;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    const auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "%s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--maps") {
-      maps = split(next());
-    } else if (a == "--densities") {
-      densities.clear();
-      for (const std::string& d : split(next())) densities.push_back(std::stoi(d));
-    } else if (a == "--canopy") {
-      canopies.clear();
-      for (const std::string& c : split(next())) canopies.push_back(std::stod(c));
-    } else if (a == "--methods") {
-      methods = split(next());
-    } else if (a == "--seed") {
-      seed = std::stoull(next());
-    } else if (a == "--no-graph") {
-      graph = false;
-    } else if (a == "--csv") {
-      csv = next();
-    } else {
-      std::fprintf(stderr, "unknown argument %s (see the top of bench/ground_filter.cpp)\n", a.c_str());
-      return 2;
-    }
+  CLI::App app{"trg_ground_bench: the ground methods against the bundled DEMs (see the top of bench/ground_filter.cpp)"};
+  app.add_option("--maps", maps, "bundled DEMs, comma-separated")->delimiter(',')->check(CLI::IsMember({"olinda", "luxembourg"}));
+  app.add_option("--densities", densities, "points per cell, comma-separated")->delimiter(',')->check(CLI::Range(1, 100));
+  app.add_option("--canopy", canopies, "percent of points above the ground, comma-separated")
+      ->delimiter(',')
+      ->check(CLI::Range(0.0, 50.0));
+  app.add_option("--methods", methods, "old, quantile, morph, pcl")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"old", "quantile", "morph", "pcl"}));
+  app.add_option("--seed", seed, "seed of every cloud");
+  app.add_flag("--no-graph", no_graph, "skip the graph builds");
+  app.add_option("--csv", csv, "also write the rows to this CSV (atomically)");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    return run(maps, densities, canopies, methods, seed, !no_graph, csv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
   }
-  std::ofstream out;
+}
+
+namespace {
+int run(const std::vector<std::string>& maps, const std::vector<int>& densities, const std::vector<double>& canopies,
+        const std::vector<std::string>& methods, std::uint64_t seed, bool graph, const std::string& csv) {
+  // the CSV is written atomically at the end (trg::io::write_file_atomically), its folder checked now
+  if (!csv.empty()) io::check_output_path(csv);
+  std::ostringstream out;
   if (!csv.empty()) {
-    out.open(csv);
     out << "map,points_per_cell,canopy_percent,method,points,median_err_m,p99_err_m,known,nodes,dem_nodes,build,seconds,"
            "s_per_million\n";
   }
@@ -340,12 +331,14 @@ int main(int argc, char** argv) {
                       c, label.c_str(), info.min_points, 1e3 * s.median, 1e3 * s.p99, 100 * s.known, s.nodes, dem_nodes,
                       s.build == "ok" || s.build == "-" ? "" : (" " + s.build).c_str(), per_million);
           std::fflush(stdout);
-          if (out)
+          if (!csv.empty())
             out << maps[mi] << ',' << d << ',' << c << ",\"" << label << "\"," << n << ',' << s.median << ',' << s.p99 << ','
                 << s.known << ',' << s.nodes << ',' << dem_nodes << ',' << s.build << ',' << seconds << ',' << per_million
                 << '\n';
         }
       }
   }
+  if (!csv.empty()) io::write_file_atomically(csv, [&](std::ostream& f) { f << out.str(); });
   return 0;
 }
+}  // namespace

@@ -29,6 +29,7 @@
 #include "trg/io.hpp"
 #include "trg/pointcloud.hpp"
 #include "trg/trg.hpp"
+#include "dem_surface.hpp"
 
 using namespace trg;
 namespace fs = std::filesystem;
@@ -53,14 +54,8 @@ io::PointCloudOptions opts(double res, int min_points = 3, double q = 0.1, int f
   return o;
 }
 
-// Bilinear interpolation between cell centres (clamped at the border): the terrain surface.
-double surface(const ElevationMap& m, double x, double y) {
-  const double u = std::clamp((x - m.x_min()) / m.resolution() - 0.5, 0.0, m.cols() - 1.0);
-  const double v = std::clamp((m.y_max() - y) / m.resolution() - 0.5, 0.0, m.rows() - 1.0);
-  const int c = std::min(static_cast<int>(u), m.cols() - 2), r = std::min(static_cast<int>(v), m.rows() - 2);
-  const double fu = u - c, fv = v - r;
-  return (1 - fv) * ((1 - fu) * m.at(r, c) + fu * m.at(r, c + 1)) + fv * ((1 - fu) * m.at(r + 1, c) + fu * m.at(r + 1, c + 1));
-}
+// the terrain surface the clouds are sampled from (tests/dem_surface.hpp)
+using trg_test::dem_surface;
 
 // A cloud sampled from a map: `per_cell` ground points per cell (uniform in the cell's inner
 // 90 %, z on the bilinear surface plus Gaussian noise sigma), and in the canopy box `canopy_per_cell`
@@ -88,12 +83,12 @@ std::vector<double> sample_cloud(const ElevationMap& m, const CloudSpec& s) {
       const int n = drop ? 1 : s.per_cell;
       for (int k = 0; k < n; ++k) {
         const double x = x0 + in_cell(rng) * res, y = y0 + in_cell(rng) * res;
-        xyz.insert(xyz.end(), {x, y, surface(m, x, y) + noise(rng)});
+        xyz.insert(xyz.end(), {x, y, dem_surface(m, x, y) + noise(rng)});
       }
       if (!drop && s.canopy.contains(m.center_of({r, c})))
         for (int k = 0; k < s.canopy_per_cell; ++k) {
           const double x = x0 + in_cell(rng) * res, y = y0 + in_cell(rng) * res;
-          xyz.insert(xyz.end(), {x, y, surface(m, x, y) + above(rng)});
+          xyz.insert(xyz.end(), {x, y, dem_surface(m, x, y) + above(rng)});
         }
     }
   return xyz;
@@ -902,7 +897,7 @@ TEST(PointCloudMorphological, AgreesWithPclsApproximateFilter) {
 #endif
   const ElevationMap& m = olinda();
   const double res = m.resolution(), x0 = 20.0, y0 = 20.0, side = 10.0;
-  const auto g = [&](double x, double y) { return surface(m, x0 + x, y0 + y); };
+  const auto g = [&](double x, double y) { return dem_surface(m, x0 + x, y0 + y); };
   const auto crowns = std::vector<std::pair<Point2, double>>{{{2.0, 2.5}, 0.6}, {{6.5, 7.0}, 0.8}, {{8.0, 2.0}, 0.5}};
   const auto in_crown = [&](double x, double y) {
     for (const auto& [o, r] : crowns)
