@@ -704,6 +704,27 @@ TEST(Serve, ASimRunIsServedForReplayAndABrokenOneIsRefusedAtStart) {
   fs::remove_all(dir);
 }
 
+TEST(Serve, ASimRunIsReadAsATraverseRunIsBoundedAndFiniteAndAFifoIsNotWaitedOn) {
+  const fs::path dir = scratch_dir("simfifo");
+  std::ofstream(dir / "run.json") << R"({"reached": true})";
+  serve::ServerOptions o;
+  o.sim_dir = dir.string();
+  const auto refusal = [&] {
+    try {
+      serve::Server s(small_service(), Params{}, o);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  std::ofstream(dir / "trajectory.csv") << "t,x,y\n0.0,5.0,nan\n";
+  EXPECT_NE(refusal().find("trajectory.csv line 2, column y: 'nan' is not a finite number"), std::string::npos) << refusal();
+  fs::remove(dir / "trajectory.csv");
+  ASSERT_EQ(::mkfifo((dir / "trajectory.csv").c_str(), 0600), 0);  // a plain open would block the server's start
+  EXPECT_NE(refusal().find("trajectory.csv is not a regular file"), std::string::npos) << refusal();
+  fs::remove_all(dir);
+}
+
 // ---- traverse replay (trg serve --traverse DIR) ---------------------------------------------
 
 namespace {

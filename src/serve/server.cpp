@@ -132,49 +132,23 @@ void append_xyz(std::string& out, const std::vector<Point3>& pts) {
   out += ']';
 }
 
-std::vector<std::string> split_csv_line(const std::string& line) {
-  std::vector<std::string> f;
-  std::stringstream ss(line);
-  std::string x;
-  while (std::getline(ss, x, ',')) f.push_back(x);
-  return f;
-}
-
-/// run.json and trajectory.csv of a `trg sim --out` directory as one JSON document.
+/// run.json and trajectory.csv of a `trg sim --out` directory as one JSON document, read and
+/// checked as a traverse run's (traverse_replay.hpp: bounded, no FIFO waited on, finite numbers).
 std::string load_sim(const std::string& dir) {
   namespace fs = std::filesystem;
   const fs::path run = fs::path(dir) / "run.json", traj = fs::path(dir) / "trajectory.csv";
-  std::ifstream rin(run);
-  if (!rin) throw std::runtime_error("sim run '" + dir + "': cannot read " + run.string() + " (is it a trg sim --out directory?)");
+  const std::string hint = "is it a trg sim --out directory?";
   json doc;
   try {
-    const std::string text((std::istreambuf_iterator<char>(rin)), std::istreambuf_iterator<char>());
-    doc["run"] = rules::parse_json(text, kJsonDepth);
+    doc["run"] = rules::parse_json(read_bounded("sim run", run, 8u << 20, hint), kJsonDepth);
   } catch (const rules::JsonError& e) {
     throw std::runtime_error("sim run '" + run.string() + "': not valid JSON: " + e.what());
   }
-  std::ifstream tin(traj);
-  if (!tin) throw std::runtime_error("sim run '" + dir + "': cannot read " + traj.string());
-  std::string line;
-  std::getline(tin, line);
-  const std::vector<std::string> header = split_csv_line(line);
+  const NumericCsv csv = read_numeric_csv(read_bounded("sim run", traj, 256u << 20, hint), "sim run: " + traj.string(), 1000000, 128);
   json rows = json::array();
-  int n = 1;
-  while (std::getline(tin, line)) {
-    ++n;
-    if (line.empty()) continue;
-    const std::vector<std::string> f = split_csv_line(line);
-    if (f.size() != header.size())
-      throw std::runtime_error("sim run '" + traj.string() + "': line " + std::to_string(n) + " has " + std::to_string(f.size()) +
-                               " fields, the header " + std::to_string(header.size()));
+  for (std::size_t i = 0; i < csv.rows(); ++i) {
     json row = json::object();
-    for (std::size_t k = 0; k < f.size(); ++k) {
-      char* end = nullptr;
-      const double v = std::strtod(f[k].c_str(), &end);
-      if (end == f[k].c_str() || *end != '\0')
-        throw std::runtime_error("sim run '" + traj.string() + "': line " + std::to_string(n) + ": '" + f[k] + "' is not a number");
-      row[header[k]] = v;
-    }
+    for (std::size_t k = 0; k < csv.columns.size(); ++k) row[csv.columns[k]] = csv.values[i * csv.columns.size() + k];
     rows.push_back(std::move(row));
   }
   doc["trajectory"] = std::move(rows);

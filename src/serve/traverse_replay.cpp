@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <set>
 #include <string_view>
 
@@ -25,21 +26,18 @@ namespace trg::serve {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-namespace {
-
-/// The whole of a regular file of at most max_bytes; TraverseError naming it otherwise.
-std::string read_bounded(const fs::path& file, std::uintmax_t max_bytes, const std::string& what) {
+std::string read_bounded(const std::string& who, const fs::path& file, std::uintmax_t max_bytes, const std::string& hint) {
   const std::string name = file.string();
   const int fd = ::open(name.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
-  if (fd < 0) throw TraverseError("traverse: cannot read " + name + ": " + std::strerror(errno) + " (" + what + ")");
+  if (fd < 0) throw TraverseError(who + ": cannot read " + name + ": " + std::strerror(errno) + " (" + hint + ")");
   struct stat st {};
   if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
     ::close(fd);
-    throw TraverseError("traverse: " + name + " is not a regular file");
+    throw TraverseError(who + ": " + name + " is not a regular file");
   }
   if (static_cast<std::uintmax_t>(st.st_size) > max_bytes) {
     ::close(fd);
-    throw TraverseError("traverse: " + name + " is " + std::to_string(st.st_size) + " bytes, more than the " +
+    throw TraverseError(who + ": " + name + " is " + std::to_string(st.st_size) + " bytes, more than the " +
                         std::to_string(max_bytes) + " allowed");
   }
   std::string text(static_cast<std::size_t>(st.st_size), '\0');
@@ -54,6 +52,8 @@ std::string read_bounded(const fs::path& file, std::uintmax_t max_bytes, const s
   text.resize(got);  // a file that shrank while read: what was there (it is checked anyway)
   return text;
 }
+
+namespace {
 
 /// Every number in v finite (nlohmann gives +-inf for a literal like 1e999); `where` names v.
 void check_finite(const json& v, const std::string& where, const std::string& file) {
@@ -81,6 +81,67 @@ const char* const kRequired[] = {"t", "x", "y", "z", "roll_deg", "pitch_deg", "y
 
 }  // namespace
 
+NumericCsv read_numeric_csv(std::string_view text, const std::string& where, std::size_t max_rows, std::size_t max_columns,
+                            const std::function<void(const std::vector<std::string>&)>& check_header,
+                            const CsvRowCheck& check_row) {
+  NumericCsv r;
+  std::string_view rest(text);
+  std::size_t line_no = 0;
+  // the next line without its end (\n or \r\n); false at the end of the text
+  const auto next_line = [&](std::string_view& line) {
+    if (rest.empty()) return false;
+    const std::size_t nl = rest.find('\n');
+    line = rest.substr(0, nl);
+    rest = nl == std::string_view::npos ? std::string_view() : rest.substr(nl + 1);
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    ++line_no;
+    return true;
+  };
+  const auto at = [&](std::size_t line) { return where + " line " + std::to_string(line); };
+  std::string_view line;
+  if (!next_line(line) || line.empty()) throw TraverseError(where + " is empty (no header line)");
+  for (std::size_t a = 0;;) {
+    const std::size_t b = line.find(',', a);
+    const std::string_view name = line.substr(a, b == std::string_view::npos ? std::string_view::npos : b - a);
+    if (r.columns.size() >= max_columns) throw TraverseError(at(1) + ": more than " + std::to_string(max_columns) + " columns");
+    if (!good_column(name))
+      throw TraverseError(at(1) + ": column " + std::to_string(r.columns.size() + 1) + " name '" + rules::excerpt(name) +
+                          "' is not 1 to 64 of [A-Za-z0-9_.-]");
+    r.columns.emplace_back(name);
+    if (b == std::string_view::npos) break;
+    a = b + 1;
+  }
+  const std::set<std::string> unique(r.columns.begin(), r.columns.end());
+  if (unique.size() != r.columns.size()) throw TraverseError(at(1) + ": a column name appears twice");
+  if (check_header) check_header(r.columns);
+  const std::size_t ncol = r.columns.size();
+  std::vector<std::string_view> fields;
+  while (next_line(line)) {
+    if (line.empty() && rest.empty()) break;  // the file's last newline
+    if (line.empty()) throw TraverseError(at(line_no) + ": an empty line");
+    if (r.rows() >= max_rows) throw TraverseError(at(line_no) + ": more than " + std::to_string(max_rows) + " rows");
+    fields.clear();
+    for (std::size_t a = 0;;) {
+      const std::size_t b = line.find(',', a);
+      const std::string_view f = line.substr(a, b == std::string_view::npos ? std::string_view::npos : b - a);
+      if (fields.size() >= ncol) throw TraverseError(at(line_no) + ": more fields than the header's " + std::to_string(ncol));
+      double v = 0;
+      const auto [end, err] = std::from_chars(f.data(), f.data() + f.size(), v);
+      if (f.empty() || err != std::errc() || end != f.data() + f.size() || !std::isfinite(v))
+        throw TraverseError(at(line_no) + ", column " + r.columns[fields.size()] + ": '" + rules::excerpt(f) + "' is not a finite number");
+      r.values.push_back(v);
+      fields.push_back(f);
+      if (b == std::string_view::npos) break;
+      a = b + 1;
+    }
+    if (fields.size() != ncol)
+      throw TraverseError(at(line_no) + ": " + std::to_string(fields.size()) + " fields, the header has " + std::to_string(ncol));
+    if (check_row) check_row(line_no, r.rows() - 1, r.columns, r.values.data() + (r.rows() - 1) * ncol, fields);
+  }
+  if (r.rows() == 0) throw TraverseError(where + " has a header but no samples");
+  return r;
+}
+
 TraverseReplay load_traverse(const std::string& dir, const TraverseLimits& lim) {
   TraverseReplay r;
   r.dir = dir;
@@ -92,7 +153,7 @@ TraverseReplay load_traverse(const std::string& dir, const TraverseLimits& lim) 
 
   // ---- run.json
   {
-    const std::string text = read_bounded(run_file, lim.max_run_bytes, "is it a trg traverse --out directory?");
+    const std::string text = read_bounded("traverse", run_file, lim.max_run_bytes, "is it a trg traverse --out directory?");
     json doc;
     try {
       doc = rules::parse_json(text, 64);
@@ -122,83 +183,42 @@ TraverseReplay load_traverse(const std::string& dir, const TraverseLimits& lim) 
   }
 
   // ---- trajectory.csv
-  const std::string text = read_bounded(csv_file, lim.max_csv_bytes, "is it a trg traverse --out directory?");
-  std::string_view rest(text);
-  std::size_t line_no = 0;
-  // the next line without its end (\n or \r\n); false at the end of the text
-  const auto next_line = [&](std::string_view& line) {
-    if (rest.empty()) return false;
-    const std::size_t nl = rest.find('\n');
-    line = rest.substr(0, nl);
-    rest = nl == std::string_view::npos ? std::string_view() : rest.substr(nl + 1);
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    ++line_no;
-    return true;
+  const std::string where = "traverse: " + csv_name;
+  std::vector<bool> is_contact;
+  const auto check_header = [&](const std::vector<std::string>& columns) {
+    for (std::size_t k = 0; k < std::size(kRequired); ++k)
+      if (k >= columns.size() || columns[k] != kRequired[k])
+        throw TraverseError(where + " line 1: the header must start t,x,y,z,roll_deg,pitch_deg,yaw_deg (column " + std::to_string(k + 1) +
+                            " is '" + (k < columns.size() ? rules::excerpt(columns[k]) : std::string()) +
+                            "'): is it a trg traverse trajectory?");
+    is_contact.assign(columns.size(), false);
+    for (std::size_t k = 0; k < columns.size(); ++k) {
+      const std::string& c = columns[k];
+      if (!ends_with(c, "_x") || k + 3 >= columns.size()) continue;
+      const std::string base = c.substr(0, c.size() - 2);
+      if (columns[k + 1] == base + "_y" && columns[k + 2] == base + "_z" && columns[k + 3] == base + "_contact") {
+        r.feet.push_back(base);
+        is_contact[k + 3] = true;
+        k += 3;
+      }
+    }
   };
-  const auto where = [&](std::size_t line) { return "traverse: " + csv_name + " line " + std::to_string(line); };
-  std::string_view line;
-  if (!next_line(line) || line.empty()) throw TraverseError("traverse: " + csv_name + " is empty (no header line)");
-  for (std::size_t a = 0;;) {
-    const std::size_t b = line.find(',', a);
-    const std::string_view name = line.substr(a, b == std::string_view::npos ? std::string_view::npos : b - a);
-    if (r.columns.size() >= lim.max_columns)
-      throw TraverseError(where(1) + ": more than " + std::to_string(lim.max_columns) + " columns");
-    if (!good_column(name))
-      throw TraverseError(where(1) + ": column " + std::to_string(r.columns.size() + 1) + " name '" + rules::excerpt(name) +
-                          "' is not 1 to 64 of [A-Za-z0-9_.-]");
-    r.columns.emplace_back(name);
-    if (b == std::string_view::npos) break;
-    a = b + 1;
-  }
-  const std::set<std::string> unique(r.columns.begin(), r.columns.end());
-  if (unique.size() != r.columns.size()) throw TraverseError(where(1) + ": a column name appears twice");
-  for (std::size_t k = 0; k < std::size(kRequired); ++k)
-    if (k >= r.columns.size() || r.columns[k] != kRequired[k])
-      throw TraverseError(where(1) + ": the header must start t,x,y,z,roll_deg,pitch_deg,yaw_deg (column " + std::to_string(k + 1) +
-                          " is '" + (k < r.columns.size() ? rules::excerpt(r.columns[k]) : std::string()) +
-                          "'): is it a trg traverse trajectory?");
-  std::vector<bool> is_contact(r.columns.size(), false);
-  for (std::size_t k = 0; k < r.columns.size(); ++k) {
-    const std::string& c = r.columns[k];
-    if (!ends_with(c, "_x") || k + 3 >= r.columns.size()) continue;
-    const std::string base = c.substr(0, c.size() - 2);
-    if (r.columns[k + 1] == base + "_y" && r.columns[k + 2] == base + "_z" && r.columns[k + 3] == base + "_contact") {
-      r.feet.push_back(base);
-      is_contact[k + 3] = true;
-      k += 3;
-    }
-  }
-  const std::size_t ncol = r.columns.size();
-  while (next_line(line)) {
-    if (line.empty() && rest.empty()) break;  // the file's last newline
-    if (line.empty()) throw TraverseError(where(line_no) + ": an empty line");
-    if (r.rows() >= lim.max_rows) throw TraverseError(where(line_no) + ": more than " + std::to_string(lim.max_rows) + " rows");
-    const std::size_t row = r.rows();
-    std::size_t col = 0, a = 0;
-    for (;;) {
-      const std::size_t b = line.find(',', a);
-      const std::string_view f = line.substr(a, b == std::string_view::npos ? std::string_view::npos : b - a);
-      if (col >= ncol)
-        throw TraverseError(where(line_no) + ": more fields than the header's " + std::to_string(ncol));
-      double v = 0;
-      const auto [end, err] = std::from_chars(f.data(), f.data() + f.size(), v);
-      if (f.empty() || err != std::errc() || end != f.data() + f.size() || !std::isfinite(v))
-        throw TraverseError(where(line_no) + ", column " + r.columns[col] + ": '" + rules::excerpt(f) + "' is not a finite number");
-      if (is_contact[col] && v != 0.0 && v != 1.0)
-        throw TraverseError(where(line_no) + ", column " + r.columns[col] + ": a contact flag must be 0 or 1, got '" +
-                            rules::excerpt(f) + "'");
-      r.values.push_back(v);
-      ++col;
-      if (b == std::string_view::npos) break;
-      a = b + 1;
-    }
-    if (col != ncol)
-      throw TraverseError(where(line_no) + ": " + std::to_string(col) + " fields, the header has " + std::to_string(ncol));
-    if (row > 0 && r.values[row * ncol] < r.values[(row - 1) * ncol])
-      throw TraverseError(where(line_no) + ", column t: time goes back (" + rules::excerpt(line.substr(0, line.find(','))) + " after " +
-                          std::to_string(r.values[(row - 1) * ncol]) + ")");
-  }
-  if (r.rows() == 0) throw TraverseError("traverse: " + csv_name + " has a header but no samples");
+  double t_before = 0.0;
+  const auto check_row = [&](std::size_t line_no, std::size_t row, const std::vector<std::string>& columns, const double* v,
+                             const std::vector<std::string_view>& fields) {
+    for (std::size_t k = 0; k < columns.size(); ++k)
+      if (is_contact[k] && v[k] != 0.0 && v[k] != 1.0)
+        throw TraverseError(where + " line " + std::to_string(line_no) + ", column " + columns[k] +
+                            ": a contact flag must be 0 or 1, got '" + rules::excerpt(fields[k]) + "'");
+    if (row > 0 && v[0] < t_before)
+      throw TraverseError(where + " line " + std::to_string(line_no) + ", column t: time goes back (" + rules::excerpt(fields[0]) +
+                          " after " + std::to_string(t_before) + ")");
+    t_before = v[0];
+  };
+  NumericCsv csv = read_numeric_csv(read_bounded("traverse", csv_file, lim.max_csv_bytes, "is it a trg traverse --out directory?"),
+                                    where, lim.max_rows, lim.max_columns, check_header, check_row);
+  r.columns = std::move(csv.columns);
+  r.values = std::move(csv.values);
   return r;
 }
 

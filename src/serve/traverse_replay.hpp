@@ -6,9 +6,12 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "trg/terrain.hpp"
@@ -19,6 +22,31 @@ namespace trg::serve {
 struct TraverseError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+/// The whole of the regular file `file` if it has at most max_bytes: opened without blocking (a
+/// FIFO in its place is refused, not waited on), its size checked before it is read.
+/// TraverseError "WHO: cannot read FILE: why (HINT)", "... is not a regular file" or "... is N
+/// bytes, more than the M allowed" otherwise. Also for `trg serve --sim` (who "sim run").
+std::string read_bounded(const std::string& who, const std::filesystem::path& file, std::uintmax_t max_bytes, const std::string& hint);
+
+/// A CSV of numbers: a header of unique column names, then rows of as many numbers.
+struct NumericCsv {
+  std::vector<std::string> columns;
+  std::vector<double> values;  ///< rows() x columns.size(), row-major
+  std::size_t rows() const { return columns.empty() ? 0 : values.size() / columns.size(); }
+};
+/// Called for each row once it is read: its line number, row index, the columns, its values and
+/// fields as written (for messages); throws TraverseError to refuse it.
+using CsvRowCheck = std::function<void(std::size_t line, std::size_t row, const std::vector<std::string>& columns,
+                                       const double* values, const std::vector<std::string_view>& fields)>;
+/// Parses `text` (\n or \r\n lines, one final newline allowed): a header of at most max_columns
+/// names of 1..64 [A-Za-z0-9_.-], unique; then at least one and at most max_rows rows of exactly
+/// as many finite numbers (std::from_chars: no locale, no spaces or '+', nothing after the
+/// number), no empty line. check_header is called after the header, before any row. TraverseError
+/// "WHERE line N[, column C]: what" otherwise (`where` names the file, e.g. "traverse: DIR/x.csv").
+NumericCsv read_numeric_csv(std::string_view text, const std::string& where, std::size_t max_rows, std::size_t max_columns,
+                            const std::function<void(const std::vector<std::string>&)>& check_header = {},
+                            const CsvRowCheck& check_row = {});
 
 /// What a traverse directory may hold. The defaults are far beyond what `trg traverse` writes
 /// (20 samples per simulated second: 1,000,000 rows are 14 hours).
