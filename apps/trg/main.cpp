@@ -209,6 +209,8 @@ class FileGuard {
       throw CLI::ValidationError(option, "'" + dir + "': folder '" + existing.string() + "' is not writable");
     for (const auto& n : names) outputs_.push_back({option, (fs::path(dir) / n).string(), {}, true});
   }
+  /// The inputs given so far: option, path.
+  const std::vector<std::pair<std::string, std::string>>& inputs() const { return inputs_; }
   void check() const {
     namespace fs = std::filesystem;
     for (std::size_t k = 0; k < outputs_.size(); ++k) {
@@ -928,9 +930,9 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
     files.folder("--out", so.out, {"trajectory.csv", "run.json", "final.png", "figures.png"});
     files.folder("--out", frames_dir.string(), {});
     files.check();
-    // and no input may be one of the frames (frame_NNNN.png), which are replaced or removed
-    for (const auto& [option, in] : {std::pair<const char*, std::string>{"--map", mo.map}, {"--config", mo.config},
-                                     {"--prior", prior_file ? so.prior : std::string()}}) {
+    // and no input (the map, config, prior, zone files) may be one of the frames (frame_NNNN.png),
+    // which are replaced or removed
+    for (const auto& [option, in] : files.inputs()) {
       std::error_code ec;
       const fs::path p(in);
       if (!in.empty() && p.filename().string().rfind("frame_", 0) == 0 &&
@@ -1464,7 +1466,8 @@ int main(int argc, char** argv) {
       FileGuard files;
       guard_map_inputs(files, bench_map);
       files.folder("--out", bench_opts.out,
-                   {"scenarios.csv", "runs.csv", "report.md", "paths_long.csv", "terrain.npy", "terrain.json", "physics_runs.csv"});
+                   {"scenarios.csv", "runs.csv", "report.md", "paths_long.csv", "terrain.npy", "terrain.json", "physics_runs.csv",
+                    "failed_paths.json"});
       files.check();
       trg::cli::apply_bench_robot(bench_map.config, bench_opts.traversal, bench_opts.robot);
       return trg::cli::run_bench_paper(load_map(bench_map).map, bench_map.map, load_params(bench_map), bench_opts);
