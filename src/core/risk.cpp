@@ -6,6 +6,8 @@
 #include <cmath>
 #include <limits>
 
+#include "footprint.hpp"
+
 namespace trg {
 
 const char* to_string(EdgeReject r) {
@@ -51,25 +53,13 @@ RiskModel::RiskModel(const ElevationMap& map, const Params& params, const ZoneMa
 NodeEval RiskModel::evaluate_node(Point2 p) const {
   const ElevationMap& m = *map_;
   const ZoneMask* const zones = zones_ && !zones_->empty() ? zones_ : nullptr;
-  const double res = m.resolution();
-  const double r = params_.r_robot, r2 = r * r;
-  // cells whose centre lies within r of p
-  const int r0 = static_cast<int>(std::floor((m.y_max() - (p.y + r)) / res));
-  const int r1 = static_cast<int>(std::floor((m.y_max() - (p.y - r)) / res));
+  const double r = params_.r_robot;
   scratch_.clear();
   int total = 0;
   // the circle reaches past the map's edge
   const bool outside = p.x - r < m.x_min() || p.x + r > m.x_max() || p.y - r < m.y_min() || p.y + r > m.y_max();
   bool in_zone = false;  // a cell of the circle is forbidden by the zones
-  for (int row = r0; row <= r1; ++row) {
-    const double cy = m.y_max() - (row + 0.5) * res - p.y;
-    const double half2 = r2 - cy * cy;
-    if (half2 < 0.0) continue;
-    const double half = std::sqrt(half2);
-    // columns whose centre x lies in [p.x - half, p.x + half]
-    const int lo = static_cast<int>(std::ceil((p.x - half - m.x_min()) / res - 0.5));
-    const int hi = static_cast<int>(std::floor((p.x + half - m.x_min()) / res - 0.5));
-    if (hi < lo) continue;
+  detail::for_each_circle_run(m, p, r, [&](int row, int lo, int hi, double) {
     total += hi - lo + 1;
     if (zones && !in_zone)
       for (int col = lo; col <= hi; ++col)
@@ -77,11 +67,11 @@ NodeEval RiskModel::evaluate_node(Point2 p) const {
           in_zone = true;
           break;
         }
-    if (row < 0 || row >= m.rows()) continue;
+    if (row < 0 || row >= m.rows()) return;
     const float* line = m.row_data(row);
     for (int col = std::max(lo, 0), end = std::min(hi, m.cols() - 1); col <= end; ++col)
       if (!std::isnan(line[col])) scratch_.push_back(line[col]);
-  }
+  });
   NodeEval out;
   out.z = std::numeric_limits<double>::quiet_NaN();
   out.off_map = outside;

@@ -8,6 +8,8 @@
 #include <limits>
 #include <vector>
 
+#include "footprint.hpp"
+
 namespace trg {
 
 double max_slope_deg(const Params& p) { return std::atan(p.h_max / p.r_robot) * 180.0 / M_PI; }
@@ -47,20 +49,11 @@ StandReport explain_stand(const RiskModel& risk, Point2 p) {
   // the slope of the least-squares plane through the circle's known heights and their largest
   // distance from it (cells whose centre lies within r_robot of p, as evaluate_node)
   if (std::isfinite(ne.z)) {
-    const double res = m.resolution();
     const auto for_each_height = [&](auto&& f) {  // f(x - p.x, y - p.y, h - median)
-      const int r0 = std::max(0, static_cast<int>(std::floor((m.y_max() - (p.y + r)) / res)));
-      const int r1 = std::min(m.rows() - 1, static_cast<int>(std::floor((m.y_max() - (p.y - r)) / res)));
-      for (int row = r0; row <= r1; ++row) {
-        const double cy = m.y_max() - (row + 0.5) * res - p.y;
-        const double half2 = r * r - cy * cy;
-        if (half2 < 0.0) continue;
-        const double half = std::sqrt(half2);
-        const int lo = std::max(0, static_cast<int>(std::ceil((p.x - half - m.x_min()) / res - 0.5)));
-        const int hi = std::min(m.cols() - 1, static_cast<int>(std::floor((p.x + half - m.x_min()) / res - 0.5)));
+      detail::for_each_circle_run_on_map(m, p, r, [&](int row, int lo, int hi, double cy) {
         for (int col = lo; col <= hi; ++col)
-          if (const float h = m.at(row, col); !std::isnan(h)) f(m.x_min() + (col + 0.5) * res - p.x, cy, h - ne.z);
-      }
+          if (const float h = m.at(row, col); !std::isnan(h)) f(m.x_min() + (col + 0.5) * m.resolution() - p.x, cy, h - ne.z);
+      });
     };
     Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
     Eigen::Vector3d atb = Eigen::Vector3d::Zero();
@@ -184,7 +177,7 @@ std::optional<StandablePoint> nearest_standable(const RiskModel& risk, Point2 p,
 
 std::vector<float> traversability(const RiskModel& risk, const Graph& graph) {
   const ElevationMap& m = risk.map();
-  const double res = m.resolution(), r = risk.params().r_robot;
+  const double r = risk.params().r_robot;
   const float inf = std::numeric_limits<float>::infinity();
   std::vector<float> out(static_cast<std::size_t>(m.rows()) * m.cols(), inf);
   // the nodes: their best edge over the cells of their circle
@@ -198,19 +191,10 @@ std::vector<float> traversability(const RiskModel& risk, const Graph& graph) {
       any = true;
     });
     if (!any) best = 0.0f;
-    const Point2 p{node.p.x, node.p.y};
-    const int r0 = std::max(0, static_cast<int>(std::floor((m.y_max() - (p.y + r)) / res)));
-    const int r1 = std::min(m.rows() - 1, static_cast<int>(std::floor((m.y_max() - (p.y - r)) / res)));
-    for (int row = r0; row <= r1; ++row) {
-      const double cy = m.y_max() - (row + 0.5) * res - p.y;
-      const double half2 = r * r - cy * cy;
-      if (half2 < 0.0) continue;
-      const double half = std::sqrt(half2);
-      const int lo = std::max(0, static_cast<int>(std::ceil((p.x - half - m.x_min()) / res - 0.5)));
-      const int hi = std::min(m.cols() - 1, static_cast<int>(std::floor((p.x + half - m.x_min()) / res - 0.5)));
+    detail::for_each_circle_run_on_map(m, {node.p.x, node.p.y}, r, [&](int row, int lo, int hi, double) {
       float* line = out.data() + static_cast<std::size_t>(row) * m.cols();
       for (int col = lo; col <= hi; ++col) line[col] = std::min(line[col], best);
-    }
+    });
   }
   // the cells no node covers: can the robot stand there at all
   for (int row = 0; row < m.rows(); ++row)
