@@ -13,6 +13,29 @@ namespace {
 constexpr std::uint64_t kManagerStream = 0x9e3779b97f4a7c15ULL;
 
 Box shrink(const Box& b, double by) { return {b.x0 + by, b.y0 + by, b.x1 - by, b.y1 - by}; }
+
+/// Turns node i invalid (eq. 1 failed) and removes its edges; returns how many it had.
+int drop_node(Graph& g, int i) {
+  g.set_state(i, NodeState::Invalid);
+  int removed = 0;
+  for (; g.node(i).first_half >= 0; ++removed) g.remove_edge(g.node(i).first_half >> 1);
+  return removed;
+}
+
+enum class EdgeCheck { Kept, Reweighted, Removed };
+/// Re-checks live edge e between its nodes' current positions (eq. 3-4): removes it when it is no
+/// longer feasible, else stores its new length, weight and avoid factor when they changed.
+EdgeCheck recheck_edge(Graph& g, const RiskModel& risk, int e) {
+  const Edge ed = g.edge(e);
+  const EdgeEval ev = risk.evaluate_edge(g.node(ed.a).p, g.node(ed.b).p);
+  if (!ev.feasible()) {
+    g.remove_edge(e);
+    return EdgeCheck::Removed;
+  }
+  if (ev.d == ed.d && ev.w == ed.w && static_cast<float>(ev.avoid) == ed.avoid) return EdgeCheck::Kept;
+  g.set_edge(e, ev.d, ev.w, static_cast<float>(ev.avoid));
+  return EdgeCheck::Reweighted;
+}
 }  // namespace
 
 GraphManager::GraphManager(ElevationMap known, const Params& params)
@@ -78,27 +101,19 @@ RecheckStats recheck_graph(Graph& graph, const ElevationMap& map, const Params& 
     ++st.nodes_checked;
     const NodeEval ne = risk.evaluate_node({n.p.x, n.p.y});
     if (!ne.stable) {
-      graph.set_state(i, NodeState::Invalid);
-      while (graph.node(i).first_half >= 0) {
-        graph.remove_edge(graph.node(i).first_half >> 1);
-        ++st.edges_dropped;
-      }
+      st.edges_dropped += drop_node(graph, i);
     } else if (ne.z != n.p.z) {
       graph.set_height(i, ne.z);
     }
   }
   // edges between the nodes that stayed (eq. 3-4), with their new heights
   for (int e = 0; e < graph.edge_count(); ++e) {
-    const Edge ed = graph.edge(e);
-    if (!ed.alive) continue;
+    if (!graph.edge(e).alive) continue;
     ++st.edges_checked;
-    const EdgeEval ev = risk.evaluate_edge(graph.node(ed.a).p, graph.node(ed.b).p);
-    if (!ev.feasible()) {
-      graph.remove_edge(e);
-      ++st.edges_dropped;
-    } else if (ev.d != ed.d || ev.w != ed.w || static_cast<float>(ev.avoid) != ed.avoid) {
-      graph.set_edge(e, ev.d, ev.w, static_cast<float>(ev.avoid));
-      ++st.edges_reweighted;
+    switch (recheck_edge(graph, risk, e)) {
+      case EdgeCheck::Removed: ++st.edges_dropped; break;
+      case EdgeCheck::Reweighted: ++st.edges_reweighted; break;
+      case EdgeCheck::Kept: break;
     }
   }
   // reachability (eq. 2)
@@ -131,12 +146,8 @@ void GraphManager::recheck_window(const Box& window, const std::vector<int>& loc
         ++st.revalidated;
       }
     } else if (n.state != NodeState::Invalid) {
-      graph_.set_state(i, NodeState::Invalid);
+      st.edges_removed += drop_node(graph_, i);
       ++st.invalidated;
-      while (graph_.node(i).first_half >= 0) {
-        graph_.remove_edge(graph_.node(i).first_half >> 1);
-        ++st.edges_removed;
-      }
     }
   }
 
@@ -155,15 +166,8 @@ void GraphManager::recheck_window(const Box& window, const std::vector<int>& loc
     });
     std::sort(edges_of.begin(), edges_of.end());
     for (int e : edges_of) {
-      const Edge ed = graph_.edge(e);
       ++st.edges_checked;
-      const EdgeEval ev = risk.evaluate_edge(graph_.node(ed.a).p, graph_.node(ed.b).p);
-      if (!ev.feasible()) {
-        graph_.remove_edge(e);
-        ++st.edges_removed;
-      } else if (ev.w != ed.w || ev.d != ed.d || static_cast<float>(ev.avoid) != ed.avoid) {
-        graph_.set_edge(e, ev.d, ev.w, static_cast<float>(ev.avoid));
-      }
+      if (recheck_edge(graph_, risk, e) == EdgeCheck::Removed) ++st.edges_removed;
     }
     near.clear();
     const Point3 pu = graph_.node(u).p;
@@ -204,12 +208,8 @@ void GraphManager::recheck_window(const Box& window, const std::vector<int>& loc
       if (ne.stable) {
         if (ne.z != n.p.z && n.state != NodeState::Invalid) graph_.set_height(i, ne.z);
       } else if (n.state != NodeState::Invalid) {
-        graph_.set_state(i, NodeState::Invalid);
+        st.edges_removed += drop_node(graph_, i);
         ++st.invalidated;
-        while (graph_.node(i).first_half >= 0) {
-          graph_.remove_edge(graph_.node(i).first_half >> 1);
-          ++st.edges_removed;
-        }
       }
     }
     for (int u : ring) {
@@ -228,13 +228,7 @@ void GraphManager::recheck_window(const Box& window, const std::vector<int>& loc
         const double mx = 0.5 * (pa.x + pb.x), my = 0.5 * (pa.y + pb.y), half = 0.5 * std::hypot(pb.x - pa.x, pb.y - pa.y);
         if (box_distance(mx, my) > half + params_.r_robot) continue;
         ++st.edges_checked;
-        const EdgeEval ev = risk.evaluate_edge(pa, pb);
-        if (!ev.feasible()) {
-          graph_.remove_edge(e);
-          ++st.edges_removed;
-        } else if (ev.w != ed.w || ev.d != ed.d || static_cast<float>(ev.avoid) != ed.avoid) {
-          graph_.set_edge(e, ev.d, ev.w, static_cast<float>(ev.avoid));
-        }
+        if (recheck_edge(graph_, risk, e) == EdgeCheck::Removed) ++st.edges_removed;
       }
       if (graph_.node(u).degree == 0) graph_.set_state(u, NodeState::Invalid);
     }
@@ -311,8 +305,7 @@ UpdateStats GraphManager::update(Point2 robot, const Box& window) {
 UpdateStats GraphManager::set_zones(ZoneMask zones) {
   if (!zones.empty() && !zones.fits(map_)) throw std::invalid_argument("set_zones: the zones do not lie on the map's grid");
   if (zones.empty()) zones = ZoneMask(map_);
-  const ZoneMask& before = zones_.rows() == 0 ? ZoneMask(map_) : zones_;
-  const Box changed = zones.difference(before, map_);
+  const Box changed = zones.difference(zones_, map_);
   zones_ = std::move(zones);
   UpdateStats st;
   if (!(changed.x0 <= changed.x1)) return st;
