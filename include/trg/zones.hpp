@@ -64,6 +64,7 @@ class ZoneMask {
 
   /// The smallest box [m] holding every cell where this mask and `other` differ (for the
   /// re-check after a zone change); empty (x0 > x1) when they do not differ. Both on one grid.
+  /// Work: the cells of the two masks' marked extents, not the whole map.
   Box difference(const ZoneMask& other, const ElevationMap& map) const;
   /// A 64-bit signature of the zones (FNV-1a over the cells), 0 for no zones: graph files
   /// record it and refuse a plan whose zones differ.
@@ -79,6 +80,8 @@ class ZoneMask {
   std::vector<float> avoid_;  // empty until an avoid cell is marked
   bool has_allowed_ = false;
   std::size_t keep_out_cells_ = 0, allowed_cells_ = 0, avoid_cells_ = 0;
+  // the rows and columns holding every marked cell (empty: lo > hi); cells outside hold no zone
+  int row_lo_ = 0, row_hi_ = -1, col_lo_ = 0, col_hi_ = -1;
 };
 
 }  // namespace trg

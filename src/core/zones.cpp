@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <initializer_list>
 #include <limits>
 #include <stdexcept>
 
@@ -34,6 +35,13 @@ bool ZoneMask::fits(const ElevationMap& map) const {
 void ZoneMask::mark(int row, int col, ZoneKind kind, float factor) {
   if (!in(row, col)) throw std::invalid_argument("ZoneMask::mark: cell off the grid");
   std::uint8_t& f = flags_[idx(row, col)];
+  if (row_lo_ > row_hi_) {
+    row_lo_ = row_hi_ = row;
+    col_lo_ = col_hi_ = col;
+  } else {
+    row_lo_ = std::min(row_lo_, row), row_hi_ = std::max(row_hi_, row);
+    col_lo_ = std::min(col_lo_, col), col_hi_ = std::max(col_hi_, col);
+  }
   switch (kind) {
     case ZoneKind::KeepOut:
       if (!(f & kKeepOutBit)) ++keep_out_cells_;
@@ -59,15 +67,22 @@ void ZoneMask::mark(int row, int col, ZoneKind kind, float factor) {
 Box ZoneMask::difference(const ZoneMask& other, const ElevationMap& map) const {
   Box b{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
         -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
-  const int rows = map.rows(), cols = map.cols();
   const auto cell_at = [&](const ZoneMask& z, int r, int c) -> std::pair<std::uint8_t, float> {
     if (z.flags_.empty()) return {0, 0.0f};
     return {z.flags_[z.idx(r, c)], z.avoid_.empty() ? 0.0f : z.avoid_[z.idx(r, c)]};
   };
   // with allowed areas appearing or going, every cell outside them changes meaning
   if (has_allowed_ != other.has_allowed_) return {map.x_min(), map.y_min(), map.x_max(), map.y_max()};
-  for (int r = 0; r < rows; ++r)
-    for (int c = 0; c < cols; ++c) {
+  // outside both masks' marked extents every cell is unmarked in both: compare only within them
+  int r0 = map.rows(), r1 = -1, c0 = map.cols(), c1 = -1;
+  for (const ZoneMask* z : {this, &other})
+    if (z->row_lo_ <= z->row_hi_) {
+      r0 = std::min(r0, z->row_lo_), r1 = std::max(r1, z->row_hi_);
+      c0 = std::min(c0, z->col_lo_), c1 = std::max(c1, z->col_hi_);
+    }
+  r0 = std::max(r0, 0), r1 = std::min(r1, map.rows() - 1), c0 = std::max(c0, 0), c1 = std::min(c1, map.cols() - 1);
+  for (int r = r0; r <= r1; ++r)
+    for (int c = c0; c <= c1; ++c) {
       if (cell_at(*this, r, c) == cell_at(other, r, c)) continue;
       const Point2 p = map.center_of({r, c});
       const double h = 0.5 * map.resolution();
