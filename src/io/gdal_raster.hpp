@@ -1,7 +1,9 @@
-// Internal to trg_io: a raster opened once with GDAL, read by load_raster, read_crs and load_map.
+// Internal to trg_io: a raster opened once with GDAL, read by load_raster, read_crs and load_map;
+// the GDAL handles trg_io owns (datasets, coordinate transformations).
 #pragma once
 
 #include <gdal_priv.h>
+#include <ogr_spatialref.h>
 
 #include <memory>
 #include <string>
@@ -19,6 +21,12 @@ struct DatasetCloser {
   void operator()(GDALDataset* d) const { GDALClose(d); }
 };
 using Dataset = std::unique_ptr<GDALDataset, DatasetCloser>;
+
+struct TransformDeleter {
+  void operator()(OGRCoordinateTransformation* t) const { OGRCoordinateTransformation::DestroyCT(t); }
+};
+/// An owned OGR coordinate transformation (OGRCreateCoordinateTransformation's result).
+using Transform = std::unique_ptr<OGRCoordinateTransformation, TransformDeleter>;
 
 /// Opens `path` read-only as a raster. Throws IoError naming the file: no such file, a
 /// directory, not a raster GDAL can read.
@@ -41,5 +49,10 @@ ElevationMap read_heights(GDALDataset& ds, const std::string& path, const Raster
 
 /// The CRS of an open dataset (empty when it has none).
 Crs crs_of(const GDALDataset& ds);
+
+/// A (non-empty) CRS as an OGR spatial reference, x = easting or longitude first whatever the
+/// CRS's official axis order. Throws IoError "<prefix>the map's coordinate reference system cannot
+/// be read back (<name>)".
+OGRSpatialReference spatial_ref(const Crs& crs, const std::string& prefix = "");
 
 }  // namespace trg::io::gdal

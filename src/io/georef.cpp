@@ -12,13 +12,6 @@
 
 namespace trg::io {
 
-namespace {
-struct TransformDeleter {
-  void operator()(OGRCoordinateTransformation* t) const { OGRCoordinateTransformation::DestroyCT(t); }
-};
-using TransformPtr = std::unique_ptr<OGRCoordinateTransformation, TransformDeleter>;
-}  // namespace
-
 Crs read_crs(const std::string& path) { return gdal::crs_of(*gdal::open(path)); }
 
 Crs gdal::crs_of(const GDALDataset& ds) {
@@ -39,8 +32,16 @@ Crs gdal::crs_of(const GDALDataset& ds) {
   return crs;
 }
 
+OGRSpatialReference gdal::spatial_ref(const Crs& crs, const std::string& prefix) {
+  OGRSpatialReference srs;
+  if (srs.importFromWkt(crs.wkt.c_str()) != OGRERR_NONE)
+    throw IoError(prefix + "the map's coordinate reference system cannot be read back (" + crs.name + ")");
+  srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  return srs;
+}
+
 struct LonLatTransform::Impl {
-  TransformPtr forward, inverse;
+  gdal::Transform forward, inverse;
   std::string name;
 };
 
@@ -48,12 +49,9 @@ LonLatTransform::LonLatTransform(const Crs& crs) : impl_(std::make_unique<Impl>(
   if (crs.empty())
     throw IoError("the map has no coordinate reference system, so longitude/latitude cannot be used with it");
   gdal::register_once();
-  OGRSpatialReference map_srs, wgs84;
-  if (map_srs.importFromWkt(crs.wkt.c_str()) != OGRERR_NONE)
-    throw IoError("the map's coordinate reference system cannot be read back (" + crs.name + ")");
+  OGRSpatialReference map_srs = gdal::spatial_ref(crs), wgs84;
   wgs84.SetWellKnownGeogCS("WGS84");
   // longitude first, latitude second, whatever the CRS's official axis order
-  map_srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
   wgs84.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
   impl_->forward.reset(OGRCreateCoordinateTransformation(&map_srs, &wgs84));
   impl_->inverse.reset(OGRCreateCoordinateTransformation(&wgs84, &map_srs));

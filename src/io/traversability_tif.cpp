@@ -10,6 +10,7 @@
 #include <string>
 #include <unistd.h>
 
+#include "io/gdal_raster.hpp"
 #include "trg/atomic_file.hpp"
 
 namespace trg::io {
@@ -20,7 +21,7 @@ void write_traversability_tif(const std::string& file, const ElevationMap& map, 
   if (values.size() != static_cast<std::size_t>(map.rows()) * map.cols())
     throw IoError("traversability '" + file + "': " + std::to_string(values.size()) + " values for a map of " +
                   std::to_string(map.rows()) + " x " + std::to_string(map.cols()) + " cells");
-  GDALAllRegister();
+  gdal::register_once();
   GDALDriver* gtiff = GetGDALDriverManager()->GetDriverByName("GTiff");
   if (!gtiff) throw IoError("traversability '" + file + "': GDAL has no GTiff driver");
   // GDAL writes to a file name: a per-call in-memory file, then its bytes atomically to `file`

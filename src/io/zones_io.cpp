@@ -25,9 +25,6 @@
 namespace trg::io {
 
 namespace {
-struct TransformDeleter {
-  void operator()(OGRCoordinateTransformation* t) const { OGRCoordinateTransformation::DestroyCT(t); }
-};
 struct GeometryDeleter {
   void operator()(OGRGeometry* g) const { OGRGeometryFactory::destroyGeometry(g); }
 };
@@ -85,11 +82,7 @@ std::vector<float> read_band(GDALDataset& ds, const ElevationMap& map) {
 /// The map's CRS as an OGR spatial reference (nullptr: the map has none).
 std::unique_ptr<OGRSpatialReference> map_srs(const Crs& crs, const std::string& what) {
   if (crs.empty()) return nullptr;
-  auto srs = std::make_unique<OGRSpatialReference>();
-  if (srs->importFromWkt(crs.wkt.c_str()) != OGRERR_NONE)
-    throw IoError(what + ": the map's coordinate reference system cannot be read back (" + crs.name + ")");
-  srs->SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
-  return srs;
+  return std::make_unique<OGRSpatialReference>(gdal::spatial_ref(crs, what + ": "));
 }
 
 std::string srs_name(const OGRSpatialReference& s) {
@@ -122,7 +115,7 @@ void add_vector(GDALDataset& ds, ZoneMask& mask, const ElevationMap& map, const 
     clip_box.addRingDirectly(ring.release());
   }
   for (OGRLayer* layer : ds.GetLayers()) {
-    std::unique_ptr<OGRCoordinateTransformation, TransformDeleter> ct;
+    gdal::Transform ct;
     bool geographic = false;
     if (target) {
       const OGRSpatialReference* src = layer->GetSpatialRef();
@@ -251,7 +244,7 @@ void add_raster(GDALDataset& src, ZoneMask& mask, const ElevationMap& map, const
       OGRSpatialReference a, b;
       if (a.importFromWkt(src_wkt.c_str()) != OGRERR_NONE || b.importFromWkt(dst_wkt.c_str()) != OGRERR_NONE)
         throw IoError(what + ": a coordinate reference system cannot be read");
-      std::unique_ptr<OGRCoordinateTransformation, TransformDeleter> ct(OGRCreateCoordinateTransformation(&a, &b));
+      gdal::Transform ct(OGRCreateCoordinateTransformation(&a, &b));
       if (!ct)
         throw IoError(what + ": PROJ cannot transform from the raster's CRS (" + srs_name(*s) + ") to the map's (" + crs.name + ")");
       dst->SetProjection(dst_wkt.c_str());
