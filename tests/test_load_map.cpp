@@ -220,6 +220,38 @@ TEST(LoadMap, AFifoInAMapsPlaceIsRefusedNotWaitedOn) {
   }
 }
 
+TEST(LoadMap, FormatsThatFollowReferencesAreNotOpened) {
+  // a .vrt names other files (here a FIFO: GDAL waited on it for ever), a GDAL_WMS file makes
+  // network requests: neither is opened, and the error names the format and the way out
+  const std::string fifo = tmp("source.fifo"), vrt = tmp("hang.vrt"), wms = tmp("remote.xml");
+  fs::remove(fifo);
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  std::ofstream(vrt) << "<VRTDataset rasterXSize=\"10\" rasterYSize=\"10\"><VRTRasterBand dataType=\"Float32\" band=\"1\">"
+                        "<SimpleSource><SourceFilename relativeToVRT=\"0\">" << fifo
+                     << "</SourceFilename><SourceBand>1</SourceBand></SimpleSource></VRTRasterBand></VRTDataset>\n";
+  std::ofstream(wms) << "<GDAL_WMS><Service name=\"TMS\"><ServerUrl>http://192.0.2.1/${z}/${x}/${y}.png</ServerUrl></Service>"
+                        "<DataWindow><UpperLeftX>-180</UpperLeftX><UpperLeftY>90</UpperLeftY><LowerRightX>180</LowerRightX>"
+                        "<LowerRightY>-90</LowerRightY><TileLevel>1</TileLevel><TileCountX>1</TileCountX><TileCountY>1</TileCountY>"
+                        "</DataWindow></GDAL_WMS>\n";
+  for (const auto& [file, format] : {std::pair{vrt, "VRT"}, std::pair{wms, "WMS"}}) {
+    const auto [field, msg] = option_error(file, {});
+    EXPECT_TRUE(has(msg, format)) << msg;
+    EXPECT_TRUE(has(msg, "gdal_translate")) << msg;
+    EXPECT_TRUE(has(msg, file)) << msg;
+  }
+  // a plain VRT of the bundled map is refused too (the rule is the format, not its content),
+  // and the same map as a GeoTIFF opens
+  const std::string plain = tmp("olinda.vrt");
+  GDALAllRegister();
+  GDALDataset* src = static_cast<GDALDataset*>(GDALOpen(kOlinda.c_str(), GA_ReadOnly));
+  ASSERT_NE(src, nullptr);
+  GDALClose(GetGDALDriverManager()->GetDriverByName("VRT")->CreateCopy(plain.c_str(), src, FALSE, nullptr, nullptr, nullptr));
+  GDALClose(src);
+  EXPECT_TRUE(has(option_error(plain, {}).second, "VRT"));
+  EXPECT_GT(io::load_map(kOlinda).map.known_count(), 0u);
+  for (const auto& f : {fifo, vrt, wms, plain}) fs::remove(f);
+}
+
 TEST(LoadMap, ATruncatedImageFailsBeforeFillingItsDeclaredGrid) {
 #if defined(__SANITIZE_ADDRESS__)
   // ASan's allocator and shadow memory make a child's peak RSS say nothing about what the reader

@@ -262,6 +262,10 @@ TEST(ZonesIo, BadZonesAreRefusedWithOneLineNamingTheProblem) {
   refused(tmp_path("missing.geojson"), "no such file");
   refused(write("garbage.geojson", "{\"type\": \"Feat"), "neither polygons");
   refused(fs::temp_directory_path().string(), "not a regular file");
+  // a raster mask in a format that follows references (VRT: other files; a FIFO hung GDAL)
+  refused(write("mask.vrt", "<VRTDataset rasterXSize=\"4\" rasterYSize=\"4\"><VRTRasterBand dataType=\"Byte\" band=\"1\">"
+                            "<SimpleSource><SourceFilename>/dev/zero</SourceFilename></SimpleSource></VRTRasterBand></VRTDataset>"),
+          "VRT");
   // the avoid factor
   const std::string sq = write("sq.geojson", polygon(square(20.02, 20.02, 29.98, 29.98)));
   refused(sq, "avoid factor", ZoneKind::Avoid, 0.0);

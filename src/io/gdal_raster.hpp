@@ -28,6 +28,19 @@ struct TransformDeleter {
 /// An owned OGR coordinate transformation (OGRCreateCoordinateTransformation's result).
 using Transform = std::unique_ptr<OGRCoordinateTransformation, TransformDeleter>;
 
+/// The GDAL raster drivers trg opens files with (maps and zone masks): formats that read the
+/// named local file and its sidecars only. VRT, the network drivers (WMS, WMTS, WCS, ...) and
+/// other formats that follow references to further files or URLs are left out: a map or zone
+/// file is hostile input, and a .vrt naming a FIFO hangs, a GDAL_WMS XML makes requests.
+/// A nullptr-terminated list for GDALOpenEx.
+const char* const* raster_drivers();
+
+/// Opens `path` (a regular file) read-only as a raster with raster_drivers(); `what` starts
+/// the error ("map 'x.tif'"). Throws IoError: not a raster GDAL can read, or a format that is
+/// not allowed (named, with the conversion that helps).
+Dataset open_raster(const std::string& path, const std::string& what,
+                    const std::string& unreadable = "not a raster GDAL can read");
+
 /// Opens `path` read-only as a raster. Throws IoError naming the file: no such file, a
 /// directory, not a raster GDAL can read.
 Dataset open(const std::string& path);

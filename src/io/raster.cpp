@@ -38,11 +38,30 @@ Dataset open(const std::string& path) {
   if (fs::is_directory(path, ec)) throw IoError("map '" + path + "': is a directory, not a raster file");
   if (!fs::is_regular_file(path, ec))  // a FIFO: GDAL would wait on it for ever
     throw IoError("map '" + path + "': not a regular file (a FIFO, socket or device)");
+  return open_raster(path, "map '" + path + "'");
+}
+
+const char* const* raster_drivers() {
+  static const char* const drivers[] = {
+      "GTiff", "PNG", "JPEG", "GIF", "BMP", "AAIGrid", "GRASSASCIIGrid", "XYZ", "HFA", "ENVI", "EHdr",
+      "GSAG", "GSBG", "GS7BG", "USGSDEM", "SRTMHGT", "BT", "netCDF", "JP2OpenJPEG", "PCIDSK", "RST",
+      "NITF", "PNM", "ERS", "ISIS3", "PDS4", nullptr};
+  return drivers;
+}
+
+Dataset open_raster(const std::string& path, const std::string& what, const std::string& unreadable) {
   register_once();
   CPLErrorReset();
-  Dataset ds(GDALDataset::FromHandle(GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr, nullptr, nullptr)));
-  if (!ds) throw IoError("map '" + path + "': not a raster GDAL can read" + last_error());
-  return ds;
+  Dataset ds(GDALDataset::FromHandle(GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, raster_drivers(), nullptr, nullptr)));
+  if (ds) return ds;
+  const std::string err = last_error();
+  // a format GDAL knows but trg does not open: say which, and how to get a plain file
+  CPLErrorReset();
+  if (GDALDriverH any = GDALIdentifyDriverEx(path.c_str(), GDAL_OF_RASTER, nullptr, nullptr))
+    throw IoError(what + ": GDAL reads it as " + GDALGetDriverShortName(any) +
+                  ", a format trg does not open (it can read other files or the network); "
+                  "convert it to a GeoTIFF first (gdal_translate IN OUT.tif)");
+  throw IoError(what + ": " + unreadable + err);
 }
 
 RasterFacts facts(GDALDataset& ds, const std::string& path, int band) {

@@ -311,8 +311,7 @@ void add_zone_file(ZoneMask& mask, const ElevationMap& map, const Crs& crs, cons
   }
   vec.reset();
   CPLErrorReset();
-  gdal::Dataset ras(GDALDataset::FromHandle(GDALOpenEx(file.path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr, nullptr, nullptr)));
-  if (!ras) throw IoError(what + ": neither polygons (GeoJSON) nor a raster GDAL can read" + gdal::last_error());
+  gdal::Dataset ras = gdal::open_raster(file.path, what, "neither polygons (GeoJSON) nor a raster GDAL can read");  // not polygons: a raster mask, or an error
   add_raster(*ras, mask, map, crs, file, options, what);
 }
 
