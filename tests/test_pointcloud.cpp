@@ -303,6 +303,27 @@ TEST(PointCloudErrors, InMemoryInputsAndOptions) {
   EXPECT_NE(big.find("1e+06 x 1e+06 m at 0.01 m"), std::string::npos) << big;
   EXPECT_NE(big.find("limit"), std::string::npos) << big;
   EXPECT_NE(msg({{0, 0, 0}, {1e300, 0, 0}}, opts(1.0)).find("limit"), std::string::npos);
+  // two points 2 km apart at 0.1 m: under the cell limit, but 4e8 mostly empty cells (3 GB while
+  // binning) for two points: refused naming the points and the way out, before any allocation
+  const std::string stray = msg({{0, 0, 0}, {2000, 2000, 0}}, opts(0.1));
+  EXPECT_NE(stray.find("2 points span 2000 x 2000 m"), std::string::npos) << stray;
+  EXPECT_NE(stray.find("cells per point, more than max_cells_per_point = 64"), std::string::npos) << stray;
+  EXPECT_NE(stray.find("bounds"), std::string::npos) << stray;
+  // with bounds the extent is the caller's own, and the check can be turned off (both just over
+  // the 1e7-cell floor at 1 m; the quantile method keeps them at ~8 bytes a cell)
+  io::PointCloudOptions b = opts(1.0, 1);
+  b.ground_method = io::GroundMethod::Quantile;
+  b.bounds = Box{0.0, 0.0, 5000.0, 2100.0};  // 1.05e7 cells for two points, inside the bounds asked for
+  EXPECT_EQ(io::elevation_from_points({{1, 1, 0}, {4999, 2099, 0}}, b).known_count(), 2u);
+  io::PointCloudOptions off = opts(1.0, 1);
+  off.ground_method = io::GroundMethod::Quantile;
+  EXPECT_NE(msg({{0, 0, 0}, {3200, 3200, 0}}, off).find("max_cells_per_point"), std::string::npos);
+  off.max_cells_per_point = 0.0;  // the same 1.02e7 cells: made when the check is off
+  EXPECT_EQ(io::elevation_from_points({{0, 0, 0}, {3200, 3200, 0}}, off).known_count(), 2u);
+  off.max_cells_per_point = -1.0;
+  EXPECT_NE(msg(one, off).find("max_cells_per_point"), std::string::npos);
+  off.max_cells_per_point = kNaN;
+  EXPECT_NE(msg(one, off).find("max_cells_per_point"), std::string::npos);
 }
 
 #ifdef TRG_HAVE_PCL

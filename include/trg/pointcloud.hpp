@@ -131,6 +131,11 @@ struct PointCloudOptions {
   /// caller sets its memory budget here (each cell costs about 8 bytes while binning, 28 with
   /// the morphological filter, whose grid is padded by its largest half-window).
   double max_cells = 2.0e9;
+  /// Without bounds, the map's extent is the points' own: refuse (IoError naming the size and
+  /// the points) a map of more than 1e7 cells with more than this many cells per point, which a
+  /// handful of stray points far apart ask for (two points 2 km apart at 0.1 m: 4e8 cells, 3 GB
+  /// while binning). 0 = no such check. A real cloud has a few cells per point at most.
+  double max_cells_per_point = 64.0;
   /// Throw an IoError when no cell gets a height, saying which option to change and to what
   /// (a map loader sets this; a robot integrating partial scans may not want it).
   bool require_known_cell = false;

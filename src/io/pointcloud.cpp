@@ -45,6 +45,9 @@ void validate(const PointCloudOptions& o) {  // check_point_cloud_options()
     throw PointCloudOptionError("ground_quantile", "point cloud: ground_quantile must be in [0, 1] (got " + fmt_num(o.ground_quantile) + ")");
   if (o.fill_holes < 0)
     throw PointCloudOptionError("fill_holes", "point cloud: fill_holes must be 0 (off) or a number of cells (got " + std::to_string(o.fill_holes) + ")");
+  if (!(o.max_cells_per_point >= 0.0))  // NaN too; +inf is "no such check" as 0 is
+    throw PointCloudOptionError("max_cells_per_point", "point cloud: max_cells_per_point must be 0 (no check) or a positive number (got " +
+                  fmt_num(o.max_cells_per_point) + ")");
   // the filter's fields are checked for either method: a wrong value must not pass unseen
   const MorphologicalFilterOptions& f = o.morphological;
   if (!(std::isfinite(f.max_window) && f.max_window > 0.0))
@@ -312,6 +315,13 @@ ElevationMap from_points(std::size_t n, const PointCloudOptions& o, PointCloudIn
                   " cells (" + fmt_num(hi_x - lo_x) + " x " + fmt_num(hi_y - lo_y) + " m at " + fmt_num(res) +
                   " m), more than the limit of " + fmt_num(max_cells) +
                   " cells; use a coarser resolution or bounds");
+  if (!o.bounds && o.max_cells_per_point > 0.0 && cols_d * rows_d > 1e7 &&
+      cols_d * rows_d > o.max_cells_per_point * static_cast<double>(inside))
+    throw IoError("point cloud: " + fmt_count(static_cast<double>(inside)) + " points span " + fmt_num(hi_x - lo_x) + " x " +
+                  fmt_num(hi_y - lo_y) + " m, a map of " + fmt_count(cols_d - 2.0) + " x " + fmt_count(rows_d - 2.0) +
+                  " cells at " + fmt_num(res) + " m (" + fmt_num(cols_d * rows_d / static_cast<double>(inside)) +
+                  " cells per point, more than max_cells_per_point = " + fmt_num(o.max_cells_per_point) +
+                  "): stray points far from the rest? crop the cloud, give bounds or use a coarser resolution");
   // the same floor formulas as ElevationMap::cell_of, so every point in the extent lands on the grid
   double x_min = std::floor(lo_x / res) * res;
   if (std::floor((lo_x - x_min) / res) < 0.0) x_min -= res;
