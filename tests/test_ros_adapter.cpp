@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,8 @@
 
 #include "ros_adapter/adapter.hpp"
 #include "trg/io.hpp"
+#include "trg/standing.hpp"
+#include "trg/zones_io.hpp"
 
 using trg::Point2;
 using trg::Point3;
@@ -359,4 +362,224 @@ TEST(RosAdapter, GroundOptionsReachTheMap) {
   o = AdapterOptions{};
   o.ground_quantile = 2;
   EXPECT_EQ(refused(o).rfind("ground_quantile: ", 0), 0u) << refused(o);
+}
+
+// --- traversability as an OccupancyGrid (issue 15) ------------------------------------------------
+
+TEST(RosAdapter, OccupancyGridFlipsTheRowsAndMapsRiskToPercent) {
+  // 3 rows x 2 columns at 0.5 m, corner (x_min, y_max) = (10, 20): the map's row 0 is y in (19.5, 20]
+  const trg::ElevationMap m(3, 2, 0.5, 10.0, 20.0);
+  const float nan = std::nanf("");
+  const std::vector<float> v = {0.0f, 0.5f,                            // map row 0 (highest y)
+                                1.0f, trg::kNotStandable,              // map row 1
+                                trg::kNotReached, nan};                // map row 2 (lowest y)
+  const auto g = trg::ros_adapter::occupancy_grid(m, v);
+  EXPECT_EQ(g.width, 2);
+  EXPECT_EQ(g.height, 3);
+  EXPECT_DOUBLE_EQ(g.resolution, 0.5);
+  EXPECT_DOUBLE_EQ(g.origin_x, 10.0);
+  EXPECT_DOUBLE_EQ(g.origin_y, 18.5);  // the lowest y: y_max - rows x resolution
+  // grid row 0 = the map's last row (lowest y)
+  EXPECT_EQ(g.data, (std::vector<std::int8_t>{-1, -1, 99, 100, 0, 50}));
+  EXPECT_EQ(trg::ros_adapter::occupancy_value(0.004f), 0);
+  EXPECT_EQ(trg::ros_adapter::occupancy_value(0.996f), 99);  // 100 is only "cannot stand"
+  EXPECT_EQ(trg::ros_adapter::occupancy_value(0.25f), 25);
+  EXPECT_THROW(trg::ros_adapter::occupancy_grid(m, std::vector<float>(5, 0.0f)), std::invalid_argument);
+}
+
+TEST(RosAdapter, TraversabilityGridIsTheRasterOfTheGraphBottomUp) {
+  // 10 m x 6 m at 0.1 m: flat for x < 4, a 20 degree ramp up to x = 7, then a 1 m step at x = 8
+  trg::ElevationMap m(60, 100, 0.1, 0.0, 6.0);
+  const double t20 = std::tan(20.0 * M_PI / 180.0);
+  for (int r = 0; r < m.rows(); ++r)
+    for (int c = 0; c < m.cols(); ++c) {
+      const double x = m.center_of({r, c}).x;
+      const double ramp = std::clamp(x - 4.0, 0.0, 3.0) * t20;
+      m.at(r, c) = static_cast<float>(x >= 8.0 ? ramp + 1.0 : ramp);
+    }
+  PlannerAdapter a(trg::Params{}, AdapterOptions{});
+  EXPECT_FALSE(a.traversability_grid().has_value());  // no map yet
+  a.set_map(m, "ramp");
+  a.set_pose(1.0, 3.0, 0.0);
+  ASSERT_GT(a.manager()->graph().node_count(), 50);
+  const auto g = a.traversability_grid();
+  ASSERT_TRUE(g.has_value());
+  EXPECT_EQ(g->width, 100);
+  EXPECT_EQ(g->height, 60);
+  EXPECT_DOUBLE_EQ(g->origin_y, 0.0);
+  // the whole grid is the core's raster, row-flipped
+  const trg::RiskModel risk(a.manager()->map(), a.params(), &a.manager()->zones());
+  const std::vector<float> t = trg::traversability(risk, a.manager()->graph());
+  for (int r = 0; r < 60; ++r)
+    for (int c = 0; c < 100; ++c)
+      ASSERT_EQ(g->data[static_cast<std::size_t>(59 - r) * 100 + c],
+                trg::ros_adapter::occupancy_value(t[static_cast<std::size_t>(r) * 100 + c]))
+          << r << ", " << c;
+  // grid cell (i, j) is at x = (j + 0.5) 0.1, y = (i + 0.5) 0.1
+  const auto at = [&](double x, double y) {
+    return static_cast<int>(g->data[static_cast<std::size_t>(y / 0.1) * 100 + static_cast<std::size_t>(x / 0.1)]);
+  };
+  const int flat = at(1.55, 3.05), ramp = at(5.55, 3.05), step = at(8.05, 3.05);
+  EXPECT_GE(flat, 0);
+  EXPECT_LE(flat, 5);
+  EXPECT_GT(ramp, flat + 10) << "the 20 degree ramp is riskier than the flat";
+  EXPECT_LE(ramp, 99);
+  EXPECT_EQ(step, trg::ros_adapter::kGridNotStandable) << "the robot cannot stand on the 1 m step";
+  EXPECT_EQ(at(9.55, 3.05), trg::ros_adapter::kGridUnknown) << "the plateau is standable but not reached";
+}
+
+// --- zones (issue 16) ---------------------------------------------------------------------------------
+
+TEST(RosAdapter, PolygonsAsGeoJsonRings) {
+  using trg::ros_adapter::polygon_geojson;
+  const auto j = nlohmann::json::parse(polygon_geojson({{0, 0}, {2, 0}, {2, 1}, {0, 0}}));  // closed: not doubled
+  EXPECT_EQ(j["type"], "Polygon");
+  ASSERT_EQ(j["coordinates"][0].size(), 4u);
+  EXPECT_EQ(j["coordinates"][0][0], j["coordinates"][0][3]);
+  EXPECT_EQ(nlohmann::json::parse(polygon_geojson({{0, 0}, {2, 0}, {2, 1}}))["coordinates"][0].size(), 4u);
+  EXPECT_THROW(polygon_geojson({{0, 0}, {1, 1}}), std::invalid_argument);
+  EXPECT_THROW(polygon_geojson({{0, 0}, {1, 1}, {1, 1}, {0, 0}}), std::invalid_argument);
+  EXPECT_THROW(polygon_geojson({{0, 0}, {1, std::nan("")}, {2, 0}}), std::invalid_argument);
+}
+
+namespace {
+
+/// A keep-out square [x0, x1] x [y0, y1] drawn on the adapter's map as trg serve draws a posted zone.
+trg::ZoneMask with_square(const PlannerAdapter& a, double x0, double y0, double x1, double y1, trg::ZoneKind kind,
+                          double factor = 0.0) {
+  const trg::ElevationMap& m = a.manager()->map();
+  trg::ZoneMask z = a.manager()->zones().rows() > 0 ? a.manager()->zones() : trg::ZoneMask(m);
+  trg::io::ZoneLoadOptions o;
+  o.frame = trg::io::ZoneFrame::Map;
+  trg::io::add_zone_geojson(z, m, trg::io::Crs{}, trg::ros_adapter::polygon_geojson({{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}),
+                            kind, factor, "square", o);
+  return z;
+}
+
+/// Distance from p to the box [x0, x1] x [y0, y1] (0 inside).
+double box_distance(Point2 p, double x0, double y0, double x1, double y1) {
+  const double dx = std::max({x0 - p.x, 0.0, p.x - x1}), dy = std::max({y0 - p.y, 0.0, p.y - y1});
+  return std::hypot(dx, dy);
+}
+
+/// The least distance from a polyline (sampled every 5 cm) to the box.
+double path_box_distance(const std::vector<Point3>& pts, double x0, double y0, double x1, double y1) {
+  double d = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k + 1 < pts.size(); ++k) {
+    const double len = std::hypot(pts[k + 1].x - pts[k].x, pts[k + 1].y - pts[k].y);
+    const int n = 1 + static_cast<int>(len / 0.05);
+    for (int i = 0; i <= n; ++i) {
+      const double t = static_cast<double>(i) / n;
+      d = std::min(d, box_distance({pts[k].x + t * (pts[k + 1].x - pts[k].x), pts[k].y + t * (pts[k + 1].y - pts[k].y)},
+                                   x0, y0, x1, y1));
+    }
+  }
+  return d;
+}
+
+}  // namespace
+
+TEST(RosAdapter, KeepOutSquareAcrossTheRouteForcesADetourAndClearingFreesItsGround) {
+  PlannerAdapter a(trg::Params{}, AdapterOptions{});
+  a.set_map(olinda_cloud());
+  a.set_pose(5, 25, 0);
+  a.set_goal(45, 5);
+  ASSERT_TRUE(a.path().found);
+  const double straight = a.path().metrics.length;
+  EXPECT_LT(straight, 53.0);  // 44.7 m as the crow flies
+  // a 6 m square on the middle of the route
+  const Point3 mid = a.path().raw[a.path().raw.size() / 2];
+  const double x0 = mid.x - 3, y0 = mid.y - 3, x1 = mid.x + 3, y1 = mid.y + 3;
+  ASSERT_EQ(path_box_distance(a.path().raw, x0, y0, x1, y1), 0.0);
+
+  const auto u = a.set_zones(with_square(a, x0, y0, x1, y1, trg::ZoneKind::KeepOut));
+  EXPECT_TRUE(u.path_changed);
+  EXPECT_TRUE(u.graph_changed);
+  EXPECT_NE(u.note.find("keep-out"), std::string::npos) << u.note;
+  const auto& p = a.path();
+  ASSERT_TRUE(p.found) << p.status << ": " << p.message;
+  EXPECT_EQ(p.reason, "zones changed");
+  EXPECT_LT(dist(p.raw.back(), {45, 5}), 1e-9);
+  // the robot's footprint stays off the square all along the path (sampled every 5 cm)
+  EXPECT_GT(path_box_distance(p.raw, x0, y0, x1, y1), a.params().r_robot - 1e-9);
+  const nlohmann::json j = nlohmann::json::parse(a.metrics_json());
+  EXPECT_GT(j["zones"]["keep_out_cells"].get<int>(), 3000);  // 60 x 60 cells and the touched ring
+  ASSERT_EQ(j["segments"].size(), p.raw.size() - 1);
+  ASSERT_EQ(j["node_margin"].size(), p.raw.size());
+  for (const auto& s : j["segments"]) {
+    EXPECT_EQ(s["zone"], "none");
+    EXPECT_NEAR(s["w"].get<double>(), 0.2 * s["r_lon"].get<double>() + 0.8 * s["r_lat"].get<double>(), 1e-9);
+    EXPECT_GE(s["slope_deg"].get<double>(), 0.0);
+    EXPECT_LT(s["slope_deg"].get<double>(), 90.0);
+  }
+  for (const auto& m : j["node_margin"]) {
+    if (m.is_null()) continue;
+    EXPECT_LE(m.get<double>(), a.params().h_max + 1e-9);
+  }
+
+  // a goal inside the square is refused by name while the zone is in force
+  a.set_goal(mid.x, mid.y);
+  EXPECT_FALSE(a.path().found);
+  EXPECT_EQ(a.path().status, "goal_in_zone") << a.path().message;
+  // no zones: the ground under the square is usable again (set_zones re-wires the edges there,
+  // so the graph, and the path to (45, 5), need not be the first one)
+  a.set_zones(trg::ZoneMask());
+  ASSERT_TRUE(a.path().found) << a.path().status << ": " << a.path().message;
+  EXPECT_EQ(a.path().reason, "zones changed");
+  EXPECT_LT(dist(a.path().raw.back(), {mid.x, mid.y}), 1e-9);
+  EXPECT_EQ(nlohmann::json::parse(a.metrics_json())["zones"]["keep_out_cells"], 0);
+}
+
+TEST(RosAdapter, AvoidZoneIsNamedOnTheSegmentsThatCrossIt) {
+  PlannerAdapter a(trg::Params{}, AdapterOptions{});
+  a.set_map(olinda_cloud());
+  a.set_pose(5, 25, 0);
+  a.set_goal(45, 5);
+  ASSERT_TRUE(a.path().found);
+  // an avoid band over the whole width round the start: the path must cross it
+  a.set_zones(with_square(a, 0.5, 20, 49.5, 30, trg::ZoneKind::Avoid, 2.0));
+  ASSERT_TRUE(a.path().found) << a.path().message;
+  const nlohmann::json j = nlohmann::json::parse(a.metrics_json());
+  int avoid = 0;
+  for (const auto& s : j["segments"])
+    if (s["zone"] == "avoid") {
+      ++avoid;
+      EXPECT_GT(s["avoid"].get<double>(), 0.0);
+    }
+  EXPECT_GT(avoid, 0);
+  EXPECT_GT(j["zones"]["avoid_cells"].get<int>(), 0);
+}
+
+TEST(RosAdapter, ZonesAreDrawnOnEveryNewMapAndAZoneThatCannotBeRefusesTheMap) {
+  PlannerAdapter a(trg::Params{}, AdapterOptions{});
+  EXPECT_THROW(a.set_zones(trg::ZoneMask()), std::invalid_argument);  // no map yet
+  int drawn = 0;
+  a.set_zone_drawer([&](const trg::ElevationMap& m) {
+    ++drawn;
+    trg::ZoneMask z(m);
+    trg::io::ZoneLoadOptions o;
+    o.frame = trg::io::ZoneFrame::Map;
+    trg::io::add_zone_geojson(z, m, trg::io::Crs{}, trg::ros_adapter::polygon_geojson({{20, 0.5}, {30, 0.5}, {30, 49.5}, {20, 49.5}}),
+                              trg::ZoneKind::KeepOut, 0.0, "wall", o);
+    return z;
+  });
+  a.set_map(olinda_cloud());
+  EXPECT_EQ(drawn, 1);
+  EXPECT_GT(a.manager()->zones().keep_out_cells(), 10000u);
+  a.set_pose(5, 25, 0);
+  a.set_goal(45, 5);  // beyond a keep-out wall across the whole map
+  EXPECT_FALSE(a.path().found);
+  EXPECT_EQ(a.path().status, "goal_not_on_graph") << a.path().message;
+  EXPECT_NE(a.path().message.find("keep-out"), std::string::npos) << a.path().message;
+  a.set_map(olinda_cloud());  // a new map: drawn again
+  EXPECT_EQ(drawn, 2);
+  EXPECT_GT(a.manager()->zones().keep_out_cells(), 10000u);
+  // a zone that cannot be drawn on the next map: the map is refused, the old one kept
+  const trg::GraphManager* before = a.manager();
+  a.set_zone_drawer([](const trg::ElevationMap&) -> trg::ZoneMask { throw trg::io::IoError("zone 'x': wholly off the map"); });
+  EXPECT_THROW(a.set_map(olinda_cloud()), trg::io::IoError);
+  EXPECT_EQ(a.manager(), before);
+  EXPECT_GT(a.manager()->zones().keep_out_cells(), 10000u);
+  // a mask on another grid is refused by name
+  EXPECT_THROW(a.set_zones(trg::ZoneMask(trg::ElevationMap(10, 10, 0.1))), std::invalid_argument);
 }

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "trg/pointcloud.hpp"
+#include "trg/standing.hpp"
 #include "json_text.hpp"
 
 namespace trg::ros_adapter {
@@ -159,6 +160,52 @@ std::vector<double> points_from_cloud(const std::uint8_t* data, std::size_t size
   return out;
 }
 
+// --- traversability grid, zone polygons ---------------------------------------------------------
+
+std::int8_t occupancy_value(float v) {
+  if (std::isnan(v) || v == kNotReached) return kGridUnknown;
+  if (v == kNotStandable || !(v >= 0.0f)) return kGridNotStandable;  // other negatives: not standable either
+  const long o = std::lround(100.0 * std::min(v, 1.0f));
+  return static_cast<std::int8_t>(std::min(o, 99L));
+}
+
+OccupancyGridData occupancy_grid(const ElevationMap& map, const std::vector<float>& values) {
+  const std::size_t cells = static_cast<std::size_t>(map.rows()) * map.cols();
+  if (values.size() != cells)
+    throw std::invalid_argument("traversability has " + std::to_string(values.size()) + " values, the map " +
+                                std::to_string(cells) + " cells");
+  OccupancyGridData g;
+  g.width = map.cols();
+  g.height = map.rows();
+  g.resolution = map.resolution();
+  g.origin_x = map.x_min();
+  g.origin_y = map.y_min();
+  g.data.resize(cells);
+  for (int i = 0; i < g.height; ++i) {  // grid row i (from the lowest y) = map row rows - 1 - i
+    const std::size_t src = static_cast<std::size_t>(map.rows() - 1 - i) * map.cols();
+    const std::size_t dst = static_cast<std::size_t>(i) * map.cols();
+    for (int c = 0; c < g.width; ++c) g.data[dst + c] = occupancy_value(values[src + c]);
+  }
+  return g;
+}
+
+std::string polygon_geojson(const std::vector<Point2>& ring) {
+  std::vector<Point2> pts;
+  for (const Point2& p : ring) {
+    if (!(std::isfinite(p.x) && std::isfinite(p.y)))
+      throw std::invalid_argument("polygon vertex " + std::to_string(pts.size()) + " is not finite");
+    if (pts.empty() || p.x != pts.back().x || p.y != pts.back().y) pts.push_back(p);
+  }
+  if (pts.size() > 1 && pts.front().x == pts.back().x && pts.front().y == pts.back().y) pts.pop_back();
+  if (pts.size() < 3)
+    throw std::invalid_argument("a polygon needs 3 or more distinct vertices, got " + std::to_string(pts.size()));
+  nlohmann::json coords = nlohmann::json::array();
+  for (const Point2& p : pts) coords.push_back({p.x, p.y});
+  coords.push_back({pts.front().x, pts.front().y});
+  const nlohmann::json j = {{"type", "Polygon"}, {"coordinates", nlohmann::json::array({coords})}};
+  return j.dump();
+}
+
 // --- the adapter --------------------------------------------------------------------------------
 
 PlannerAdapter::PlannerAdapter(const Params& params, const AdapterOptions& options)
@@ -201,8 +248,10 @@ Update PlannerAdapter::set_map(ElevationMap map, const std::string& what) {
 }
 
 Update PlannerAdapter::install_map(ElevationMap map, const std::string& what) {
+  ZoneMask zones = zone_drawer_ ? zone_drawer_(map) : ZoneMask();  // throws before anything changes
   navigator_.reset();  // refers to the old manager
   manager_ = std::make_unique<GraphManager>(std::move(map), params_);
+  if (!zones.empty()) manager_->set_zones(std::move(zones));  // no graph yet: nothing to re-check
   built_ = false;
   build_message_.clear();
   const int replans = path_.replans;
@@ -214,8 +263,12 @@ Update PlannerAdapter::install_map(ElevationMap map, const std::string& what) {
   u.note = what + ": " + std::to_string(m.cols()) + " x " + std::to_string(m.rows()) +
            " cells at " + num(m.resolution()) + " m, x [" + num(m.x_min()) + ", " + num(m.x_max()) + "] y [" +
            num(m.y_min()) + ", " + num(m.y_max()) + "]";
+  const ZoneMask& z = manager_->zones();
+  if (!z.empty())
+    u.note += "; zones: " + std::to_string(z.keep_out_cells()) + " keep-out, " + std::to_string(z.allowed_cells()) +
+              " allowed, " + std::to_string(z.avoid_cells()) + " avoid cells";
   const Update b = build_pending();
-  if (!b.note.empty()) u.note += "; " + b.note;
+  if (!b.note.empty()) u.note += "\n" + b.note;
   if (!navigator_) set_waiting_status();
   return u;
 }
@@ -239,7 +292,7 @@ Update PlannerAdapter::build_pending() {
            std::to_string(manager_->graph().live_edge_count()) + " edges in " + num(s) + " s";
   navigator_ = std::make_unique<Navigator>(*manager_, params_);
   const Update n = navigate("new map");
-  if (!n.note.empty()) u.note += "; " + n.note;
+  if (!n.note.empty()) u.note += "\n" + n.note;
   if (!navigator_ || !goal_) set_waiting_status();
   return u;
 }
@@ -259,7 +312,10 @@ Update PlannerAdapter::integrate_local(const double* xyz, std::size_t n) {
     if (static_cast<double>(rows) * cols > io::kMaxPointCloudCells)
       throw std::invalid_argument("known map of " + std::to_string(cols) + " x " + std::to_string(rows) +
                                   " cells is too large; use a smaller map_bounds or local_map_size");
-    manager_ = std::make_unique<GraphManager>(ElevationMap(rows, cols, res, x0, y0 + rows * res), params_);
+    ElevationMap known(rows, cols, res, x0, y0 + rows * res);
+    ZoneMask zones = zone_drawer_ ? zone_drawer_(known) : ZoneMask();
+    manager_ = std::make_unique<GraphManager>(std::move(known), params_);
+    if (!zones.empty()) manager_->set_zones(std::move(zones));
     navigator_ = std::make_unique<Navigator>(*manager_, params_);
     if (goal_) navigator_->set_goal(*goal_);
     u.note = "known map " + std::to_string(cols) + " x " + std::to_string(rows) + " cells at " + num(res) + " m from (" +
@@ -371,6 +427,7 @@ Update PlannerAdapter::navigate(const char* force) {
   next.raw = r.path.points;
   next.smoothed = r.smoothed;
   next.metrics = r.metrics;
+  next.risk = r.risk;
   next.cost = r.cost;
   next.expanded = r.expanded;
   next.to_subgoal = cur.to_subgoal;
@@ -387,10 +444,43 @@ Update PlannerAdapter::navigate(const char* force) {
   if (u.path_changed || force)
     u.note = "planned (" + next.reason + "): " + next.status +
              (next.found ? ", " + num(next.metrics.length) + " m, W = " + num(next.metrics.normalised_risk)
-                         : ": " + next.message);
+                         : ": " + next.message) +
+             " in " + num(ms) + " ms";
   u.path_changed = u.path_changed || force != nullptr;
   path_ = std::move(next);
   return u;
+}
+
+Update PlannerAdapter::set_zones(ZoneMask zones) {
+  if (!manager_) throw std::invalid_argument("zones need a map: none received yet");
+  const ElevationMap& m = manager_->map();
+  if (zones.rows() > 0 && !zones.fits(m))
+    throw std::invalid_argument("the zone mask (" + std::to_string(zones.cols()) + " x " + std::to_string(zones.rows()) +
+                                " cells) is not on the map's grid (" + std::to_string(m.cols()) + " x " +
+                                std::to_string(m.rows()) + ")");
+  const auto t0 = std::chrono::steady_clock::now();
+  const UpdateStats st = manager_->set_zones(std::move(zones));
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const ZoneMask& z = manager_->zones();
+  Update u;
+  u.graph_changed = true;
+  u.note = "zones: " + std::to_string(z.keep_out_cells()) + " keep-out, " + std::to_string(z.allowed_cells()) +
+           " allowed, " + std::to_string(z.avoid_cells()) + " avoid cells; " + std::to_string(st.local_nodes) +
+           " nodes re-checked, " + std::to_string(st.invalidated) + " invalidated, " + std::to_string(st.revalidated) +
+           " valid again, -" + std::to_string(st.edges_removed) + " +" + std::to_string(st.edges_added) + " edges in " +
+           num(ms) + " ms";
+  if (navigator_ && goal_ && pose_) {
+    const Update n = navigate("zones changed");
+    u.path_changed = true;
+    if (!n.note.empty()) u.note += "\n" + n.note;
+  }
+  return u;
+}
+
+std::optional<OccupancyGridData> PlannerAdapter::traversability_grid() const {
+  if (!manager_) return std::nullopt;
+  const RiskModel risk(manager_->map(), params_, &manager_->zones());
+  return occupancy_grid(manager_->map(), traversability(risk, manager_->graph()));
 }
 
 void PlannerAdapter::set_waiting_status() {
@@ -453,7 +543,18 @@ std::string PlannerAdapter::metrics_json() const {
   j["reason"] = p.reason;
   j["replans"] = p.replans;
   j["plan_ms"] = p.plan_ms;
+  // per raw segment its risk and the zone it crosses, per point the stability margin (issue 16)
+  nlohmann::json segs = nlohmann::json::array(), margins = nlohmann::json::array();
+  for (const SegmentRisk& s : p.risk.segments)
+    segs.push_back({{"r_lon", s.r_lon}, {"r_lat", s.r_lat}, {"w", s.w}, {"slope_deg", s.slope_deg}, {"avoid", s.avoid},
+                    {"zone", to_string(s.zone)}});
+  for (const double m : p.risk.node_margin) margins.push_back(std::isfinite(m) ? nlohmann::json(m) : nlohmann::json(nullptr));
+  j["segments"] = std::move(segs);
+  j["node_margin"] = std::move(margins);
   if (manager_) {
+    const ZoneMask& z = manager_->zones();
+    j["zones"] = {{"keep_out_cells", z.keep_out_cells()}, {"allowed_cells", z.allowed_cells()},
+                  {"avoid_cells", z.avoid_cells()}};
     const Graph& g = manager_->graph();
     j["graph"] = {{"nodes", g.node_count()},
                   {"edges", g.live_edge_count()},

@@ -25,6 +25,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -35,7 +36,9 @@
 #include "trg/params.hpp"
 #include "trg/pointcloud.hpp"
 #include "trg/path.hpp"
+#include "trg/risk.hpp"
 #include "trg/terrain.hpp"
+#include "trg/zones.hpp"
 
 namespace trg::ros_adapter {
 
@@ -85,6 +88,7 @@ struct PathOutput {
   std::vector<Point3> raw;           ///< start, graph nodes, goal (or sub-goal)
   std::vector<Point3> smoothed;
   PathMetrics metrics;
+  PathRisk risk;                     ///< per raw segment R_lon, R_lat, w, slope, zone; per point the margin
   double cost = 0.0;                 ///< eq. 7 cost of the raw path
   int expanded = 0;                  ///< A* nodes expanded
   bool to_subgoal = false;           ///< the path ends at a frontier node, not at the goal
@@ -117,9 +121,35 @@ std::array<float, 3> state_colour(NodeState s);
 /// What a call changed, for the node to publish.
 struct Update {
   bool path_changed = false;   ///< publish the paths and metrics
-  bool graph_changed = false;  ///< publish the graph markers
-  std::string note;            ///< a line for the log ("" when nothing to say)
+  bool graph_changed = false;  ///< publish the graph markers and the traversability grid
+  /// Lines for the log, '\n' between them ("" when nothing to say): one for a new map, one
+  /// when a graph is built (nodes, edges, time), one per plan (status, length, time).
+  std::string note;
 };
+
+/// A nav_msgs/OccupancyGrid's content: row 0 is the lowest y (the ElevationMap's row 0 is the
+/// highest), origin = the grid's lower-left corner [m] in the planning frame.
+struct OccupancyGridData {
+  int width = 0, height = 0;  ///< columns, rows
+  double resolution = 0.0;    ///< [m per cell]
+  double origin_x = 0.0, origin_y = 0.0;
+  std::vector<std::int8_t> data;  ///< row-major, width x height
+};
+/// OccupancyGrid values: a risk w in [0, 1] is round(100 w) capped at 99, so that 100 means only
+/// "the robot cannot stand there"; -1 is unknown height or ground the graph has not reached.
+constexpr std::int8_t kGridNotStandable = 100;
+constexpr std::int8_t kGridUnknown = -1;
+/// One value of trg::traversability() (risk in [0, 1], kNotStandable, kNotReached, NaN) as an
+/// OccupancyGrid value.
+std::int8_t occupancy_value(float traversability);
+/// trg::traversability() of `map` (row-major, map rows top down) as an OccupancyGrid (rows
+/// bottom up). Throws std::invalid_argument when `values` does not have one value per cell.
+OccupancyGridData occupancy_grid(const ElevationMap& map, const std::vector<float>& values);
+
+/// A polygon's ring (x, y [m] in the planning frame; closed or not) as a GeoJSON Polygon, for
+/// trg::io::add_zone_geojson in map coordinates. Throws std::invalid_argument for fewer than 3
+/// distinct vertices or a coordinate that is not finite.
+std::string polygon_geojson(const std::vector<Point2>& ring);
 
 /// A rigid transform (translation + unit quaternion x, y, z, w), for data in another frame.
 struct Rigid {
@@ -172,6 +202,20 @@ class PlannerAdapter {
   /// The periodic replanning check (Navigator::step plus the off-path check).
   Update tick();
 
+  /// How the node's zones (files, polygons) are drawn onto a map's grid: called for every new
+  /// map (prebuilt: each map; local: the known map) before its graph is built. What it throws
+  /// refuses that map (a zone that cannot be drawn there is not silently left out).
+  using ZoneDrawer = std::function<ZoneMask(const ElevationMap&)>;
+  void set_zone_drawer(ZoneDrawer draw) { zone_drawer_ = std::move(draw); }
+  /// The zones now in force on the current map (a mask on its grid; ZoneMask() clears them):
+  /// GraphManager::set_zones re-checks the nodes and edges where they changed, then the goal is
+  /// planned again. std::invalid_argument before a map or for a mask on another grid.
+  Update set_zones(ZoneMask zones);
+
+  /// The traversability raster (trg::traversability on the graph and the zones) as an
+  /// OccupancyGrid; nullopt before a map.
+  std::optional<OccupancyGridData> traversability_grid() const;
+
   const PathOutput& path() const { return path_; }
   GraphMarkers graph_markers() const;
   /// The metrics and status as one JSON object (what the node publishes on path_metrics).
@@ -205,6 +249,7 @@ class PlannerAdapter {
   double yaw_ = 0.0;
   std::optional<Point2> goal_;
   PathOutput path_;
+  ZoneDrawer zone_drawer_;
 };
 
 }  // namespace trg::ros_adapter
