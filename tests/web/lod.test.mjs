@@ -70,6 +70,24 @@ async function main() {
   const edgesShot = await page.locator('#view').screenshot();
   check(!edgesShot.equals(tilesShot), 'the picture changed');
 
+  // a keep-out square in the view: the view's edges and the coarse tiles are fetched again at the
+  // graph's new revision, without the square's edges
+  const n1 = requests.length;
+  const rev = await page.evaluate(async () => {
+    const sq = { type: 'Polygon', coordinates: [[[23, 23], [27, 23], [27, 27], [23, 27], [23, 23]]] };
+    const r = await fetch('api/zones?kind=keep_out', { method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify(sq) });
+    if (!r.ok) return -1;
+    await window.__trg.refreshGraph();
+    return window.__trg.graphRevision;
+  });
+  await settle(page);
+  const after = await page.evaluate(() => window.__trg.lod.shown);
+  const redrawn = requests.slice(n1).filter((u) => u.includes('/api/tiles/2/') && u.includes(`v=${rev}`));
+  check(rev > 0 && after < shown && redrawn.length === 16,
+    `after a keep-out zone: ${shown} -> ${after} edges in view, the 16 coarse tiles fetched again at revision ${rev} (${redrawn.length})`);
+  await page.evaluate(async () => { await fetch('api/zones', { method: 'DELETE' }); await window.__trg.refreshGraph(); });
+  await settle(page);
+
   // back out: tiles again, the edges gone
   await page.evaluate(() => window.__trg.lod.zoomTo(25, 25, 50));
   await page.waitForFunction(() => window.__trg.lod.mode === 'tiles', null, { timeout: 30000 });

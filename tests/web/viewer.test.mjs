@@ -167,7 +167,10 @@ async function main() {
   await page.evaluate(async () => { await fetch('api/zones', { method: 'DELETE' }); await window.__trg.refreshZones(); });
   const z0 = await page.evaluate(() => window.__trg.zones);
   check(z0.lines === 0 && z0.features.length === 0, `DELETE api/zones clears the drawing (${z0.lines} zone lines)`);
-  // the polygon tool: four corners clicked, a double-click closes and POSTs it; 'clear zones' DELETEs
+  // the polygon tool: four corners clicked, a double-click closes and POSTs it; 'clear zones' DELETEs.
+  // The graph drawn is fetched again at the new revision: the square's edges go, and come back
+  const inner = [22.5, 17.5, 27.5, 32.5];
+  const g0 = await page.evaluate((b) => ({ rev: window.__trg.graphRevision, edges: window.__trg.drawnEdges, inside: window.__trg.drawnEdgesIn(b) }), inner);
   await page.click('#zone-draw');
   for (const [x, y] of [[22, 17], [28, 17], [28, 33], [22, 33]]) {
     const q = await page.evaluate(([x, y]) => window.__trg.worldToScreen(x, y), [x, y]);
@@ -180,9 +183,17 @@ async function main() {
   const ring = drawn.geometry.coordinates[0];
   check(drawn.properties.kind === 'keep_out' && ring.length === 5 && Math.abs(ring[1][0] - 28) < 0.5 && Math.abs(ring[1][1] - 17) < 0.5,
     `the polygon tool sends the clicked square (${JSON.stringify(ring)})`);
+  check(await page.evaluate(() => window.__trg.zones.hatch) > 5, 'the keep-out square is drawn hatched');
+  await page.waitForFunction((r) => window.__trg.graphRevision > r, g0.rev, { timeout: 30000 });
+  const g1 = await page.evaluate((b) => ({ rev: window.__trg.graphRevision, edges: window.__trg.drawnEdges, inside: window.__trg.drawnEdgesIn(b) }), inner);
+  check(g0.inside > 0 && g1.inside === 0 && g1.edges < g0.edges,
+    `the graph is drawn again after the zone: ${g0.edges} -> ${g1.edges} edges, ${g0.inside} -> ${g1.inside} with an end inside the square (revision ${g0.rev} -> ${g1.rev})`);
   await page.click('#zones-clear');
   await page.waitForFunction(() => window.__trg.zones && window.__trg.zones.lines === 0, null, { timeout: 30000 });
   check(true, "'clear zones' removes it");
+  await page.waitForFunction((r) => window.__trg.graphRevision > r, g1.rev, { timeout: 30000 });
+  const g2 = await page.evaluate((b) => ({ edges: window.__trg.drawnEdges, inside: window.__trg.drawnEdgesIn(b) }), inner);
+  check(g2.inside > 0 && g2.edges > g1.edges, `clearing it draws the given-back edges (${g1.edges} -> ${g2.edges}, ${g2.inside} inside the square)`);
   check(pageErrors.length === 0, `still no page errors${pageErrors.length ? `: ${pageErrors.join('; ')}` : ''}`);
 
   await waitRendered(page);

@@ -57,6 +57,19 @@ const api = (window.__trg = {
   compareNow: () => planCompare(),
   requestRender: () => requestRender(),
   get state() { return { start: S.start, goal: S.goal, gamma: gammaValue(), mode: S.mode, view2d: $('view2d').checked }; },
+  /** the edges drawn as lines now (0 while the graph is shown as tiles) */
+  get drawnEdges() { return edgeLines ? edgeLines.geometry.getAttribute('position').count / 2 : 0; },
+  /** the drawn edges with an end inside the box [x0, y0, x1, y1] (map metres) */
+  drawnEdgesIn: (b) => {
+    if (!edgeLines) return 0;
+    const p = edgeLines.geometry.getAttribute('position');
+    let n = 0;
+    for (let i = 0; i < p.count; i += 2) {
+      const inside = (k) => { const x = p.getX(k) + S.cx, y = p.getY(k) + S.cy; return x > b[0] && x < b[2] && y > b[1] && y < b[3]; };
+      if (inside(i) || inside(i + 1)) n++;
+    }
+    return n;
+  },
 });
 
 // ---------- three.js setup ----------
@@ -746,13 +759,11 @@ async function closeZone() {
     const c = j.changed || {};
     setStatus(`zone added: ${c.nodes_invalidated ?? 0} nodes and ${c.edges_removed ?? 0} edges taken (${c.nodes_rechecked ?? 0} nodes re-checked)`);
   } catch (e) { setStatus(`zone: ${e.message}`, 'error'); return; }
-  await refreshZones();
-  if (S.start && S.goal) replan();
+  await afterZoneChange();
 }
 async function clearZones() {
   try { await fetch('api/zones', { method: 'DELETE', headers: authHeaders() }); } catch (e) { setStatus(`zones: ${e.message}`, 'error'); }
-  await refreshZones();
-  if (S.start && S.goal) replan();
+  await afterZoneChange();
 }
 renderer.domElement.addEventListener('dblclick', () => { closeZone(); });
 $('zone-draw').addEventListener('click', () => setDrawing(!draw.on));
@@ -1130,6 +1141,7 @@ function timed(name, f) {
 // ---------- zones (issue 16): GET api/zones drawn over the terrain ----------
 const ZONE_COLORS = { keep_out: 0xef4444, allowed: 0x22c55e, avoid: 0xf97316 };
 const zoneLines = [];
+const zoneHatch = []; // the keep-out zones' hatching (not counted in zones.lines: one line per ring there)
 /** the rings of a Polygon / MultiPolygon / GeometryCollection geometry */
 function zoneRings(g) {
   if (!g) return [];
@@ -1152,8 +1164,35 @@ function densify(ring) {
   if (ring.length) out.push([ring[ring.length - 1][0], ring[ring.length - 1][1]]);
   return out;
 }
+/** diagonal hatch segments [[x0, y0], [x1, y1]] inside the rings (even-odd rule), at most ~40 lines:
+ *  keep-out zones are drawn hatched, so that their inside reads as forbidden ground */
+function hatch(rings) {
+  let lo = Infinity, hi = -Infinity, span = 0;
+  for (const r of rings) for (const [x, y] of r) { lo = Math.min(lo, x - y); hi = Math.max(hi, x - y); }
+  span = hi - lo;
+  if (!(span > 0)) return [];
+  const step = Math.max(span / 40, S.terrain ? 3 * S.terrain.cell : 0);
+  const out = [];
+  for (let c = lo + step / 2; c < hi; c += step) {
+    const us = []; // where the line x - y = c crosses the rings, as u = x + y
+    for (const r of rings) {
+      for (let k = 1; k < r.length; ++k) {
+        const [x0, y0] = r[k - 1], [x1, y1] = r[k];
+        const c0 = x0 - y0, c1 = x1 - y1;
+        if ((c0 <= c && c < c1) || (c1 <= c && c < c0)) {
+          const t = (c - c0) / (c1 - c0);
+          us.push(x0 + y0 + t * (x1 + y1 - x0 - y0));
+        }
+      }
+    }
+    us.sort((a, b) => a - b);
+    for (let i = 0; i + 1 < us.length; i += 2) out.push([[(us[i] + c) / 2, (us[i] - c) / 2], [(us[i + 1] + c) / 2, (us[i + 1] - c) / 2]]);
+  }
+  return out;
+}
 function drawZones(fc) {
   while (zoneLines.length) disposeLine(zoneLines.pop());
+  while (zoneHatch.length) disposeLine(zoneHatch.pop());
   const counts = { keep_out: 0, allowed: 0, avoid: 0 };
   let hidden = 0;
   for (const f of (fc && fc.features) || []) {
@@ -1169,16 +1208,59 @@ function drawZones(fc) {
       world.add(line);
       zoneLines.push(line);
     }
+    if (kind === 'keep_out') {
+      const polys = f.geometry && f.geometry.type === 'MultiPolygon' ? f.geometry.coordinates || [] : [rings];
+      for (const poly of polys) {
+        for (const seg of hatch((poly || []).filter((r) => Array.isArray(r) && r.length >= 2))) {
+          const h = makeLine(densify(seg), ZONE_COLORS.keep_out, 1.5, 0.1);
+          h.userData.zone = 'keep_out_hatch';
+          world.add(h);
+          zoneHatch.push(h);
+        }
+      }
+    }
   }
   const parts = Object.entries(counts).filter(([, n]) => n > 0).map(([k, n]) => `${n} ${k}`);
   $('zones-info').textContent = parts.length ? parts.join(', ') + (hidden ? ` (${hidden} not drawable: no polygon in map metres)` : '') : 'none';
-  api.zones = { features: (fc && fc.features) || [], lines: zoneLines.length, counts };
+  api.zones = { features: (fc && fc.features) || [], lines: zoneLines.length, hatch: zoneHatch.length, counts };
   requestRender();
 }
 async function refreshZones() {
   try { drawZones(await getJson('api/zones')); } catch (e) { console.warn('zones:', e.message); }
 }
 api.refreshZones = () => refreshZones();
+
+// ---------- the graph drawn again after a change made from the page (a zone added or cleared) ----------
+// The server's graph has a new revision: a small graph is fetched and drawn again whole; a big
+// one redraws its coarse tiles (their URLs carry the revision) and the view's level of detail.
+async function refreshGraph() {
+  const info = await getJson('api/info');
+  S.info.graph = info.graph;
+  if (lod.mode === 'all') {
+    S.graph = await getJson(`api/graph?max_edges=${MAX_EDGES}`);
+    disposeGraph();
+    buildGraph(S.graph);
+    edgeLines.visible = $('show-edges').checked;
+    nodePoints.visible = $('show-nodes').checked;
+  } else {
+    const n = 1 << lod.baseZ, list = [];
+    for (let y = 0; y < n; y++) for (let x = 0; x < n; x++) list.push([lod.baseZ, x, y, x * TILE_PX, y * TILE_PX]);
+    lod.base.ctx.clearRect(0, 0, lod.base.canvas.width, lod.base.canvas.height);
+    await drawTiles(list, lod.base.ctx, lod.base.tex);
+    lod.key = ''; // the view's tiles or box again, at the new revision
+    await updateLod();
+  }
+  api.graphRevision = info.graph.revision ?? 0;
+  describeLod();
+  requestRender();
+}
+api.refreshGraph = () => refreshGraph();
+/** after a zone change: the zones, the graph they changed, and the plan on it */
+async function afterZoneChange() {
+  await refreshZones();
+  try { await refreshGraph(); } catch (e) { setStatus(`graph: ${e.message}`, 'error'); }
+  if (S.start && S.goal) replan();
+}
 $('zones-reload').addEventListener('click', () => refreshZones());
 
 async function main() {
@@ -1191,6 +1273,7 @@ async function main() {
     S.cx = (m.x_min + m.x_max) / 2; S.cy = (m.y_min + m.y_max) / 2; S.zBase = m.z_min ?? 0;
     S.extent = Math.max(m.x_max - m.x_min, m.y_max - m.y_min);
     const gi = S.info.graph || {};
+    api.graphRevision = gi.revision ?? 0;
     $('map-info').textContent = `${m.file}: ${m.cols} × ${m.rows} cells at ${m.resolution} m, ` +
       `x [${fmt(m.x_min, 1)}, ${fmt(m.x_max, 1)}] y [${fmt(m.y_min, 1)}, ${fmt(m.y_max, 1)}], z [${fmt(m.z_min, 2)}, ${fmt(m.z_max, 2)}] m, ` +
       `${fmt(100 * (m.known_fraction ?? 1), 1)} % known; graph ${gi.nodes ?? '?'} nodes, ${gi.edges ?? '?'} edges (${gi.source ?? '?'})`;
