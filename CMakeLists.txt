@@ -92,10 +92,10 @@ if(TRG_BUILD_APPS)
   target_compile_options(trg_render PRIVATE -Wall -Wextra)
 
   # --- closed-loop simulation: sensor window, pure pursuit, run records ----------------
-  add_library(trg_sim src/sim/sim.cpp)
+  add_library(trg_sim src/sim/sim.cpp src/sim/record.cpp)
   add_library(trg::sim ALIAS trg_sim)
   target_include_directories(trg_sim PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
-  target_link_libraries(trg_sim PUBLIC trg)
+  target_link_libraries(trg_sim PUBLIC trg nlohmann_json::nlohmann_json PRIVATE trg_io fmt::fmt)  # trg_io: atomic record writes
   target_compile_options(trg_sim PRIVATE -Wall -Wextra)
 
   # --- evaluation: scenarios, methods behind one interface, metrics (the paper's Sec. IV-V) --
@@ -143,7 +143,7 @@ if(TRG_BUILD_APPS)
   find_package(Boost 1.74 REQUIRED)
   add_library(trg_serve src/serve/server.cpp src/serve/http_rules.cpp src/serve/traverse_replay.cpp)
   target_include_directories(trg_serve PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
-  target_link_libraries(trg_serve PUBLIC trg_service nlohmann_json::nlohmann_json PRIVATE trg_render trg_io Boost::headers Threads::Threads)
+  target_link_libraries(trg_serve PUBLIC trg_service nlohmann_json::nlohmann_json PRIVATE trg_render trg_io trg_sim Boost::headers Threads::Threads)
   # Beast's string_view is std::string_view (every file that includes Beast must agree)
   target_compile_definitions(trg_serve PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW)
   target_compile_options(trg_serve PRIVATE -Wall -Wextra)

@@ -29,7 +29,7 @@ if(TRG_BUILD_APPS)
   endif()
   gtest_discover_tests(trg_io_tests DISCOVERY_TIMEOUT 60)
 
-  add_executable(trg_sim_tests test_sim.cpp)
+  add_executable(trg_sim_tests test_sim.cpp test_sim_record.cpp)
   target_link_libraries(trg_sim_tests PRIVATE trg trg_sim trg_io GTest::gtest GTest::gtest_main)
   target_compile_definitions(trg_sim_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   gtest_discover_tests(trg_sim_tests DISCOVERY_TIMEOUT 60)
@@ -124,7 +124,7 @@ echo physics-bench-ok")
   endif()
 
   add_executable(trg_serve_tests test_serve.cpp)
-  target_link_libraries(trg_serve_tests PRIVATE trg trg_io trg_serve Boost::headers nlohmann_json::nlohmann_json
+  target_link_libraries(trg_serve_tests PRIVATE trg trg_io trg_serve trg_sim Boost::headers nlohmann_json::nlohmann_json
                                                  GTest::gtest GTest::gtest_main)
   target_compile_definitions(trg_serve_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   gtest_discover_tests(trg_serve_tests DISCOVERY_TIMEOUT 60)

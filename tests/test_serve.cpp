@@ -27,6 +27,7 @@
 #include "serve/http_rules.hpp"
 #include "serve/server.hpp"
 #include "serve/traverse_replay.hpp"
+#include "sim/record.hpp"
 #include "terrains.hpp"
 #include "trg/io.hpp"
 #include "trg/render.hpp"
@@ -675,12 +676,24 @@ TEST(Serve, GraphAnswersAreCappedAndPaged) {
   EXPECT_EQ(np["next_node_offset"], 150);
 }
 
+namespace {
+/// A trg sim --out directory's record (sim/record.hpp): reached, one replan event, and the
+/// trajectory `csv` (header included).
+void write_sim_dir(const fs::path& dir, const std::string& csv) {
+  trg::sim::SimRecord rec;
+  rec.outcome = trg::sim::SimOutcome::GoalReached;
+  rec.reached = true;
+  rec.events.push_back({1.0, trg::sim::SimEventKind::Replan, "new goal", {5.0, 25.0}, trg::ReplanReason::NewGoal});
+  trg::sim::write_sim_record(dir.string(), rec);
+  std::ofstream(dir / "trajectory.csv") << csv;
+}
+}  // namespace
+
 TEST(Serve, ASimRunIsServedForReplayAndABrokenOneIsRefusedAtStart) {
   const fs::path dir = scratch_dir("sim");
-  std::ofstream(dir / "run.json") << R"({"reached": true, "events": [{"t": 1.0, "kind": "replan", "reason": "new goal"}]})";
-  std::ofstream(dir / "trajectory.csv") << "t,x,y,z,heading,nodes,edges,frontier,update_ms,plan_ms\n"
-                                           "0.00,5.0,25.0,0.3,0.0,10,20,3,1.0,0.5\n"
-                                           "0.20,5.1,25.0,0.3,0.0,12,25,4,1.1,0.4\n";
+  write_sim_dir(dir, "t,x,y,z,heading,nodes,edges,frontier,update_ms,plan_ms\n"
+                     "0.00,5.0,25.0,0.3,0.0,10,20,3,1.0,0.5\n"
+                     "0.20,5.1,25.0,0.3,0.0,12,25,4,1.1,0.4\n");
   serve::ServerOptions o;
   o.sim_dir = dir.string();
   {
@@ -689,12 +702,13 @@ TEST(Serve, ASimRunIsServedForReplayAndABrokenOneIsRefusedAtStart) {
     ASSERT_EQ(r.status, 200);
     const json j = r.j();
     EXPECT_EQ(j["run"]["reached"], true);
+    EXPECT_EQ(j["run"]["events"][0]["reason"], "new goal");
     ASSERT_EQ(j["trajectory"].size(), 2u);
     EXPECT_DOUBLE_EQ(j["trajectory"][1]["x"].get<double>(), 5.1);
     EXPECT_EQ(j["trajectory"][1]["nodes"], 12.0);
     EXPECT_EQ(get(srv.port, "/api/info").j()["sim"], true);
   }
-  std::ofstream(dir / "trajectory.csv") << "t,x,y\n0.0,5.0\n";
+  std::ofstream(dir / "trajectory.csv") << "t,x,y,z,heading,nodes,edges,frontier,update_ms,plan_ms\n0.0,5.0\n";
   try {
     serve::Server s(small_service(), Params{}, o);
     ADD_FAILURE() << "a broken trajectory was accepted";
@@ -706,7 +720,6 @@ TEST(Serve, ASimRunIsServedForReplayAndABrokenOneIsRefusedAtStart) {
 
 TEST(Serve, ASimRunIsReadAsATraverseRunIsBoundedAndFiniteAndAFifoIsNotWaitedOn) {
   const fs::path dir = scratch_dir("simfifo");
-  std::ofstream(dir / "run.json") << R"({"reached": true})";
   serve::ServerOptions o;
   o.sim_dir = dir.string();
   const auto refusal = [&] {
@@ -717,7 +730,7 @@ TEST(Serve, ASimRunIsReadAsATraverseRunIsBoundedAndFiniteAndAFifoIsNotWaitedOn) 
     }
     return std::string("accepted");
   };
-  std::ofstream(dir / "trajectory.csv") << "t,x,y\n0.0,5.0,nan\n";
+  write_sim_dir(dir, "t,x,y,z,heading,nodes,edges,frontier,update_ms,plan_ms\n0.0,5.0,nan,0,0,1,1,1,0,0\n");
   EXPECT_NE(refusal().find("trajectory.csv line 2, column y: 'nan' is not a finite number"), std::string::npos) << refusal();
   fs::remove(dir / "trajectory.csv");
   ASSERT_EQ(::mkfifo((dir / "trajectory.csv").c_str(), 0600), 0);  // a plain open would block the server's start

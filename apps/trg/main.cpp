@@ -14,7 +14,6 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <thread>
@@ -28,6 +27,7 @@
 #include "serve/http_rules.hpp"
 #include "serve/server.hpp"
 #include "service/workers.hpp"
+#include "sim/record.hpp"
 #include "sim/sim.hpp"
 #include "trg/atomic_file.hpp"
 #include "trg/graph_file.hpp"
@@ -40,7 +40,6 @@
 #include "trg/traversability_tif.hpp"
 #include "trg/trg.hpp"
 #include "trg/zones_io.hpp"
-#include "json_text.hpp"
 
 namespace {
 
@@ -823,10 +822,7 @@ struct SimCliOptions {
   double zones_at = 0.0;  // when the zone options come into force [s]
 };
 
-struct Wall {
-  trg::Point2 a, b;
-  double height = 0;
-};
+using Wall = trg::sim::SimWall;
 
 /// "X1,Y1,X2,Y2,H" -> wall; throws CLI::ValidationError naming the option.
 Wall parse_wall(const std::string& text) {
@@ -837,15 +833,6 @@ Wall parse_wall(const std::string& text) {
       !std::isfinite(w.height))
     throw CLI::ValidationError("--add-wall", "expected X1,Y1,X2,Y2,H in metres, got '" + text + "'");
   return w;
-}
-
-void write_trajectory_csv(const std::string& file, const trg::sim::SimResult& r) {
-  trg::io::write_file_atomically(file, [&](std::ostream& f) {
-    f << "t,x,y,z,heading,nodes,edges,frontier,update_ms,plan_ms\n";
-    for (const auto& s : r.trajectory)
-      f << fmt::format("{:.2f},{:.4f},{:.4f},{:.4f},{:.5f},{},{},{},{:.3f},{:.3f}\n", s.t, s.pose.x, s.pose.y, s.pose.z,
-                       s.heading, s.nodes, s.edges, s.frontier, s.update_ms, s.plan_ms);
-  });
 }
 
 /// Refuses `value` of `option` outside [lo, hi] ((lo, hi] when `lo_open`) with one line naming the
@@ -865,18 +852,8 @@ constexpr double kMaxFrames = 10000.0;
 constexpr std::size_t kMaxWalls = 1000;
 constexpr double kMaxWallHeight = 1000.0;  // [m]
 
-nlohmann::json params_json(const trg::Params& p) {
-  nlohmann::json j = nlohmann::json::object();
-  trg::for_each_param(p, [&](const char* name, const auto& value) { j[name] = value; });
-  return j;
-}
-
-struct GraphCounts {
-  int nodes = 0, valid = 0, frontier = 0, invalid = 0, edges = 0;
-};
-
-GraphCounts graph_counts(const trg::Graph& g) {
-  GraphCounts c;
+trg::sim::SimGraphCounts graph_counts(const trg::Graph& g) {
+  trg::sim::SimGraphCounts c;
   c.nodes = g.node_count();
   c.edges = g.live_edge_count();
   for (const auto& n : g.nodes()) {
@@ -1030,13 +1007,11 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   }
 
   // summary
-  const GraphCounts gc = graph_counts(sim.manager().graph());
-  std::map<std::string, int> by_reason;
-  int subgoals = 0;
-  for (const auto& e : r.events) {
-    if (e.kind == trg::sim::SimEventKind::Replan && e.reason) ++by_reason[trg::to_string(*e.reason)];
-    subgoals += e.kind == trg::sim::SimEventKind::Subgoal;
-  }
+  trg::sim::SimRecord record = trg::sim::make_sim_record(r, opt, params, mo.map, so.prior, walls, wall_s);
+  const trg::sim::SimGraphCounts gc = record.graph = graph_counts(sim.manager().graph());
+  std::map<std::string, int> by_reason;  // by name, as printed
+  for (const auto& [reason, n] : record.replans_by_reason) by_reason[trg::to_string(reason)] = n;
+  const int subgoals = record.subgoals;
   std::string reasons;
   for (const auto& [k, n] : by_reason) reasons += fmt::format("{}{} {}", reasons.empty() ? "" : ", ", k, n);
   const std::string ending = r.events.empty() ? std::string() : r.events.back().detail;
@@ -1057,60 +1032,7 @@ int run_sim(const MapOptions& mo, const SimCliOptions& so) {
   // files
   const std::string csv = (out / "trajectory.csv").string(), json_file = (out / "run.json").string(),
                     png = (out / "final.png").string(), figures = (out / "figures.png").string();
-  write_trajectory_csv(csv, r);
-  nlohmann::json j;
-  j["outcome"] = trg::sim::to_string(r.outcome);
-  j["reached"] = r.reached;
-  j["duration_s"] = r.duration;
-  j["distance_m"] = r.distance_driven;
-  j["straight_line_m"] = std::hypot(opt.goal.x - opt.start.x, opt.goal.y - opt.start.y);
-  j["replans"] = r.replans;
-  j["replans_by_reason"] = by_reason;
-  j["subgoals"] = subgoals;
-  j["timing_ms"] = {{"updates", r.timing.updates},
-                    {"update_mean", r.timing.update_ms_mean},
-                    {"update_max", r.timing.update_ms_max},
-                    {"plans", r.timing.plans},
-                    {"plan_mean", r.timing.plan_ms_mean},
-                    {"plan_max", r.timing.plan_ms_max},
-                    {"simulation_wall_clock_s", wall_s}};
-  j["graph"] = {{"nodes", gc.nodes}, {"valid", gc.valid}, {"frontier", gc.frontier}, {"invalid", gc.invalid}, {"edges", gc.edges}};
-  nlohmann::json walls_j = nlohmann::json::array();
-  for (const Wall& w : walls) walls_j.push_back({{"from", {w.a.x, w.a.y}}, {"to", {w.b.x, w.b.y}}, {"height", w.height}});
-  j["run"] = {{"map", mo.map},
-              {"prior", so.prior},
-              {"walls", walls_j},
-              {"start", {opt.start.x, opt.start.y}},
-              {"start_heading_rad", opt.start_heading},
-              {"goal", {opt.goal.x, opt.goal.y}},
-              {"sensor_radius", opt.sensor_radius},
-              {"circular_sensor", opt.circular_sensor},
-              {"speed", opt.speed},
-              {"lookahead", opt.lookahead},
-              {"max_cut", opt.max_cut},
-              {"max_turn_rate", opt.max_turn_rate},
-              {"dt", opt.dt},
-              {"update_period", opt.update_period},
-              {"plan_period", opt.plan_period},
-              {"time_limit", opt.time_limit},
-              {"no_path_timeout", opt.no_path_timeout},
-              {"stuck_timeout", opt.stuck_timeout},
-              {"stuck_distance", opt.stuck_distance}};
-  j["params"] = params_json(params);
-  nlohmann::json events = nlohmann::json::array();
-  for (const auto& e : r.events) {
-    nlohmann::json ej = {{"t", e.t}, {"kind", trg::sim::to_string(e.kind)}, {"detail", e.detail}, {"where", {e.where.x, e.where.y}}};
-    if (e.kind == trg::sim::SimEventKind::Subgoal) {
-      ej["node"] = e.node;
-      ej["was_frontier"] = e.was_frontier;
-    }
-    events.push_back(std::move(ej));
-  }
-  j["events"] = std::move(events);
-  nlohmann::json last = nlohmann::json::array();
-  for (const auto& p : r.last_path) last.push_back({p.x, p.y, p.z});
-  j["last_path"] = std::move(last);
-  trg::io::write_file_atomically(json_file, [&](std::ostream& f) { f << trg::json_text(j, 1) << "\n"; });
+  trg::sim::write_sim_record(out.string(), record);
   trg::render::RenderOptions ro;
   ro.start = opt.start;
   ro.goal = opt.goal;

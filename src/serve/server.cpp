@@ -38,6 +38,7 @@
 
 #include "serve/http_rules.hpp"
 #include "serve/traverse_replay.hpp"
+#include "sim/record.hpp"
 #include "trg/render.hpp"
 #include "trg/zones_io.hpp"
 
@@ -132,27 +133,17 @@ void append_xyz(std::string& out, const std::vector<Point3>& pts) {
   out += ']';
 }
 
-/// run.json and trajectory.csv of a `trg sim --out` directory as one JSON document, read and
-/// checked as a traverse run's (traverse_replay.hpp: bounded, no FIFO waited on, finite numbers).
+/// run.json and trajectory.csv of a `trg sim --out` directory as one JSON document {"run",
+/// "trajectory"}: read within the record's limits (no FIFO waited on) and checked by the record's
+/// reader (sim/record.hpp), which shares its field names with the writer.
 std::string load_sim(const std::string& dir) {
   namespace fs = std::filesystem;
-  const fs::path run = fs::path(dir) / "run.json", traj = fs::path(dir) / "trajectory.csv";
   const std::string hint = "is it a trg sim --out directory?";
-  json doc;
-  try {
-    doc["run"] = rules::parse_json(read_bounded("sim run", run, 8u << 20, hint), kJsonDepth);
-  } catch (const rules::JsonError& e) {
-    throw std::runtime_error("sim run '" + run.string() + "': not valid JSON: " + e.what());
-  }
-  const NumericCsv csv = read_numeric_csv(read_bounded("sim run", traj, 256u << 20, hint), "sim run: " + traj.string(), 1000000, 128);
-  json rows = json::array();
-  for (std::size_t i = 0; i < csv.rows(); ++i) {
-    json row = json::object();
-    for (std::size_t k = 0; k < csv.columns.size(); ++k) row[csv.columns[k]] = csv.values[i * csv.columns.size() + k];
-    rows.push_back(std::move(row));
-  }
-  doc["trajectory"] = std::move(rows);
-  return dump(doc);
+  const sim::SimRecordLimits lim;
+  const std::string run = read_bounded("sim run", fs::path(dir) / "run.json", lim.max_run_bytes, hint);
+  const std::string csv = read_bounded("sim run", fs::path(dir) / "trajectory.csv", lim.max_csv_bytes, hint);
+  const sim::SimRecord rec = sim::parse_sim_record(run, csv, dir, lim);
+  return dump(json{{"run", sim::sim_record_json(rec)}, {"trajectory", sim::sim_trajectory_json(rec)}});
 }
 
 /// "application/json" with any parameters, case-insensitively.
