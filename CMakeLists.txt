@@ -149,8 +149,9 @@ if(TRG_BUILD_APPS)
   target_compile_options(trg_serve PRIVATE -Wall -Wextra)
 
   # --- the trg command -----------------------------------------------------------------
-  add_executable(trg_cli apps/trg/main.cpp apps/trg/bench_paper.cpp apps/trg/bench_scale.cpp apps/trg/traverse.cpp
-                       apps/trg/bench_physics.cpp apps/trg/progress.cpp)
+  add_executable(trg_cli apps/trg/main.cpp apps/trg/common.cpp apps/trg/plan.cpp apps/trg/build.cpp apps/trg/sim.cpp
+                       apps/trg/serve.cpp apps/trg/bench.cpp apps/trg/bench_paper.cpp apps/trg/bench_scale.cpp
+                       apps/trg/traverse.cpp apps/trg/bench_physics.cpp apps/trg/progress.cpp)
   set_target_properties(trg_cli PROPERTIES OUTPUT_NAME trg)
   target_link_libraries(trg_cli PRIVATE trg trg_io trg_render trg_sim trg_eval trg_serve trg_physics CLI11::CLI11 fmt::fmt)
   # the viewer page that `trg serve` serves by default (built by `make web`)
@@ -197,8 +198,9 @@ if(TRG_BUILD_APPS AND TRG_BUILD_ROS)
   # (genmsg), so those are found as headers (messages are header-only) and libraries.
   find_package(roscpp QUIET)
   set(TRG_ROS_OK ${roscpp_FOUND})
-  foreach(_h sensor_msgs/PointCloud2.h nav_msgs/Odometry.h nav_msgs/Path.h geometry_msgs/PoseStamped.h
-             visualization_msgs/MarkerArray.h std_msgs/String.h tf2_ros/transform_listener.h)
+  foreach(_h sensor_msgs/PointCloud2.h nav_msgs/Odometry.h nav_msgs/Path.h nav_msgs/OccupancyGrid.h
+             geometry_msgs/PoseStamped.h geometry_msgs/PolygonStamped.h visualization_msgs/MarkerArray.h
+             std_msgs/String.h tf2_ros/transform_listener.h)
     string(MAKE_C_IDENTIFIER "TRG_ROS_HDR_${_h}" _var)
     find_path(${_var} ${_h})
     if(NOT ${_var})
@@ -220,6 +222,12 @@ if(TRG_BUILD_APPS AND TRG_BUILD_ROS)
     target_link_libraries(trg_planner_node PRIVATE trg_ros_adapter trg_io ${roscpp_LIBRARIES} ${TRG_TF2_ROS_LIBRARY}
                                                    ${TRG_TF2_LIBRARY})
     target_compile_options(trg_planner_node PRIVATE -Wall -Wextra)
+    # a map file as sensor_msgs/PointCloud2, to try the node without a robot (docs/ros.md)
+    add_executable(trg_publish_cloud apps/ros/trg_publish_cloud.cpp)
+    set_target_properties(trg_publish_cloud PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${TRG_ROS_PACKAGE_DIR} CXX_STANDARD 17)
+    target_include_directories(trg_publish_cloud SYSTEM PRIVATE ${roscpp_INCLUDE_DIRS})
+    target_link_libraries(trg_publish_cloud PRIVATE trg_ros_adapter trg_io ${roscpp_LIBRARIES})
+    target_compile_options(trg_publish_cloud PRIVATE -Wall -Wextra)
   else()
     message(STATUS "roscpp, the ROS message headers or tf2_ros not found: no ROS node (scripts/install-deps installs them)")
   endif()

@@ -583,3 +583,38 @@ TEST(RosAdapter, ZonesAreDrawnOnEveryNewMapAndAZoneThatCannotBeRefusesTheMap) {
   // a mask on another grid is refused by name
   EXPECT_THROW(a.set_zones(trg::ZoneMask(trg::ElevationMap(10, 10, 0.1))), std::invalid_argument);
 }
+
+TEST(RosAdapter, MapAsACloudBufferComesBackAsTheSameMap) {
+  // what trg_publish_cloud publishes: one point per known cell; read back as the node reads it
+  const trg::ElevationMap m = trg::io::load_raster(std::string(TRG_DATA_DIR) + "/olinda_50m.tif");
+  trg::ElevationMap holed = m;
+  holed.at(10, 20) = std::nanf("");
+  for (const bool f64 : {false, true}) {
+    trg::ros_adapter::CloudLayout l;
+    const std::vector<std::uint8_t> buf = trg::ros_adapter::cloud_of_map(holed, f64, &l);
+    EXPECT_EQ(l.width, holed.known_count());
+    EXPECT_EQ(l.point_step, f64 ? 24u : 12u);
+    EXPECT_EQ(buf.size(), static_cast<std::size_t>(l.row_step));
+    const std::vector<double> xyz = trg::ros_adapter::points_from_cloud(buf.data(), buf.size(), l);
+    ASSERT_EQ(xyz.size(), 3 * holed.known_count());
+    // the first point is cell (0, 0) at its centre
+    const double tol = f64 ? 1e-9 : 1e-5;  // float32 holds about 7 digits
+    EXPECT_NEAR(xyz[0], m.center_of({0, 0}).x, tol);
+    EXPECT_NEAR(xyz[1], m.center_of({0, 0}).y, tol);
+    EXPECT_NEAR(xyz[2], m.at(0, 0), tol);
+    trg::io::PointCloudOptions o;
+    o.resolution = m.resolution();
+    o.ground_method = trg::io::GroundMethod::Quantile;
+    const trg::ElevationMap back = trg::io::elevation_from_points(xyz.data(), xyz.size() / 3, o);
+    ASSERT_EQ(back.rows(), m.rows());
+    ASSERT_EQ(back.cols(), m.cols());
+    EXPECT_NEAR(back.x_min(), m.x_min(), 1e-4);
+    EXPECT_NEAR(back.y_max(), m.y_max(), 1e-4);
+    EXPECT_TRUE(std::isnan(back.at(10, 20)));
+    double worst = 0;
+    for (int r = 0; r < m.rows(); ++r)
+      for (int c = 0; c < m.cols(); ++c)
+        if (!(r == 10 && c == 20)) worst = std::max(worst, std::abs(static_cast<double>(back.at(r, c)) - m.at(r, c)));
+    EXPECT_LT(worst, 1e-5);
+  }
+}

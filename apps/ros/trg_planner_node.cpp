@@ -4,7 +4,9 @@
 // parameters: docs/ros.md.
 #include <ros/ros.h>
 
+#include <geometry_msgs/PolygonStamped.h>
 #include <geometry_msgs/PoseStamped.h>
+#include <nav_msgs/OccupancyGrid.h>
 #include <nav_msgs/Odometry.h>
 #include <nav_msgs/Path.h>
 #include <sensor_msgs/PointCloud2.h>
@@ -20,6 +22,7 @@
 #include <exception>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -27,6 +30,7 @@
 #include "ros_adapter/adapter.hpp"
 #include "trg/load_map.hpp"
 #include "trg/params.hpp"
+#include "trg/zones_io.hpp"
 
 namespace {
 
@@ -97,6 +101,19 @@ class Node {
     read_param(pnh, "edge_width", edge_width_);
     read_param(pnh, "node_size", node_size_);
     read_param(pnh, "goal_topic", goal_topic);
+    read_param(pnh, "publish_traversability", publish_traversability_);
+    // zones (issue 16): files as the CLI's --keep-out / --allowed-area / --avoid FILE:FACTOR,
+    // read with trg::io::load_zones onto every map; polygons on the topics add to them
+    std::vector<std::string> keep_out, allowed, avoid;
+    read_param(pnh, "keep_out", keep_out);
+    read_param(pnh, "allowed_area", allowed);
+    read_param(pnh, "avoid", avoid);
+    read_param(pnh, "avoid_factor", avoid_factor_);
+    for (const auto& f : keep_out) zone_files_.push_back({trg::ZoneKind::KeepOut, f, 0.0});
+    for (const auto& f : allowed) zone_files_.push_back({trg::ZoneKind::Allowed, f, 0.0});
+    for (const auto& a : avoid) zone_files_.push_back(trg::io::parse_avoid_spec(a));  // IoError naming the text
+    if (!(std::isfinite(avoid_factor_) && avoid_factor_ > 0.0 && avoid_factor_ <= trg::io::kMaxAvoidFactor))
+      throw std::invalid_argument("parameter ~avoid_factor must be in (0, 1e6], got " + std::to_string(avoid_factor_));
     if (!(replan_period > 0.0)) throw std::invalid_argument("parameter ~replan_period must be > 0 s");
     if (!(markers_period > 0.0)) throw std::invalid_argument("parameter ~markers_period must be > 0 s");
     // a map file instead of (or before) map clouds: the front door every trg tool loads maps through
@@ -109,6 +126,7 @@ class Node {
     read_param(pnh, "map_file_z_range", map_file_z_range);
     read_param(pnh, "map_file_band", map_file_band);
     adapter_ = std::make_unique<PlannerAdapter>(params, o);  // validates params and options
+    adapter_->set_zone_drawer([this](const trg::ElevationMap& m) { return draw_zones(m); });
     if (!map_file.empty()) {
       trg::io::MapLoadOptions lo;
       if (map_file_resolution != 0.0) lo.resolution = map_file_resolution;
@@ -119,6 +137,7 @@ class Node {
       lo.cloud = o.cloud_options();  // its resolution is lo.resolution's
       lo.max_cells = o.max_map_cells;
       trg::io::LoadedMap loaded = trg::io::load_map(map_file, lo);
+      map_crs_ = loaded.crs;  // zone files are read in the map file's CRS
       for (const std::string& n : loaded.notes) ROS_INFO("trg_planner_node: map file '%s': %s", map_file.c_str(), n.c_str());
       pending_note_ = adapter_->set_map(std::move(loaded.map), "map file '" + map_file + "'").note;
     }
@@ -132,10 +151,17 @@ class Node {
     smoothed_pub_ = nh.advertise<nav_msgs::Path>("path_smoothed", 1, true);
     markers_pub_ = nh.advertise<visualization_msgs::MarkerArray>("graph_markers", 1, true);
     metrics_pub_ = nh.advertise<std_msgs::String>("path_metrics", 1, true);
+    grid_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("traversability", 1, true);
     cloud_sub_ = nh.subscribe("map_cloud", 1, &Node::on_cloud, this);
     odom_sub_ = nh.subscribe("odom", 1, &Node::on_odom, this);
     pose_sub_ = nh.subscribe("pose", 1, &Node::on_pose, this);
     goal_sub_ = nh.subscribe(goal_topic, 1, &Node::on_goal, this);
+    keep_out_sub_ = nh.subscribe<geometry_msgs::PolygonStamped>(
+        "keep_out", 10, [this](const geometry_msgs::PolygonStampedConstPtr& m) { on_polygon(*m, trg::ZoneKind::KeepOut); });
+    allowed_sub_ = nh.subscribe<geometry_msgs::PolygonStamped>(
+        "allowed_area", 10, [this](const geometry_msgs::PolygonStampedConstPtr& m) { on_polygon(*m, trg::ZoneKind::Allowed); });
+    avoid_sub_ = nh.subscribe<geometry_msgs::PolygonStamped>(
+        "avoid", 10, [this](const geometry_msgs::PolygonStampedConstPtr& m) { on_polygon(*m, trg::ZoneKind::Avoid); });
     replan_timer_ = nh.createTimer(ros::Duration(replan_period), [this](const ros::TimerEvent&) {
       guarded("replanning", [&] { handle(adapter_->tick()); });
     });
@@ -145,7 +171,13 @@ class Node {
     ROS_INFO("trg_planner_node: frame '%s', %s maps at %.3f m, Gamma = %.2f, goal on '%s'", frame_.c_str(),
              o.map_is_local ? "local" : "prebuilt", o.map_resolution, params.safety_factor,
              nh.resolveName(goal_topic).c_str());
-    if (!pending_note_.empty()) ROS_INFO("trg_planner_node: %s", pending_note_.c_str());
+    for (const trg::io::ZoneFile& f : zone_files_) {
+      if (f.kind == trg::ZoneKind::Avoid)
+        ROS_INFO("trg_planner_node: zone file avoid '%s', factor %g", f.path.c_str(), f.factor);
+      else
+        ROS_INFO("trg_planner_node: zone file %s '%s'", trg::to_string(f.kind), f.path.c_str());
+    }
+    log_note(pending_note_);
     publish_path();  // the status "waiting for map" (or "waiting for pose") is there from the start
   }
 
@@ -241,8 +273,84 @@ class Node {
     });
   }
 
+  /// One ROS_INFO per line of a note (a new map, a graph built, a plan).
+  static void log_note(const std::string& note) {
+    std::istringstream in(note);
+    for (std::string line; std::getline(in, line);)
+      if (!line.empty()) ROS_INFO("trg_planner_node: %s", line.c_str());
+  }
+
+  /// The zones on a map's grid: the zone files (trg::io::load_zones, as the CLI reads them) and
+  /// every polygon received so far, rasterised as trg serve rasterises posted zones
+  /// (trg::io::add_zone_geojson in map coordinates). Throws IoError naming the zone.
+  trg::ZoneMask draw_zones(const trg::ElevationMap& map) const {
+    trg::ZoneMask mask = trg::io::load_zones(map, map_crs_, zone_files_);
+    for (const PolygonZone& z : polygons_) add_polygon(mask, map, z);
+    return mask;
+  }
+
+  struct PolygonZone {
+    trg::ZoneKind kind;
+    double factor;
+    std::string geojson, what;
+  };
+  static void add_polygon(trg::ZoneMask& mask, const trg::ElevationMap& map, const PolygonZone& z) {
+    trg::io::ZoneLoadOptions lo;
+    lo.frame = trg::io::ZoneFrame::Map;
+    trg::io::add_zone_geojson(mask, map, trg::io::Crs{}, z.geojson, z.kind, z.factor, z.what, lo);
+  }
+
+  /// A zone polygon at run time: transformed into the planning frame (tf2), drawn onto the
+  /// zones in force and applied; refused with a warning naming the frames when there is no
+  /// transform, with an error when it cannot be drawn (invalid, wholly off the map).
+  void on_polygon(const geometry_msgs::PolygonStamped& msg, trg::ZoneKind kind) {
+    guarded("zone polygon", [&] {
+      const std::string frame = strip_slash(msg.header.frame_id);
+      std::optional<Rigid> tf;
+      if (frame.empty() || frame == frame_) {
+        tf = Rigid{};
+      } else {
+        try {
+          const geometry_msgs::TransformStamped t =
+              tf_buffer_->lookupTransform(frame_, frame, ros::Time(0), ros::Duration(transform_timeout_));
+          Rigid r;
+          r.t = {t.transform.translation.x, t.transform.translation.y, t.transform.translation.z};
+          r.qx = t.transform.rotation.x;
+          r.qy = t.transform.rotation.y;
+          r.qz = t.transform.rotation.z;
+          r.qw = t.transform.rotation.w;
+          tf = r;
+        } catch (const tf2::TransformException& e) {
+          ROS_WARN("trg_planner_node: %s polygon refused: it is in frame '%s', the map is in '%s', and there is no "
+                   "transform between them (%s)", trg::to_string(kind), frame.c_str(), frame_.c_str(), e.what());
+          return;
+        }
+      }
+      std::vector<trg::Point2> ring;
+      ring.reserve(msg.polygon.points.size());
+      for (const geometry_msgs::Point32& p : msg.polygon.points) {
+        const trg::Point3 q = tf->apply({p.x, p.y, p.z});
+        ring.push_back({q.x, q.y});
+      }
+      PolygonZone z{kind, kind == trg::ZoneKind::Avoid ? avoid_factor_ : 0.0, trg::ros_adapter::polygon_geojson(ring),
+                    std::string(trg::to_string(kind)) + " polygon " + std::to_string(polygons_.size() + 1) + " (" +
+                        std::to_string(ring.size()) + " vertices)"};
+      const trg::GraphManager* m = adapter_->manager();
+      if (m) {  // drawn onto the zones in force (zones only add marks), all or nothing
+        trg::ZoneMask mask = m->zones().rows() > 0 ? m->zones() : trg::ZoneMask(m->map());
+        add_polygon(mask, m->map(), z);
+        polygons_.push_back(z);
+        ROS_INFO("trg_planner_node: %s added", z.what.c_str());
+        handle(adapter_->set_zones(std::move(mask)));
+      } else {
+        polygons_.push_back(z);
+        ROS_INFO("trg_planner_node: %s kept for the first map", z.what.c_str());
+      }
+    });
+  }
+
   void handle(const Update& u) {
-    if (!u.note.empty()) ROS_INFO("trg_planner_node: %s", u.note.c_str());
+    log_note(u.note);
     if (u.graph_changed) {
       graph_dirty_ = true;
       if ((ros::Time::now() - last_markers_).toSec() >= markers_period_) publish_markers();
@@ -342,6 +450,26 @@ class Node {
     arr.markers.push_back(std::move(edges));
     arr.markers.push_back(std::move(nodes));
     markers_pub_.publish(arr);
+    if (publish_traversability_) publish_grid();
+  }
+
+  /// The traversability raster (issue 15) as nav_msgs/OccupancyGrid: 0-99 the best risk w x 100
+  /// there, 100 not standable, -1 unknown or not reached (docs/ros.md).
+  void publish_grid() {
+    const std::optional<trg::ros_adapter::OccupancyGridData> g = adapter_->traversability_grid();
+    if (!g) return;
+    nav_msgs::OccupancyGrid msg;
+    msg.header.frame_id = frame_;
+    msg.header.stamp = last_markers_;
+    msg.info.map_load_time = last_markers_;
+    msg.info.resolution = static_cast<float>(g->resolution);
+    msg.info.width = static_cast<std::uint32_t>(g->width);
+    msg.info.height = static_cast<std::uint32_t>(g->height);
+    msg.info.origin.position.x = g->origin_x;
+    msg.info.origin.position.y = g->origin_y;
+    msg.info.origin.orientation.w = 1.0;
+    msg.data = g->data;
+    grid_pub_.publish(msg);
   }
 
   ros::NodeHandle& nh_;
@@ -352,12 +480,17 @@ class Node {
   double markers_period_ = 1.0;
   double edge_width_ = 0.03;
   double node_size_ = 0.08;
+  bool publish_traversability_ = true;
+  double avoid_factor_ = 1.0;
+  trg::io::Crs map_crs_;
+  std::vector<trg::io::ZoneFile> zone_files_;
+  std::vector<PolygonZone> polygons_;
   bool graph_dirty_ = false;
   ros::Time last_markers_;
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
-  ros::Publisher path_pub_, smoothed_pub_, markers_pub_, metrics_pub_;
-  ros::Subscriber cloud_sub_, odom_sub_, pose_sub_, goal_sub_;
+  ros::Publisher path_pub_, smoothed_pub_, markers_pub_, metrics_pub_, grid_pub_;
+  ros::Subscriber cloud_sub_, odom_sub_, pose_sub_, goal_sub_, keep_out_sub_, allowed_sub_, avoid_sub_;
   ros::Timer replan_timer_, markers_timer_;
 };
 

@@ -160,6 +160,42 @@ std::vector<double> points_from_cloud(const std::uint8_t* data, std::size_t size
   return out;
 }
 
+std::vector<std::uint8_t> cloud_of_map(const ElevationMap& map, bool float64, CloudLayout* layout) {
+  const std::uint32_t bytes = float64 ? 8 : 4;
+  CloudLayout l;
+  l.point_step = 3 * bytes;
+  l.big_endian = std::endian::native == std::endian::big;
+  for (int k = 0; k < 3; ++k) {
+    l.offset[k] = k * bytes;
+    l.datatype[k] = float64 ? 8 : 7;
+  }
+  const std::size_t known = map.known_count();
+  std::vector<std::uint8_t> out(known * l.point_step);
+  std::uint8_t* p = out.data();
+  const auto put = [&](double v) {
+    if (float64) {
+      std::memcpy(p, &v, 8);
+    } else {
+      const float f = static_cast<float>(v);
+      std::memcpy(p, &f, 4);
+    }
+    p += bytes;
+  };
+  for (int r = 0; r < map.rows(); ++r)
+    for (int c = 0; c < map.cols(); ++c) {
+      const float h = map.at(r, c);
+      if (std::isnan(h)) continue;
+      const Point2 q = map.center_of({r, c});
+      put(q.x);
+      put(q.y);
+      put(h);
+    }
+  l.width = static_cast<std::uint32_t>(known);
+  l.row_step = l.width * l.point_step;
+  if (layout) *layout = l;
+  return out;
+}
+
 // --- traversability grid, zone polygons ---------------------------------------------------------
 
 std::int8_t occupancy_value(float v) {

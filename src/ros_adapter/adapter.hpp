@@ -176,6 +176,11 @@ struct CloudLayout {
 std::vector<double> points_from_cloud(const std::uint8_t* data, std::size_t size, const CloudLayout& layout,
                                       const Rigid* tf = nullptr);
 
+/// A map's known cells as a point-cloud buffer, one point per cell at its centre and height
+/// (the layout points_from_cloud reads: x, y, z at offsets 0, 4, 8 as FLOAT32, or 0, 8, 16 as
+/// FLOAT64, in the machine's byte order; one row). What trg_publish_cloud publishes.
+std::vector<std::uint8_t> cloud_of_map(const ElevationMap& map, bool float64, CloudLayout* layout);
+
 /// The node's logic. See the top of this file for when it plans.
 class PlannerAdapter {
  public:

@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # Ros.NodePlansFromAPointCloudMap: a real roscore on 127.0.0.1 (a free port, its own ROS_HOME
-# and logs under the build tree), trg_planner_node started by roslaunch with
-# ros/launch/trg_planner.launch, and tests/ros/plan_client.py publishing the map, pose and goals
-# and checking the paths and markers. Every process started here runs in its own process group
-# and is stopped on exit, whatever happens.
+# and logs under the build tree), trg_planner_node and trg_publish_cloud (data/olinda_50m.tif at
+# 0.1 m as a latched PointCloud2) started by roslaunch with ros/launch/trg_planner.launch and a
+# zones YAML (a keep-out and an avoid GeoJSON file written here), and tests/ros/plan_client.py
+# publishing the pose, goals and zone polygons and checking the paths, metrics, markers and the
+# traversability grid. Then the node's log: one line per graph build and per plan, and the
+# warning for the polygon in a frame without a transform. Every process started here runs in
+# its own process group and is stopped on exit, whatever happens.
 #   usage: node_test.sh SOURCE_DIR ROS_PACKAGE_DIR WORK_DIR
 set -u
 src=$1 pkgs=$2 work=$3
@@ -67,15 +70,39 @@ if [ $ok = 0 ]; then
 fi
 echo "roscore up on $ROS_MASTER_URI after $(elapsed) s"
 
-start "$work/node.log" roslaunch --wait "$src/ros/launch/trg_planner.launch" map_resolution:=0.1
+# zone files in map metres (the map from a cloud has no CRS): 2 m squares off both routes
+square() { echo "{\"type\": \"Polygon\", \"coordinates\": [[[$1, $2], [$3, $2], [$3, $4], [$1, $4], [$1, $2]]]}"; }
+square 10 40 12 42 >"$work/keep_out.geojson"
+square 40 20 42 22 >"$work/avoid.geojson"
+printf 'keep_out: ["%s"]\navoid: ["%s:3"]\navoid_factor: 2.0\n' "$work/keep_out.geojson" "$work/avoid.geojson" \
+  >"$work/zones.yaml"
 
+# stdbuf: the nodes' stdout (ROS_INFO) line-buffered into the log, read below while they run
+start "$work/node.log" stdbuf -oL -eL roslaunch --wait "$src/ros/launch/trg_planner.launch" map_resolution:=0.1 \
+  cloud_file:="$src/data/olinda_50m.tif" cloud_resolution:=0.1 zones:="$work/zones.yaml"
+
+# a 2 m square at 0.1 m with all touched cells: 20 x 20 to 22 x 22 cells
 timeout --kill-after=5 "$limit" $py "$src/tests/ros/plan_client.py" --map "$src/data/olinda_50m.tif" \
-  --resolution 0.1 --start 5,25 --goal 45,5 --goal2 40,45 --timeout 60
+  --resolution 0.1 --start 5,25 --goal 45,5 --goal2 40,45 --timeout 60 \
+  --file-keep-out-cells 400,484 --file-avoid-cells 400,484
 rc=$?
 if [ $rc != 0 ]; then
   [ $rc = 124 ] && echo "FAIL: timed out after $limit s"
   show_logs
   exit 1
 fi
-grep -a "trg_planner_node:" "$work/node.log" | sed -e "s/\x1b\[[0-9;]*m//g" -e "s/^/node: /"
+log=$(sed -e "s/\x1b\[[0-9;]*m//g" "$work/node.log")
+echo "$log" | grep -a -E "trg_planner_node:|trg_publish_cloud:" | sed -e "s/^/node: /"
+need() {
+  if ! echo "$log" | grep -a -q -E "$1"; then
+    echo "FAIL: the node's log has no line matching '$1'"
+    exit 1
+  fi
+}
+need "trg_publish_cloud: .*: 250000 points \\(500 x 500 cells at 0.100 m"
+need "trg_planner_node: zone file keep_out '$work/keep_out.geojson'"
+need "trg_planner_node: graph built from \\(5, 25\\): [0-9]+ nodes, [0-9]+ edges in [0-9.e-]+ s$"
+need "trg_planner_node: planned \\(new goal\\): found, [0-9.]+ m, W = [0-9.e-]+ in [0-9.e-]+ ms$"
+need "trg_planner_node: planned \\(zones changed\\): found, [0-9.]+ m, W = [0-9.e-]+ in [0-9.e-]+ ms$"
+need "avoid polygon refused: it is in frame 'nowhere', the map is in 'map'"
 echo "integration test passed in $(elapsed) s"
