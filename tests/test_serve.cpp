@@ -528,9 +528,9 @@ TEST(Serve, StartZonesAreInForceAndShownAsGiven) {
   EXPECT_EQ(del.j()["cells"]["keep_out"], 0);
   EXPECT_EQ(del.j()["features"], 0);
   EXPECT_TRUE(get(srv.port, "/api/zones").j()["features"].empty());
-  // the goal is no longer in a zone (the graph built round the square has no nodes in it to give
-  // back: set_zones re-checks the nodes there are, it does not grow the graph into the hole)
-  EXPECT_NE(post_plan(srv.port, {{"start", {10, 25}}, {"goal", {25, 25}}})["status"], "goal_in_zone");
+  // the goal is no longer in a zone, and the graph built round the square has grown into it
+  // (set_zones grows the graph into freed ground): the plan reaches it
+  EXPECT_EQ(post_plan(srv.port, {{"start", {10, 25}}, {"goal", {25, 25}}})["status"], "found");
   fs::remove_all(d);
 }
 

@@ -332,6 +332,50 @@ TEST(ZoneManager, SetZonesAddsAndRemovesAZoneAtRunTimeAsAFreshCheckWould) {
   EXPECT_THROW(mgr.set_zones(wrong), std::invalid_argument);
 }
 
+TEST(ZoneManager, AZoneGoneAfterTheBuildGivesItsGroundBackGrown) {
+  // built round a keep-out square, the graph has no nodes there to give back: set_zones grows
+  // the graph into the freed ground from the nodes around it, as construction would
+  const ElevationMap m = plane();
+  const Params p;
+  const Box square{8.0, 6.0, 12.0, 14.0};
+  ZoneMask z(m);
+  mark_box(z, m, square, ZoneKind::KeepOut);
+  const auto inside = [&](const Graph& g) {
+    int n = 0;
+    for (const Node& nd : g.nodes())
+      n += nd.state != NodeState::Invalid && square.contains({nd.p.x, nd.p.y});
+    return n;
+  };
+  const auto run = [&] {
+    GraphManager mgr(m, p);
+    mgr.set_zones(z);
+    EXPECT_EQ(mgr.build_from({2.0, 10.0}), BuildStatus::Ok);
+    EXPECT_EQ(inside(mgr.graph()), 0);
+    const PlanResult round = Planner(mgr.graph(), m, p, &mgr.zones()).plan({2.0, 10.0}, {18.0, 10.0});
+    EXPECT_TRUE(round.found()) << round.message;
+    EXPECT_GT(round.metrics.length, 17.0);  // round the square
+    const int before = mgr.graph().node_count();
+    const UpdateStats back = mgr.set_zones(ZoneMask{});
+    EXPECT_GT(back.nodes_added, 20);
+    EXPECT_EQ(mgr.graph().node_count(), before + back.nodes_added);
+    EXPECT_GT(inside(mgr.graph()), 20);
+    // every standable point of the square has a node within r_exp again
+    for (double y = square.y0 + 0.2; y < square.y1; y += 0.5)
+      for (double x = square.x0 + 0.2; x < square.x1; x += 0.5)
+        EXPECT_GE(mgr.graph().nearest_node_within({x, y}, p.r_exp + p.r_robot), 0) << x << ", " << y;
+    const PlanResult across = Planner(mgr.graph(), m, p, &mgr.zones()).plan({2.0, 10.0}, {18.0, 10.0});
+    EXPECT_TRUE(across.found()) << across.message;
+    EXPECT_LT(across.metrics.length, 16.6);  // straight across the plane again (16 m)
+    // an avoid zone there frees nothing: no growth
+    ZoneMask a(m);
+    mark_box(a, m, square, ZoneKind::Avoid, 1.0f);
+    EXPECT_EQ(mgr.set_zones(a).nodes_added, 0);
+    EXPECT_EQ(mgr.set_zones(ZoneMask{}).nodes_added, 0);
+    return edge_set(mgr.graph());
+  };
+  EXPECT_EQ(run(), run());  // deterministic for the seed
+}
+
 TEST(ZoneBuild, TheSameZonesGiveTheSameGraph) {
   const ElevationMap m = plane();
   Params p;

@@ -66,6 +66,10 @@ class ZoneMask {
   /// re-check after a zone change); empty (x0 > x1) when they do not differ. Both on one grid.
   /// Work: the cells of the two masks' marked extents, not the whole map.
   Box difference(const ZoneMask& other, const ElevationMap& map) const;
+  /// The smallest box [m] holding every cell that `before` forbade and this mask does not (the
+  /// ground a zone change gives the robot); empty (x0 > x1) when none. Work: the marked extents,
+  /// the whole map only when `before` had allowed areas and this mask has none.
+  Box freed(const ZoneMask& before, const ElevationMap& map) const;
   /// A 64-bit signature of the zones (FNV-1a over the cells), 0 for no zones: graph files
   /// record it and refuse a plan whose zones differ.
   std::uint64_t signature() const;

@@ -306,6 +306,7 @@ UpdateStats GraphManager::set_zones(ZoneMask zones) {
   if (!zones.empty() && !zones.fits(map_)) throw std::invalid_argument("set_zones: the zones do not lie on the map's grid");
   if (zones.empty()) zones = ZoneMask(map_);
   const Box changed = zones.difference(zones_, map_);
+  const Box freed = zones.freed(zones_, map_);
   zones_ = std::move(zones);
   UpdateStats st;
   if (!(changed.x0 <= changed.x1)) return st;
@@ -320,6 +321,33 @@ UpdateStats GraphManager::set_zones(ZoneMask zones) {
   std::sort(local.begin(), local.end());
   st.local_nodes = static_cast<int>(local.size());
   recheck_window(window, local, {}, st);
+  // Ground the old zones forbade and no node covers (a graph built round a zone that is now
+  // gone): grown into from the nodes around it, as construction would (Sec. III-B), inside the
+  // freed box and the reach around it. Ground whose nodes came back above needs no growth: the
+  // check walks the freed box at r_robot spacing for a standable point with no node within r_exp.
+  if (freed.x0 <= freed.x1) {
+    const Box grow{freed.x0 - reach, freed.y0 - reach, freed.x1 + reach, freed.y1 + reach};
+    const RiskModel& risk = builder_.risk();
+    const double step = params_.r_robot;
+    bool uncovered = false;
+    for (double y = freed.y0 + 0.5 * step; y < freed.y1 + 0.5 * step && !uncovered; y += step)
+      for (double x = freed.x0 + 0.5 * step; x < freed.x1 + 0.5 * step && !uncovered; x += step) {
+        const Point2 q{std::min(x, freed.x1), std::min(y, freed.y1)};
+        bool near = false;
+        graph_.for_each_node_within(q, params_.r_exp, [&](int n, double) { near = near || graph_.node(n).state != NodeState::Invalid; });
+        uncovered = !near && risk.evaluate_node(q).stable;
+      }
+    if (uncovered) {
+      std::vector<int> seeds;
+      graph_.for_each_node_in_box(grow.x0, grow.y0, grow.x1, grow.y1, [&](int n) {
+        if (graph_.node(n).state != NodeState::Invalid) seeds.push_back(n);
+      });
+      std::sort(seeds.begin(), seeds.end());
+      const std::vector<int> added = builder_.expand(graph_, seeds, rng_, stats_, &grow);
+      st.nodes_added += static_cast<int>(added.size());
+      local.insert(local.end(), added.begin(), added.end());
+    }
+  }
   // reachability (eq. 2) of the nodes it touched
   for (int i : local)
     if (graph_.node(i).state != NodeState::Invalid && graph_.node(i).degree == 0) graph_.set_state(i, NodeState::Invalid);

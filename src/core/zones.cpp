@@ -91,6 +91,30 @@ Box ZoneMask::difference(const ZoneMask& other, const ElevationMap& map) const {
   return b;
 }
 
+Box ZoneMask::freed(const ZoneMask& before, const ElevationMap& map) const {
+  Box b{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+        -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+  // the allowed areas gone: all ground outside them is given back
+  if (before.has_allowed_ && !has_allowed_) return {map.x_min(), map.y_min(), map.x_max(), map.y_max()};
+  // otherwise a freed cell is marked in one of the masks (an unmarked cell is forbidden in both
+  // or in neither when allowed areas stay, and before forbade it only by a mark when it had none)
+  int r0 = map.rows(), r1 = -1, c0 = map.cols(), c1 = -1;
+  for (const ZoneMask* z : {this, &before})
+    if (z->row_lo_ <= z->row_hi_) {
+      r0 = std::min(r0, z->row_lo_), r1 = std::max(r1, z->row_hi_);
+      c0 = std::min(c0, z->col_lo_), c1 = std::max(c1, z->col_hi_);
+    }
+  r0 = std::max(r0, 0), r1 = std::min(r1, map.rows() - 1), c0 = std::max(c0, 0), c1 = std::min(c1, map.cols() - 1);
+  const double h = 0.5 * map.resolution();
+  for (int r = r0; r <= r1; ++r)
+    for (int c = c0; c <= c1; ++c) {
+      if (!before.forbidden(r, c) || forbidden(r, c)) continue;
+      const Point2 p = map.center_of({r, c});
+      b = {std::min(b.x0, p.x - h), std::min(b.y0, p.y - h), std::max(b.x1, p.x + h), std::max(b.y1, p.y + h)};
+    }
+  return b;
+}
+
 std::uint64_t ZoneMask::signature() const {
   if (empty()) return 0;
   std::uint64_t h = 1469598103934665603ull;
