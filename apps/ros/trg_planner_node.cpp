@@ -16,6 +16,7 @@
 #include <tf2_ros/transform_listener.h>
 #include <visualization_msgs/MarkerArray.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -333,18 +334,25 @@ class Node {
         ring.push_back({q.x, q.y});
       }
       PolygonZone z{kind, kind == trg::ZoneKind::Avoid ? avoid_factor_ : 0.0, trg::ros_adapter::polygon_geojson(ring),
-                    std::string(trg::to_string(kind)) + " polygon " + std::to_string(polygons_.size() + 1) + " (" +
-                        std::to_string(ring.size()) + " vertices)"};
+                    "polygon " + std::to_string(polygons_.size() + 1) + " (" + std::to_string(ring.size()) + " vertices)"};
       const trg::GraphManager* m = adapter_->manager();
       if (m) {  // drawn onto the zones in force (zones only add marks), all or nothing
         trg::ZoneMask mask = m->zones().rows() > 0 ? m->zones() : trg::ZoneMask(m->map());
         add_polygon(mask, m->map(), z);
         polygons_.push_back(z);
-        ROS_INFO("trg_planner_node: %s added", z.what.c_str());
+        ROS_INFO("trg_planner_node: %s %s added", trg::to_string(kind), z.what.c_str());
         handle(adapter_->set_zones(std::move(mask)));
-      } else {
+      } else {  // checked now on a small grid round it (an invalid polygon would refuse every map)
+        double x0 = ring[0].x, x1 = ring[0].x, y0 = ring[0].y, y1 = ring[0].y;
+        for (const trg::Point2& q : ring) {
+          x0 = std::min(x0, q.x), x1 = std::max(x1, q.x), y0 = std::min(y0, q.y), y1 = std::max(y1, q.y);
+        }
+        const double res = std::max({x1 - x0, y1 - y0, 1e-3}) / 30.0;
+        const trg::ElevationMap probe(32, 32, res, x0 - res, y1 + res);
+        trg::ZoneMask scratch(probe);
+        add_polygon(scratch, probe, z);
         polygons_.push_back(z);
-        ROS_INFO("trg_planner_node: %s kept for the first map", z.what.c_str());
+        ROS_INFO("trg_planner_node: %s %s kept for the first map", trg::to_string(kind), z.what.c_str());
       }
     });
   }

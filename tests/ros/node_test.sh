@@ -105,4 +105,6 @@ need "trg_planner_node: graph built from \\(5, 25\\): [0-9]+ nodes, [0-9]+ edges
 need "trg_planner_node: planned \\(new goal\\): found, [0-9.]+ m, W = [0-9.e-]+ in [0-9.e-]+ ms$"
 need "trg_planner_node: planned \\(zones changed\\): found, [0-9.]+ m, W = [0-9.e-]+ in [0-9.e-]+ ms$"
 need "avoid polygon refused: it is in frame 'nowhere', the map is in 'map'"
+need "ERROR.*trg_planner_node: zone polygon: keep_out zone polygon 1 \\(4 vertices\\): .*not valid \\(self-intersecting"
+need "trg_planner_node: keep_out polygon 1 \\(4 vertices\\) added"
 echo "integration test passed in $(elapsed) s"

@@ -225,6 +225,10 @@ def main():
 
     # a polygon in a frame with no transform to the map: refused (the node warns, nothing changes)
     avoid_pub.publish(polygon("nowhere", (0.5, 0.5, 49.5, 49.5)))
+    # a self-intersecting (bow-tie) keep-out polygon: refused with an error, nothing changes
+    bowtie = polygon(a.frame, (10.0, 10.0, 20.0, 20.0))
+    bowtie.polygon.points[2], bowtie.polygon.points[3] = bowtie.polygon.points[3], bowtie.polygon.points[2]
+    keep_out_pub.publish(bowtie)
     time.sleep(0.5)
     # a keep-out square across the route to goal 2: the next plan goes round it
     mid = last_path.poses[len(last_path.poses) // 2].pose.position
@@ -255,7 +259,7 @@ def main():
         fail("a segment of the detour crosses a zone: %s" % [s["zone"] for s in zj["segments"]])
     added = zj["zones"]["keep_out_cells"] - zones["keep_out_cells"]
     if not 3600 <= added <= 62 * 62:
-        fail("the 6 m keep-out square added %d cells, expected 3600-3844 at 0.1 m" % added)
+        fail("the 6 m keep-out square added %d cells, expected 3600-3844 at 0.1 m (the bow-tie none)" % added)
     if zj["zones"]["avoid_cells"] != zones["avoid_cells"]:
         fail("the avoid polygon in frame 'nowhere' was not refused: %d avoid cells, %d before"
              % (zj["zones"]["avoid_cells"], zones["avoid_cells"]))
