@@ -618,3 +618,46 @@ TEST(RosAdapter, MapAsACloudBufferComesBackAsTheSameMap) {
     EXPECT_LT(worst, 1e-5);
   }
 }
+
+TEST(RosAdapter, LocalModeDrawsTheZonesOnTheKnownMapAndDrivesRoundThem) {
+  // local mode: the zones are drawn once on the known map, before any ground is seen there
+  const std::vector<Point3>& all = olinda_cloud();
+  const auto window = [&](Point2 c) {
+    std::vector<Point3> w;
+    for (const Point3& p : all)
+      if (std::abs(p.x - c.x) <= 5 && std::abs(p.y - c.y) <= 5) w.push_back(p);
+    return w;
+  };
+  AdapterOptions o;
+  o.map_is_local = true;
+  o.map_bounds = trg::Box{0, 0, 50, 50};
+  PlannerAdapter a(trg::Params{}, o);
+  const double x0 = 9, y0 = 23, x1 = 11, y1 = 27;  // on the straight line (5, 25) -> (15, 25)
+  int drawn = 0;
+  a.set_zone_drawer([&](const trg::ElevationMap& m) {
+    ++drawn;
+    trg::ZoneMask z(m);
+    trg::io::ZoneLoadOptions lo;
+    lo.frame = trg::io::ZoneFrame::Map;
+    trg::io::add_zone_geojson(z, m, trg::io::Crs{}, trg::ros_adapter::polygon_geojson({{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}),
+                              trg::ZoneKind::KeepOut, 0.0, "square", lo);
+    return z;
+  });
+  a.set_pose(5, 25, 0);
+  a.set_goal(15, 25);
+  a.set_map(window({5, 25}));
+  EXPECT_EQ(drawn, 1);
+  ASSERT_TRUE(a.has_map());
+  EXPECT_GE(a.manager()->zones().keep_out_cells(), 800u);  // 20 x 40 cells, and those touched
+  for (int k = 0; k < 30 && a.path().status != "goal reached"; ++k) {
+    ASSERT_TRUE(a.path().found) << a.path().status << ": " << a.path().message;
+    EXPECT_GT(path_box_distance(a.path().raw, x0, y0, x1, y1), a.params().r_robot - 1e-9) << "step " << k;
+    const Point3 end = a.path().raw.back();
+    a.set_pose(end.x, end.y, 0);
+    a.set_map(window({end.x, end.y}));
+    a.tick();
+  }
+  EXPECT_EQ(drawn, 1);  // the known map is made once
+  EXPECT_EQ(a.path().status, "goal reached");
+  EXPECT_LT(dist(a.path().raw.back(), {15, 25}), 1e-9);
+}

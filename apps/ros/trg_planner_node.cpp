@@ -195,6 +195,15 @@ class Node {
   /// The transform from `from` into the planning frame (identity when it is the planning frame
   /// or empty); nullopt with a warning when tf2 has none.
   std::optional<Rigid> to_planning_frame(const std::string& from_raw) {
+    std::string error;
+    std::optional<Rigid> r = lookup(from_raw, &error);
+    if (!r)
+      ROS_WARN_THROTTLE(5.0, "trg_planner_node: dropping data in frame '%s': no transform to '%s': %s",
+                        strip_slash(from_raw).c_str(), frame_.c_str(), error.c_str());
+    return r;
+  }
+  /// The transform from `from` into the planning frame, or nullopt with tf2's reason.
+  std::optional<Rigid> lookup(const std::string& from_raw, std::string* error) {
     const std::string from = strip_slash(from_raw);
     if (from.empty() || from == frame_) return Rigid{};
     try {
@@ -208,8 +217,7 @@ class Node {
       r.qw = t.transform.rotation.w;
       return r;
     } catch (const tf2::TransformException& e) {
-      ROS_WARN_THROTTLE(5.0, "trg_planner_node: dropping data in frame '%s': no transform to '%s': %s", from.c_str(),
-                        frame_.c_str(), e.what());
+      *error = e.what();
       return std::nullopt;
     }
   }
@@ -306,26 +314,13 @@ class Node {
   /// transform, with an error when it cannot be drawn (invalid, wholly off the map).
   void on_polygon(const geometry_msgs::PolygonStamped& msg, trg::ZoneKind kind) {
     guarded("zone polygon", [&] {
-      const std::string frame = strip_slash(msg.header.frame_id);
-      std::optional<Rigid> tf;
-      if (frame.empty() || frame == frame_) {
-        tf = Rigid{};
-      } else {
-        try {
-          const geometry_msgs::TransformStamped t =
-              tf_buffer_->lookupTransform(frame_, frame, ros::Time(0), ros::Duration(transform_timeout_));
-          Rigid r;
-          r.t = {t.transform.translation.x, t.transform.translation.y, t.transform.translation.z};
-          r.qx = t.transform.rotation.x;
-          r.qy = t.transform.rotation.y;
-          r.qz = t.transform.rotation.z;
-          r.qw = t.transform.rotation.w;
-          tf = r;
-        } catch (const tf2::TransformException& e) {
-          ROS_WARN("trg_planner_node: %s polygon refused: it is in frame '%s', the map is in '%s', and there is no "
-                   "transform between them (%s)", trg::to_string(kind), frame.c_str(), frame_.c_str(), e.what());
-          return;
-        }
+      std::string error;
+      const std::optional<Rigid> tf = lookup(msg.header.frame_id, &error);
+      if (!tf) {
+        ROS_WARN("trg_planner_node: %s polygon refused: it is in frame '%s', the map is in '%s', and there is no "
+                 "transform between them (%s)", trg::to_string(kind), strip_slash(msg.header.frame_id).c_str(),
+                 frame_.c_str(), error.c_str());
+        return;
       }
       std::vector<trg::Point2> ring;
       ring.reserve(msg.polygon.points.size());
