@@ -107,4 +107,12 @@ need "trg_planner_node: planned \\(zones changed\\): found, [0-9.]+ m, W = [0-9.
 need "avoid polygon refused: it is in frame 'nowhere', the map is in 'map'"
 need "ERROR.*trg_planner_node: zone polygon: keep_out zone polygon 1 \\(4 vertices\\): .*not valid \\(self-intersecting"
 need "trg_planner_node: keep_out polygon 1 \\(4 vertices\\) added"
+# trg_publish_cloud refuses a file it cannot load with the loader's one line and exit 1
+timeout 20 "$pkgs/trg_ros/trg_publish_cloud" __name:=bad_cloud _file:="$work/missing.tif" >"$work/bad_cloud.log" 2>&1
+rc=$?
+if [ $rc != 1 ] || ! grep -q "trg_publish_cloud: map '$work/missing.tif': no such file" "$work/bad_cloud.log"; then
+  echo "FAIL: trg_publish_cloud on a missing file: exit $rc"
+  cat "$work/bad_cloud.log"
+  exit 1
+fi
 echo "integration test passed in $(elapsed) s"
