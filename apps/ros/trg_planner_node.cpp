@@ -322,6 +322,12 @@ class Node {
                  frame_.c_str(), error.c_str());
         return;
       }
+      // bounded: every polygon is drawn again on each new map
+      if (polygons_.size() >= kMaxPolygons || polygon_vertices_ + msg.polygon.points.size() > kMaxPolygonVertices)
+        throw std::invalid_argument(std::string(trg::to_string(kind)) + " polygon of " +
+                                    std::to_string(msg.polygon.points.size()) + " vertices refused: at most " +
+                                    std::to_string(kMaxPolygons) + " polygons and " + std::to_string(kMaxPolygonVertices) +
+                                    " vertices in all (restart the node to clear them)");
       std::vector<trg::Point2> ring;
       ring.reserve(msg.polygon.points.size());
       for (const geometry_msgs::Point32& p : msg.polygon.points) {
@@ -335,6 +341,7 @@ class Node {
         trg::ZoneMask mask = m->zones().rows() > 0 ? m->zones() : trg::ZoneMask(m->map());
         add_polygon(mask, m->map(), z);
         polygons_.push_back(z);
+        polygon_vertices_ += ring.size();
         ROS_INFO("trg_planner_node: %s %s added", trg::to_string(kind), z.what.c_str());
         handle(adapter_->set_zones(std::move(mask)));
       } else {  // checked now on a small grid round it (an invalid polygon would refuse every map)
@@ -347,6 +354,7 @@ class Node {
         trg::ZoneMask scratch(probe);
         add_polygon(scratch, probe, z);
         polygons_.push_back(z);
+        polygon_vertices_ += ring.size();
         ROS_INFO("trg_planner_node: %s %s kept for the first map", trg::to_string(kind), z.what.c_str());
       }
     });
@@ -488,6 +496,8 @@ class Node {
   trg::io::Crs map_crs_;
   std::vector<trg::io::ZoneFile> zone_files_;
   std::vector<PolygonZone> polygons_;
+  std::size_t polygon_vertices_ = 0;
+  static constexpr std::size_t kMaxPolygons = 1000, kMaxPolygonVertices = 100000;
   bool graph_dirty_ = false;
   ros::Time last_markers_;
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
