@@ -517,6 +517,15 @@ TEST(RosAdapter, KeepOutSquareAcrossTheRouteForcesADetourAndClearingFreesItsGrou
     EXPECT_LE(m.get<double>(), a.params().h_max + 1e-9);
   }
 
+  // the traversability grid says "cannot stand" (100) inside the keep-out square
+  const auto grid = a.traversability_grid();
+  ASSERT_TRUE(grid.has_value());
+  const auto cell = [&](double x, double y) {
+    return grid->data[static_cast<std::size_t>((y - grid->origin_y) / grid->resolution) * grid->width +
+                      static_cast<std::size_t>((x - grid->origin_x) / grid->resolution)];
+  };
+  EXPECT_EQ(cell(mid.x, mid.y), trg::ros_adapter::kGridNotStandable);
+  EXPECT_EQ(cell(x0 + 0.5, y1 - 0.5), trg::ros_adapter::kGridNotStandable);
   // a goal inside the square is refused by name while the zone is in force
   a.set_goal(mid.x, mid.y);
   EXPECT_FALSE(a.path().found);
