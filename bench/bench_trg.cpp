@@ -212,6 +212,48 @@ void BM_LocalUpdate(benchmark::State& state) {
   state.counters["terrain_m"] = size;
 }
 
+/// Zones at run time (issue 16): a 10 m x 10 m keep-out square added to a graph over a terrain
+/// of state.range(0) metres square, then taken away again (two GraphManager::set_zones per
+/// iteration, timed apart), to compare with BM_LocalUpdate's 10 m sensor window on the same graph.
+void BM_SetZones(benchmark::State& state) {
+  const double size = static_cast<double>(state.range(0));
+  const trg::ElevationMap m = size <= 50 ? map() : tiled_terrain(size);
+  trg::GraphManager mgr(m, trg::Params{});
+  const double c = 0.5 * size;
+  if (mgr.build_from({c, c}) != trg::BuildStatus::Ok) {
+    state.SkipWithError("cannot build from the centre");
+    return;
+  }
+  trg::ZoneMask square(m);
+  for (int r = 0; r < m.rows(); ++r)
+    for (int col = 0; col < m.cols(); ++col) {
+      const trg::Point2 p = m.center_of({r, col});
+      if (std::abs(p.x - (c + 6.0)) < 5.0 && std::abs(p.y - c) < 5.0) square.mark(r, col, trg::ZoneKind::KeepOut);
+    }
+  std::vector<double> add_ms, remove_ms;
+  trg::UpdateStats added;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    added = mgr.set_zones(square);
+    const auto t1 = std::chrono::steady_clock::now();
+    const trg::UpdateStats back = mgr.set_zones(trg::ZoneMask{});
+    const auto t2 = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(back.revalidated);
+    add_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    remove_ms.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
+  }
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  state.counters["add_median_ms"] = median(add_ms);
+  state.counters["remove_median_ms"] = median(remove_ms);
+  state.counters["edges_rechecked"] = added.edges_checked;
+  state.counters["nodes_invalidated"] = added.invalidated;
+  state.counters["graph_nodes"] = mgr.graph().node_count();
+  state.counters["terrain_m"] = size;
+}
+
 // ---- files and pictures at scale (issue 14, item 5) --------------------------------------------
 //
 // A graph over a tiled olinda terrain of --scale-size metres (default 200 m: 1.3 M edges; 400 m
@@ -295,6 +337,7 @@ BENCHMARK(BM_LoadGraphAtScale)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_SaveGraphAtScale)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_ImageAtScale)->Arg(1200)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_LocalUpdate)->Arg(50)->Arg(400)->Unit(benchmark::kMillisecond)->Iterations(40);
+BENCHMARK(BM_SetZones)->Arg(50)->Arg(400)->Unit(benchmark::kMillisecond)->Iterations(10);
 BENCHMARK(BM_BuildGraph)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_LoadGraph)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Plan)->Arg(10)->Arg(20)->Arg(30)->Unit(benchmark::kMillisecond);

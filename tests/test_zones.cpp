@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <random>
 #include <tuple>
 
 #include "terrains.hpp"
@@ -128,6 +129,57 @@ TEST(ZoneMask, MarksKindsAndSaysWhatIsForbidden) {
   EXPECT_STREQ(to_string(ZoneKind::KeepOut), "keep_out");
   EXPECT_STREQ(to_string(ZoneKind::Allowed), "allowed");
   EXPECT_STREQ(to_string(ZoneKind::Avoid), "avoid");
+}
+
+TEST(ZoneMask, TiledStorageReadsAndSignsAsACellPerCellMask) {
+  // a grid that is no multiple of the storage tiles, marks of every kind at tile corners and at
+  // random: every accessor agrees with a dense reference, and the signature is FNV-1a over the
+  // dense bytes (rows, cols, allowed flag, flags per cell, factors per cell), as graph files hold it
+  ElevationMap m(150, 201, 0.1);
+  std::mt19937_64 rng(7);
+  for (int pass = 0; pass < 3; ++pass) {
+    ZoneMask z(m);
+    std::vector<std::uint8_t> flags(static_cast<std::size_t>(m.rows()) * m.cols(), 0);
+    std::vector<float> factor(flags.size(), 0.0f);
+    bool any_avoid = false, any_allowed = false;
+    std::vector<std::pair<int, int>> cells = {{0, 0}, {63, 63}, {64, 64}, {149, 200}, {0, 200}, {149, 0}, {127, 128}};
+    for (int k = 0; k < 300; ++k) cells.emplace_back(static_cast<int>(rng() % 150), static_cast<int>(rng() % 201));
+    for (std::size_t k = 0; k < cells.size(); ++k) {
+      const auto [r, c] = cells[k];
+      const int kind = pass == 0 ? 0 : static_cast<int>((k + rng()) % 3);  // pass 0: keep-out only
+      const std::size_t i = static_cast<std::size_t>(r) * m.cols() + c;
+      if (kind == 0) z.mark(r, c, ZoneKind::KeepOut), flags[i] |= 1;
+      if (kind == 1) z.mark(r, c, ZoneKind::Allowed), flags[i] |= 2, any_allowed = true;
+      if (kind == 2) {
+        const float f = 0.5f + static_cast<float>(rng() % 8);
+        z.mark(r, c, ZoneKind::Avoid, f), flags[i] |= 4, any_avoid = true;
+        factor[i] = std::max(factor[i], f);
+      }
+    }
+    for (int r = -1; r <= m.rows(); ++r)
+      for (int c = -1; c <= m.cols(); ++c) {
+        const bool on = r >= 0 && c >= 0 && r < m.rows() && c < m.cols();
+        const std::uint8_t f = on ? flags[static_cast<std::size_t>(r) * m.cols() + c] : 0;
+        ASSERT_EQ(z.keep_out(r, c), (f & 1) != 0) << r << " " << c;
+        ASSERT_EQ(z.allowed(r, c), (f & 2) != 0) << r << " " << c;
+        ASSERT_EQ(z.forbidden(r, c), on ? ((f & 1) || (any_allowed && !(f & 2))) : any_allowed) << r << " " << c;
+        ASSERT_EQ(z.avoid(r, c), on ? factor[static_cast<std::size_t>(r) * m.cols() + c] : 0.0f) << r << " " << c;
+      }
+    std::uint64_t h = 1469598103934665603ull;
+    const auto mix = [&](const void* d, std::size_t n) {
+      for (std::size_t k = 0; k < n; ++k) h = (h ^ static_cast<const unsigned char*>(d)[k]) * 1099511628211ull;
+    };
+    const int rows = m.rows(), cols = m.cols();
+    const std::uint8_t allowed = any_allowed;
+    mix(&rows, sizeof rows), mix(&cols, sizeof cols), mix(&allowed, 1), mix(flags.data(), flags.size());
+    if (any_avoid) mix(factor.data(), factor.size() * sizeof(float));
+    EXPECT_EQ(z.signature(), h) << "pass " << pass;
+    // a copy is the same mask; one more mark changes the signature
+    ZoneMask copy = z;
+    EXPECT_EQ(copy.signature(), z.signature());
+    copy.mark(100, 100, ZoneKind::KeepOut);
+    if (!(flags[100 * m.cols() + 100] & 1)) EXPECT_NE(copy.signature(), z.signature());
+  }
 }
 
 TEST(ZoneRisk, ANodeCircleOrEdgeEllipseMeetingAForbiddenCellFails) {

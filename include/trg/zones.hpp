@@ -46,16 +46,17 @@ class ZoneMask {
   /// allowed areas. Cells off the grid are forbidden when there are allowed areas.
   bool forbidden(int row, int col) const {
     if (row < 0 || col < 0 || row >= rows_ || col >= cols_) return has_allowed_;
-    const std::uint8_t f = flags_[static_cast<std::size_t>(row) * cols_ + col];
+    const std::uint8_t f = flag(row, col);
     return (f & kKeepOutBit) || (has_allowed_ && !(f & kAllowedBit));
   }
   /// The avoid factor of a cell (0 outside every avoid zone and off the grid).
   float avoid(int row, int col) const {
-    if (avoid_.empty() || row < 0 || col < 0 || row >= rows_ || col >= cols_) return 0.0f;
-    return avoid_[static_cast<std::size_t>(row) * cols_ + col];
+    if (avoid_cells_ == 0 || !in(row, col)) return 0.0f;
+    const std::int32_t t = tile_of_[tile_index(row, col)];
+    return t < 0 ? 0.0f : avoid_pool_[static_cast<std::size_t>(t) * kTileCells + in_tile(row, col)];
   }
-  bool keep_out(int row, int col) const { return in(row, col) && (flags_[idx(row, col)] & kKeepOutBit); }
-  bool allowed(int row, int col) const { return in(row, col) && (flags_[idx(row, col)] & kAllowedBit); }
+  bool keep_out(int row, int col) const { return in(row, col) && (flag(row, col) & kKeepOutBit); }
+  bool allowed(int row, int col) const { return in(row, col) && (flag(row, col) & kAllowedBit); }
   bool has_allowed() const { return has_allowed_; }
   bool has_avoid() const { return avoid_cells_ > 0; }
   std::size_t keep_out_cells() const { return keep_out_cells_; }
@@ -76,12 +77,28 @@ class ZoneMask {
 
  private:
   static constexpr std::uint8_t kKeepOutBit = 1, kAllowedBit = 2, kAvoidBit = 4;
+  // Storage in tiles of kTile x kTile cells, allocated when a cell of theirs is first marked: a
+  // mask costs its marked tiles, not the map (a 10 m zone on a 400 m map at 5 cm: 25 tiles, where
+  // a cell per cell mask was 64 MB to allocate, zero and copy on every change).
+  static constexpr int kTileShift = 6, kTile = 1 << kTileShift;
+  static constexpr std::size_t kTileCells = static_cast<std::size_t>(kTile) * kTile;
   bool in(int r, int c) const { return r >= 0 && c >= 0 && r < rows_ && c < cols_; }
-  std::size_t idx(int r, int c) const { return static_cast<std::size_t>(r) * cols_ + c; }
-  int rows_ = 0, cols_ = 0;
+  std::size_t tile_index(int r, int c) const {
+    return static_cast<std::size_t>(r >> kTileShift) * tile_cols_ + static_cast<std::size_t>(c >> kTileShift);
+  }
+  static std::size_t in_tile(int r, int c) {
+    return static_cast<std::size_t>(r & (kTile - 1)) * kTile + static_cast<std::size_t>(c & (kTile - 1));
+  }
+  /// The flags of an on-grid cell (0 in a tile never marked).
+  std::uint8_t flag(int r, int c) const {
+    const std::int32_t t = tile_of_[tile_index(r, c)];
+    return t < 0 ? 0 : flag_pool_[static_cast<std::size_t>(t) * kTileCells + in_tile(r, c)];
+  }
+  int rows_ = 0, cols_ = 0, tile_cols_ = 0;
   double resolution_ = 0.0, x_min_ = 0.0, y_max_ = 0.0;
-  std::vector<std::uint8_t> flags_;
-  std::vector<float> avoid_;  // empty until an avoid cell is marked
+  std::vector<std::int32_t> tile_of_;     // per tile its slot in the pools, -1: nothing marked
+  std::vector<std::uint8_t> flag_pool_;   // kTileCells flags per allocated tile
+  std::vector<float> avoid_pool_;         // kTileCells factors per allocated tile, once an avoid cell is marked
   bool has_allowed_ = false;
   std::size_t keep_out_cells_ = 0, allowed_cells_ = 0, avoid_cells_ = 0;
   // the rows and columns holding every marked cell (empty: lo > hi); cells outside hold no zone

@@ -21,10 +21,11 @@ const char* to_string(ZoneKind k) {
 ZoneMask::ZoneMask(const ElevationMap& map)
     : rows_(map.rows()),
       cols_(map.cols()),
+      tile_cols_((map.cols() + kTile - 1) >> kTileShift),
       resolution_(map.resolution()),
       x_min_(map.x_min()),
       y_max_(map.y_max()),
-      flags_(static_cast<std::size_t>(map.rows()) * map.cols(), 0) {}
+      tile_of_(static_cast<std::size_t>((map.rows() + kTile - 1) >> kTileShift) * tile_cols_, -1) {}
 
 bool ZoneMask::fits(const ElevationMap& map) const {
   const double tol = 1e-9 * std::max(1.0, map.resolution());
@@ -34,7 +35,16 @@ bool ZoneMask::fits(const ElevationMap& map) const {
 
 void ZoneMask::mark(int row, int col, ZoneKind kind, float factor) {
   if (!in(row, col)) throw std::invalid_argument("ZoneMask::mark: cell off the grid");
-  std::uint8_t& f = flags_[idx(row, col)];
+  if (kind == ZoneKind::Avoid && (!(factor > 0.0f) || !std::isfinite(factor)))
+    throw std::invalid_argument("ZoneMask::mark: an avoid factor must be > 0");
+  std::int32_t& t = tile_of_[tile_index(row, col)];
+  if (t < 0) {
+    t = static_cast<std::int32_t>(flag_pool_.size() / kTileCells);
+    flag_pool_.resize(flag_pool_.size() + kTileCells, 0);
+    if (!avoid_pool_.empty()) avoid_pool_.resize(flag_pool_.size(), 0.0f);
+  }
+  const std::size_t at = static_cast<std::size_t>(t) * kTileCells + in_tile(row, col);
+  std::uint8_t& f = flag_pool_[at];
   if (row_lo_ > row_hi_) {
     row_lo_ = row_hi_ = row;
     col_lo_ = col_hi_ = col;
@@ -53,11 +63,10 @@ void ZoneMask::mark(int row, int col, ZoneKind kind, float factor) {
       has_allowed_ = true;
       break;
     case ZoneKind::Avoid: {
-      if (!(factor > 0.0f) || !std::isfinite(factor)) throw std::invalid_argument("ZoneMask::mark: an avoid factor must be > 0");
-      if (avoid_.empty()) avoid_.assign(flags_.size(), 0.0f);
+      if (avoid_pool_.empty()) avoid_pool_.assign(flag_pool_.size(), 0.0f);
       if (!(f & kAvoidBit)) ++avoid_cells_;
       f |= kAvoidBit;
-      float& a = avoid_[idx(row, col)];
+      float& a = avoid_pool_[at];
       a = std::max(a, factor);
       break;
     }
@@ -68,8 +77,8 @@ Box ZoneMask::difference(const ZoneMask& other, const ElevationMap& map) const {
   Box b{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
         -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
   const auto cell_at = [&](const ZoneMask& z, int r, int c) -> std::pair<std::uint8_t, float> {
-    if (z.flags_.empty()) return {0, 0.0f};
-    return {z.flags_[z.idx(r, c)], z.avoid_.empty() ? 0.0f : z.avoid_[z.idx(r, c)]};
+    if (!z.in(r, c)) return {0, 0.0f};
+    return {z.flag(r, c), z.avoid(r, c)};
   };
   // with allowed areas appearing or going, every cell outside them changes meaning
   if (has_allowed_ != other.has_allowed_) return {map.x_min(), map.y_min(), map.x_max(), map.y_max()};
@@ -117,17 +126,44 @@ Box ZoneMask::freed(const ZoneMask& before, const ElevationMap& map) const {
 
 std::uint64_t ZoneMask::signature() const {
   if (empty()) return 0;
+  // FNV-1a over rows, cols, the allowed flag, every cell's flags row by row and, when an avoid
+  // cell was marked, every cell's factor: the bytes a cell-per-cell mask held. A run of n zero
+  // bytes only multiplies by the prime n times (h ^ 0 = h), so the unmarked tiles cost a power.
+  constexpr std::uint64_t kPrime = 1099511628211ull;
   std::uint64_t h = 1469598103934665603ull;
   const auto mix = [&](const void* data, std::size_t n) {
     const auto* p = static_cast<const unsigned char*>(data);
-    for (std::size_t k = 0; k < n; ++k) h = (h ^ p[k]) * 1099511628211ull;
+    for (std::size_t k = 0; k < n; ++k) h = (h ^ p[k]) * kPrime;
+  };
+  const auto zeros = [&](std::uint64_t n) {
+    std::uint64_t f = 1, b = kPrime;
+    for (; n; n >>= 1, b *= b)
+      if (n & 1) f *= b;
+    h *= f;
   };
   mix(&rows_, sizeof rows_);
   mix(&cols_, sizeof cols_);
   const std::uint8_t allowed = has_allowed_;
   mix(&allowed, 1);
-  mix(flags_.data(), flags_.size());
-  if (!avoid_.empty()) mix(avoid_.data(), avoid_.size() * sizeof(float));
+  // per row, the runs of each tile column: a marked tile's row slice, or zeros
+  const auto each_row_run = [&](std::size_t bytes_per_cell, const auto& pool) {
+    std::uint64_t pending = 0;  // zero bytes not yet mixed
+    for (int r = 0; r < rows_; ++r)
+      for (int tc = 0; tc < tile_cols_; ++tc) {
+        const int c0 = tc << kTileShift, n = std::min(kTile, cols_ - c0);
+        const std::int32_t t = tile_of_[tile_index(r, c0)];
+        if (t < 0) {
+          pending += static_cast<std::uint64_t>(n) * bytes_per_cell;
+          continue;
+        }
+        zeros(pending);
+        pending = 0;
+        mix(pool.data() + static_cast<std::size_t>(t) * kTileCells + in_tile(r, c0), static_cast<std::size_t>(n) * bytes_per_cell);
+      }
+    zeros(pending);
+  };
+  each_row_run(1, flag_pool_);
+  if (!avoid_pool_.empty()) each_row_run(sizeof(float), avoid_pool_);
   return h == 0 ? 1 : h;
 }
 
