@@ -149,8 +149,9 @@ if(TRG_BUILD_APPS)
   target_compile_options(trg_serve PRIVATE -Wall -Wextra)
 
   # --- the trg command -----------------------------------------------------------------
-  add_executable(trg_cli apps/trg/main.cpp apps/trg/bench_paper.cpp apps/trg/bench_scale.cpp apps/trg/traverse.cpp
-                       apps/trg/bench_physics.cpp apps/trg/progress.cpp)
+  add_executable(trg_cli apps/trg/main.cpp apps/trg/common.cpp apps/trg/plan.cpp apps/trg/build.cpp apps/trg/sim.cpp
+                       apps/trg/serve.cpp apps/trg/bench.cpp apps/trg/bench_paper.cpp apps/trg/bench_scale.cpp
+                       apps/trg/traverse.cpp apps/trg/bench_physics.cpp apps/trg/progress.cpp)
   set_target_properties(trg_cli PROPERTIES OUTPUT_NAME trg)
   target_link_libraries(trg_cli PRIVATE trg trg_io trg_render trg_sim trg_eval trg_serve trg_physics CLI11::CLI11 fmt::fmt)
   # the viewer page that `trg serve` serves by default (built by `make web`)
