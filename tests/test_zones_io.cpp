@@ -1,6 +1,9 @@
 // Zones from files (issue 16): GeoJSON polygons in the map frame and in longitude/latitude on a
 // UTM map, raster masks, and every kind of bad input refused with one line naming it.
 #include <gdal_priv.h>
+#include <ogr_geometry.h>
+#include <cpl_string.h>
+#include <gdal_alg.h>
 #include <gtest/gtest.h>
 #include <ogr_spatialref.h>
 #include <unistd.h>
@@ -12,6 +15,7 @@
 #include <fstream>
 #include <functional>
 #include <string>
+#include <random>
 
 #include "trg/io.hpp"
 #include "trg/load_map.hpp"
@@ -241,6 +245,54 @@ TEST(ZonesIo, ARasterMaskIsResampledOntoTheMapsGrid) {
   const std::string zero = mask_tif("zero.tif", 10, 10, kEast, kNorth + 50.0, 0.5, 32725, [](int, int) { return 0; });
   const std::string e2 = error_of([&] { io::load_zones(lm.map, lm.crs, {{ZoneKind::KeepOut, zero, 0.0}}); });
   EXPECT_NE(e2.find("no cell"), std::string::npos) << e2;
+}
+
+TEST(ZonesIo, PolygonsRasteriseOnTheirWindowAsOnTheWholeGrid) {
+  // the loader rasterises a polygon on the window of the grid round it: every cell equals GDAL's
+  // all-touched rasterisation of the same polygon on the whole map grid (triangles inside,
+  // across the map's edge and along cell lines)
+  const io::LoadedMap lm = io::load_map(kOlinda);
+  const ElevationMap& m = lm.map;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-5.0, 55.0);
+  for (int k = 0; k < 12; ++k) {
+    std::vector<std::pair<double, double>> ring = {{u(rng), u(rng)}, {u(rng), u(rng)}, {u(rng), u(rng)}};
+    if (k == 0) ring = {{10.0, 10.0}, {20.0, 10.0}, {10.0, 20.0}};  // corners on cell lines
+    ring.push_back(ring.front());
+    const std::string file = write("tri" + std::to_string(k) + ".geojson", polygon(ring));
+    ZoneMask z;
+    try {
+      z = io::load_zones(m, lm.crs, {{ZoneKind::KeepOut, file, 0.0}});
+    } catch (const io::IoError& e) {
+      continue;  // a thin triangle wholly off the map or on no cell: nothing to compare
+    }
+    GDALAllRegister();
+    GDALDataset* grid = GetGDALDriverManager()->GetDriverByName("MEM")->Create("", m.cols(), m.rows(), 1, GDT_Byte, nullptr);
+    double gt[6] = {m.x_min(), m.resolution(), 0.0, m.y_max(), 0.0, -m.resolution()};
+    grid->SetGeoTransform(gt);
+    OGRPolygon poly;
+    OGRLinearRing lr;
+    for (const auto& [x, y] : ring) lr.addPoint(x, y);
+    poly.addRing(&lr);
+    OGRGeometryH h = OGRGeometry::ToHandle(&poly);
+    int band = 1;
+    double burn = 1.0;
+    char** ro = CSLSetNameValue(nullptr, "ALL_TOUCHED", "TRUE");
+    ASSERT_EQ(GDALRasterizeGeometries(GDALDataset::ToHandle(grid), 1, &band, 1, &h, nullptr, nullptr, &burn, ro, nullptr, nullptr), CE_None);
+    CSLDestroy(ro);
+    std::vector<std::uint8_t> ref(static_cast<std::size_t>(m.rows()) * m.cols());
+    ASSERT_EQ(grid->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, m.cols(), m.rows(), ref.data(), m.cols(), m.rows(), GDT_Byte, 0, 0), CE_None);
+    GDALClose(grid);
+    std::size_t differ = 0, marked = 0;
+    for (int r = 0; r < m.rows(); ++r)
+      for (int c = 0; c < m.cols(); ++c) {
+        const bool want = ref[static_cast<std::size_t>(r) * m.cols() + c] != 0;
+        differ += want != z.keep_out(r, c);
+        marked += want;
+      }
+    EXPECT_EQ(differ, 0u) << "triangle " << k << " (" << marked << " cells)";
+    EXPECT_EQ(z.keep_out_cells(), marked) << "triangle " << k;
+  }
 }
 
 TEST(ZonesIo, BadZonesAreRefusedWithOneLineNamingTheProblem) {

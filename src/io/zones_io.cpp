@@ -11,6 +11,7 @@
 #include <ogr_spatialref.h>
 #include <ogrsf_frmts.h>
 
+#include <algorithm>
 #include <atomic>
 #include <charconv>
 #include <cmath>
@@ -46,38 +47,49 @@ void check_factor(const ZoneFile& f, const std::string& what) {
                   num(std::numeric_limits<float>::min()) + ")");
 }
 
-/// A MEM raster on the map's grid (north-up, the map's corner and resolution).
-gdal::Dataset grid_dataset(const ElevationMap& map, GDALDataType type) {
+/// A window of the map's grid: rows r0 .. r0 + rows - 1, columns c0 .. c0 + cols - 1.
+struct GridWindow {
+  int r0 = 0, c0 = 0, rows = 0, cols = 0;
+  static GridWindow whole(const ElevationMap& map) { return {0, 0, map.rows(), map.cols()}; }
+};
+
+/// A MEM raster on a window of the map's grid (north-up, the map's resolution).
+gdal::Dataset grid_dataset(const ElevationMap& map, GDALDataType type, const GridWindow& w) {
   GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
   if (!mem) throw IoError("GDAL has no MEM driver");
-  gdal::Dataset ds(mem->Create("", map.cols(), map.rows(), 1, type, nullptr));
+  gdal::Dataset ds(mem->Create("", w.cols, w.rows, 1, type, nullptr));
   if (!ds) throw IoError("cannot make a raster of the map's size" + gdal::last_error());
-  double gt[6] = {map.x_min(), map.resolution(), 0.0, map.y_max(), 0.0, -map.resolution()};
+  double gt[6] = {map.x_min() + w.c0 * map.resolution(), map.resolution(), 0.0,
+                  map.y_max() - w.r0 * map.resolution(), 0.0, -map.resolution()};
   ds->SetGeoTransform(gt);
   return ds;
 }
+gdal::Dataset grid_dataset(const ElevationMap& map, GDALDataType type) { return grid_dataset(map, type, GridWindow::whole(map)); }
 
-/// Marks the cells of `zone` (one value per cell, row-major) that are in the zone.
-std::size_t mark_cells(ZoneMask& mask, const ElevationMap& map, const std::vector<float>& zone, const ZoneFile& f) {
+/// Marks the cells of `zone` (one value per cell of window `w`, row-major) that are in the zone.
+std::size_t mark_cells(ZoneMask& mask, const std::vector<float>& zone, const ZoneFile& f, const GridWindow& w) {
   std::size_t n = 0;
-  for (int r = 0; r < map.rows(); ++r)
-    for (int c = 0; c < map.cols(); ++c) {
-      const float v = zone[static_cast<std::size_t>(r) * map.cols() + c];
+  for (int r = 0; r < w.rows; ++r)
+    for (int c = 0; c < w.cols; ++c) {
+      const float v = zone[static_cast<std::size_t>(r) * w.cols + c];
       if (v != 0.0f && !std::isnan(v)) {
-        mask.mark(r, c, f.kind, static_cast<float>(f.factor));
+        mask.mark(w.r0 + r, w.c0 + c, f.kind, static_cast<float>(f.factor));
         ++n;
       }
     }
   return n;
 }
+std::size_t mark_cells(ZoneMask& mask, const ElevationMap& map, const std::vector<float>& zone, const ZoneFile& f) {
+  return mark_cells(mask, zone, f, GridWindow::whole(map));
+}
 
-std::vector<float> read_band(GDALDataset& ds, const ElevationMap& map) {
-  std::vector<float> v(static_cast<std::size_t>(map.rows()) * map.cols(), 0.0f);
-  if (ds.GetRasterBand(1)->RasterIO(GF_Read, 0, 0, map.cols(), map.rows(), v.data(), map.cols(), map.rows(), GDT_Float32,
-                                    0, 0) != CE_None)
+std::vector<float> read_band(GDALDataset& ds, int cols, int rows) {
+  std::vector<float> v(static_cast<std::size_t>(rows) * cols, 0.0f);
+  if (ds.GetRasterBand(1)->RasterIO(GF_Read, 0, 0, cols, rows, v.data(), cols, rows, GDT_Float32, 0, 0) != CE_None)
     throw IoError("cannot read the rasterised zone" + gdal::last_error());
   return v;
 }
+std::vector<float> read_band(GDALDataset& ds, const ElevationMap& map) { return read_band(ds, map.cols(), map.rows()); }
 
 /// The map's CRS as an OGR spatial reference (nullptr: the map has none).
 std::unique_ptr<OGRSpatialReference> map_srs(const Crs& crs, const std::string& what) {
@@ -191,7 +203,47 @@ void add_vector(GDALDataset& ds, ZoneMask& mask, const ElevationMap& map, const 
                   ", y " + num(all.MinY) + " .. " + num(all.MaxY) + "; the map's x " + num(map.x_min()) + " .. " +
                   num(map.x_max()) + ", y " + num(map.y_min()) + " .. " + num(map.y_max()) + ")");
   if (polys.empty()) throw IoError(what + ": the zone covers no cell of the map (wholly off it)");
-  gdal::Dataset grid = grid_dataset(map, GDT_Byte);
+  // rasterised on the window of the grid that holds the polygons (and a cell round them), not
+  // on the whole map: a 10 m zone on a 400 m map at 5 cm made a 64 MB raster and a 256 MB read
+  OGREnvelope env;
+  for (const GeometryPtr& g : polys) {
+    OGREnvelope e;
+    g->getEnvelope(&e);
+    env.Merge(e);
+  }
+  const double res = map.resolution();
+  const auto clamp_to = [](double v, int hi) { return static_cast<int>(std::clamp(v, 0.0, static_cast<double>(hi))); };
+  GridWindow win;
+  win.c0 = clamp_to(std::floor((env.MinX - map.x_min()) / res) - 1.0, map.cols() - 1);
+  win.r0 = clamp_to(std::floor((map.y_max() - env.MaxY) / res) - 1.0, map.rows() - 1);
+  win.cols = clamp_to(std::ceil((env.MaxX - map.x_min()) / res) + 1.0, map.cols() - 1) - win.c0 + 1;
+  win.rows = clamp_to(std::ceil((map.y_max() - env.MinY) / res) + 1.0, map.rows() - 1) - win.r0 + 1;
+  gdal::Dataset grid = grid_dataset(map, GDT_Byte, win);
+  // geometry to window pixels as the whole grid's inverse geotransform computes them, less the
+  // window's integer offset (exact): cells touched along cell lines are the whole grid's
+  struct ToWindow {
+    double igt[6];
+    double c0, r0;
+  } tw{{}, static_cast<double>(win.c0), static_cast<double>(win.r0)};
+  const double whole_gt[6] = {map.x_min(), res, 0.0, map.y_max(), 0.0, -res};
+  if (!GDALInvGeoTransform(const_cast<double*>(whole_gt), tw.igt)) throw IoError(what + ": the map's grid cannot be inverted");
+  const GDALTransformerFunc to_window = [](void* arg, int dst_to_src, int n, double* x, double* y, double*, int* ok) -> int {
+    const ToWindow& t = *static_cast<const ToWindow*>(arg);
+    for (int i = 0; i < n; ++i) {
+      if (dst_to_src) {  // window pixel -> map metres (not used by the rasteriser's forward pass)
+        const double px = x[i] + t.c0, py = y[i] + t.r0;
+        x[i] = (px - t.igt[0]) / t.igt[1];
+        y[i] = (py - t.igt[3]) / t.igt[5];
+      } else {
+        const double px = t.igt[0] + x[i] * t.igt[1] + y[i] * t.igt[2];
+        const double py = t.igt[3] + x[i] * t.igt[4] + y[i] * t.igt[5];
+        x[i] = px - t.c0;
+        y[i] = py - t.r0;
+      }
+      ok[i] = TRUE;
+    }
+    return TRUE;
+  };
   std::vector<OGRGeometryH> handles;
   for (const GeometryPtr& g : polys) handles.push_back(OGRGeometry::ToHandle(g.get()));
   std::vector<double> burn(handles.size(), 1.0);
@@ -199,10 +251,10 @@ void add_vector(GDALDataset& ds, ZoneMask& mask, const ElevationMap& map, const 
   char** ro = CSLSetNameValue(nullptr, "ALL_TOUCHED", "TRUE");
   CPLErrorReset();
   const CPLErr err = GDALRasterizeGeometries(GDALDataset::ToHandle(grid.get()), 1, &band, static_cast<int>(handles.size()),
-                                             handles.data(), nullptr, nullptr, burn.data(), ro, nullptr, nullptr);
+                                             handles.data(), to_window, &tw, burn.data(), ro, nullptr, nullptr);
   CSLDestroy(ro);
   if (err != CE_None) throw IoError(what + ": cannot rasterise the polygons" + gdal::last_error());
-  if (mark_cells(mask, map, read_band(*grid, map), f) == 0)
+  if (mark_cells(mask, read_band(*grid, win.cols, win.rows), f, win) == 0)
     throw IoError(what + ": the zone covers no cell of the map (wholly off it)");
 }
 
