@@ -7,6 +7,7 @@
 #include "trg/atomic_file.hpp"
 #include "trg/io.hpp"
 #include "json_text.hpp"
+#include "path_risk_json.hpp"
 
 namespace trg::io {
 
@@ -28,23 +29,7 @@ json metrics_json(const PlanResult& plan, double safety_factor) {
           {"smoothed_length_m", polyline_length(plan.smoothed)}};
 }
 
-json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
-/// Per segment: R_lon, R_lat, w, the ground's slope [deg], the avoid share and the zone.
-json segments_json(const PathRisk& risk) {
-  json a = json::array();
-  for (const SegmentRisk& s : risk.segments)
-    a.push_back({{"r_lon", s.r_lon}, {"r_lat", s.r_lat}, {"w", s.w}, {"slope_deg", s.slope_deg}, {"avoid", s.avoid},
-                 {"zone", to_string(s.zone)}});
-  return a;
-}
-
-/// Per point: the stability margin h_max - max |h - median| [m] (null where nothing is known).
-json margins_json(const PathRisk& risk) {
-  json a = json::array();
-  for (const double m : risk.node_margin) a.push_back(number_or_null(m));
-  return a;
-}
 
 /// Puts points into the output frame: lon/lat when asked for (or when `force_lonlat`), else the
 /// map's own coordinates.

@@ -15,6 +15,7 @@
 #include "trg/pointcloud.hpp"
 #include "trg/standing.hpp"
 #include "json_text.hpp"
+#include "path_risk_json.hpp"
 
 namespace trg::ros_adapter {
 
@@ -580,13 +581,8 @@ std::string PlannerAdapter::metrics_json() const {
   j["replans"] = p.replans;
   j["plan_ms"] = p.plan_ms;
   // per raw segment its risk and the zone it crosses, per point the stability margin (issue 16)
-  nlohmann::json segs = nlohmann::json::array(), margins = nlohmann::json::array();
-  for (const SegmentRisk& s : p.risk.segments)
-    segs.push_back({{"r_lon", s.r_lon}, {"r_lat", s.r_lat}, {"w", s.w}, {"slope_deg", s.slope_deg}, {"avoid", s.avoid},
-                    {"zone", to_string(s.zone)}});
-  for (const double m : p.risk.node_margin) margins.push_back(std::isfinite(m) ? nlohmann::json(m) : nlohmann::json(nullptr));
-  j["segments"] = std::move(segs);
-  j["node_margin"] = std::move(margins);
+  j["segments"] = segments_json(p.risk);
+  j["node_margin"] = margins_json(p.risk);
   if (manager_) {
     const ZoneMask& z = manager_->zones();
     j["zones"] = {{"keep_out_cells", z.keep_out_cells()}, {"allowed_cells", z.allowed_cells()},

@@ -40,6 +40,7 @@
 #include "serve/traverse_replay.hpp"
 #include "sim/record.hpp"
 #include "trg/render.hpp"
+#include "path_risk_json.hpp"
 #include "trg/zones_io.hpp"
 
 namespace trg::serve {
@@ -569,13 +570,8 @@ struct Server::Impl {
                    {"waypoints", r.metrics.nodes},
                    {"expanded", r.expanded}}}};
     // per segment of the path its risk and the zone it crosses, per point the stability margin (issue 16)
-    json segments = json::array(), margins = json::array();
-    for (const SegmentRisk& sg : r.risk.segments)
-      segments.push_back({{"r_lon", sg.r_lon}, {"r_lat", sg.r_lat}, {"w", sg.w}, {"slope_deg", sg.slope_deg},
-                          {"avoid", sg.avoid}, {"zone", to_string(sg.zone)}});
-    for (const double m : r.risk.node_margin) margins.push_back(std::isfinite(m) ? json(m) : json(nullptr));
-    head["segments"] = std::move(segments);
-    head["node_margin"] = std::move(margins);
+    head["segments"] = segments_json(r.risk);
+    head["node_margin"] = margins_json(r.risk);
     std::string out = dump(head);
     out.pop_back();
     out += ",\"path\":";
