@@ -2,6 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "eval/eval.hpp"
 #include "terrains.hpp"
@@ -30,8 +33,8 @@ TEST(Traverse, FlatStraightPathSucceedsWithTNearZero) {
   const Params params;
   const auto path = straight(map, {2, 5}, {8, 5});
   const eval::TraverseResult r = eval::traverse(map, params, path);
-  EXPECT_TRUE(r.success) << r.failure;
-  EXPECT_EQ(r.failure, "");
+  EXPECT_TRUE(r.success) << eval::to_string(r.failure);
+  EXPECT_EQ(r.failure, eval::TraverseFailure::None);
   EXPECT_LT(r.T, 0.02);
   // it stops within 0.3 m of the end
   EXPECT_NEAR(r.travelled, polyline_length(path), 0.35);
@@ -47,7 +50,7 @@ TEST(Traverse, CurvedFlatPathSucceeds) {
     path.push_back({2 + 3 * std::sin(a), 2 + 3 * (1 - std::cos(a)), 0});
   }
   const eval::TraverseResult r = eval::traverse(map, params, path);
-  EXPECT_TRUE(r.success) << r.failure;
+  EXPECT_TRUE(r.success) << eval::to_string(r.failure);
   EXPECT_LT(r.T, 0.02);
 }
 
@@ -62,11 +65,11 @@ TEST(Traverse, SideSlopeFailsOnRollButSameSlopeClimbedStraightUpSucceeds) {
   // along the contour (north): the slope is across the body
   const eval::TraverseResult side = eval::traverse(map, params, straight(map, {5, 2}, {5, 8}), o);
   EXPECT_FALSE(side.success);
-  EXPECT_EQ(side.failure, "roll");
+  EXPECT_EQ(side.failure, eval::TraverseFailure::Roll);
   // straight up (east): the slope is along the body
   const auto up_path = straight(map, {2, 5}, {8, 5});
   const eval::TraverseResult up = eval::traverse(map, params, up_path, o);
-  EXPECT_TRUE(up.success) << up.failure;
+  EXPECT_TRUE(up.success) << eval::to_string(up.failure);
   EXPECT_LT(up.T, 0.02);
   EXPECT_NEAR(up.travelled, polyline_length(up_path), 0.4);  // 3D: about 6 m / cos(27 deg)
   EXPECT_GT(up.travelled, 6.0);
@@ -76,7 +79,7 @@ TEST(Traverse, SteepSlopeClimbedStraightUpFailsOnPitch) {
   const ElevationMap map = test::tilted_plane(33 * kDeg, 0.0);
   const eval::TraverseResult r = eval::traverse(map, Params{}, straight(map, {2, 5}, {8, 5}));
   EXPECT_FALSE(r.success);
-  EXPECT_EQ(r.failure, "pitch");
+  EXPECT_EQ(r.failure, eval::TraverseFailure::Pitch);
 }
 
 TEST(Traverse, HighStepFailsLowStepSucceeds) {
@@ -84,10 +87,10 @@ TEST(Traverse, HighStepFailsLowStepSucceeds) {
   const ElevationMap high = test::step(0.25, 5.0);
   const eval::TraverseResult r_high = eval::traverse(high, params, straight(high, {2, 5}, {8, 5}));
   EXPECT_FALSE(r_high.success);
-  EXPECT_EQ(r_high.failure, "step");
+  EXPECT_EQ(r_high.failure, eval::TraverseFailure::Step);
   const ElevationMap low = test::step(0.08, 5.0);
   const eval::TraverseResult r_low = eval::traverse(low, params, straight(low, {2, 5}, {8, 5}));
-  EXPECT_TRUE(r_low.success) << r_low.failure;
+  EXPECT_TRUE(r_low.success) << eval::to_string(r_low.failure);
 }
 
 // A sharp block 0.2 m high (above the 0.15 m body clearance), 0.15 m long along the path and
@@ -103,13 +106,13 @@ TEST(Traverse, NarrowBumpBetweenTheFeetHitsTheBody) {
   const Params params;
   const eval::TraverseResult r = eval::traverse(map, params, straight(map, {2, 5}, {8, 5}));
   EXPECT_FALSE(r.success);
-  EXPECT_EQ(r.failure, "body contact");
+  EXPECT_EQ(r.failure, eval::TraverseFailure::BodyContact);
   // the same block lower than the clearance passes under the body
   const ElevationMap low = test::make_map(10, 10, 0.05, [](double x, double y) {
     return (std::abs(x - 5.0) <= 0.075 && std::abs(y - 5.0) <= 0.1) ? 0.06 : 0.0;
   });
   const eval::TraverseResult r_low = eval::traverse(low, params, straight(low, {2, 5}, {8, 5}));
-  EXPECT_TRUE(r_low.success) << r_low.failure;
+  EXPECT_TRUE(r_low.success) << eval::to_string(r_low.failure);
 }
 
 TEST(Traverse, UnknownTerrainFails) {
@@ -117,20 +120,20 @@ TEST(Traverse, UnknownTerrainFails) {
   test::make_unknown(map, 5.0, 0.0, 5.5, 10.0);
   const eval::TraverseResult r = eval::traverse(map, Params{}, straight(map, {2, 5}, {8, 5}));
   EXPECT_FALSE(r.success);
-  EXPECT_EQ(r.failure, "unknown terrain");
+  EXPECT_EQ(r.failure, eval::TraverseFailure::UnknownTerrain);
 }
 
 TEST(Traverse, OffMapFails) {
   const ElevationMap map = test::flat();
   const eval::TraverseResult r = eval::traverse(map, Params{}, straight(map, {2, 5}, {10.5, 5}));
   EXPECT_FALSE(r.success);
-  EXPECT_EQ(r.failure, "off map");
+  EXPECT_EQ(r.failure, eval::TraverseFailure::OffMap);
 }
 
 TEST(Traverse, EmptyPathFails) {
   const eval::TraverseResult r = eval::traverse(test::flat(), Params{}, {});
   EXPECT_FALSE(r.success);
-  EXPECT_FALSE(r.failure.empty());
+  EXPECT_NE(r.failure, eval::TraverseFailure::None);
 }
 
 TEST(Traverse, SameInputSameResult) {
@@ -150,6 +153,19 @@ TEST(Traverse, SameInputSameResult) {
   EXPECT_EQ(a.T, b.T);
   EXPECT_EQ(a.steps, b.steps);
   EXPECT_GT(a.steps, 10);
+}
+
+// The failures' names are what runs.csv (trav_failure) and report.md's failure table print.
+TEST(Traverse, FailureNamesAreTheOnesTheBenchTablesPrint) {
+  using F = eval::TraverseFailure;
+  const std::vector<std::pair<F, std::string>> names = {
+      {F::None, ""},   {F::EmptyPath, "empty path"}, {F::OffMap, "off map"}, {F::UnknownTerrain, "unknown terrain"},
+      {F::Step, "step"}, {F::Roll, "roll"},         {F::Pitch, "pitch"},    {F::BodyContact, "body contact"},
+      {F::Timeout, "timeout"}};
+  for (const auto& [f, name] : names) EXPECT_EQ(eval::to_string(f), name);
+  // and a path of one point is refused as empty
+  const ElevationMap map = test::flat();
+  EXPECT_EQ(eval::traverse(map, Params{}, {{5, 5, 0}}).failure, F::EmptyPath);
 }
 
 }  // namespace

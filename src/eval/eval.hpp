@@ -103,12 +103,16 @@ struct TraverseOptions {
   double time_factor = 4.0;      ///< give up after time_factor * L_path / speed + 10 s
 };
 
+/// Why a travel failed (None: it did not).
+enum class TraverseFailure { None, EmptyPath, OffMap, UnknownTerrain, Step, Roll, Pitch, BodyContact, Timeout };
+/// The failure's one name in every output: "" for None, else "empty path", "off map",
+/// "unknown terrain", "step", "roll", "pitch", "body contact" or "timeout".
+const char* to_string(TraverseFailure f);
+
 /// Outcome of one travel.
 struct TraverseResult {
   bool success = false;
-  /// "" on success, else "roll", "pitch", "step", "body contact", "timeout", "off map",
-  /// "unknown terrain" (or "empty path").
-  std::string failure;
+  TraverseFailure failure = TraverseFailure::None;  ///< None on success
   double travelled = 0;  ///< L_trav: 3D distance the body centre travelled [m]
   double T = 0;          ///< max(0, (L_trav - L_path) / L_trav), L_path the smoothed path's 3D length
   int steps = 0;         ///< time steps simulated

@@ -63,7 +63,7 @@ std::vector<RunRecord> run_all(const ElevationMap& map, const Params& params, st
         const TraverseResult tr = traverse(map, params, rec.smoothed);
         rec.metrics.trav_success = tr.success;
         rec.metrics.trav_T = tr.T;
-        rec.metrics.trav_failure = tr.failure;
+        rec.metrics.trav_failure = to_string(tr.failure);
       }
       rec.metrics.plan_ms = r.plan_ms;
       out.push_back(std::move(rec));

@@ -92,16 +92,31 @@ struct Footprint {
 
 }  // namespace
 
+const char* to_string(TraverseFailure f) {
+  switch (f) {
+    case TraverseFailure::None: return "";
+    case TraverseFailure::EmptyPath: return "empty path";
+    case TraverseFailure::OffMap: return "off map";
+    case TraverseFailure::UnknownTerrain: return "unknown terrain";
+    case TraverseFailure::Step: return "step";
+    case TraverseFailure::Roll: return "roll";
+    case TraverseFailure::Pitch: return "pitch";
+    case TraverseFailure::BodyContact: return "body contact";
+    case TraverseFailure::Timeout: return "timeout";
+  }
+  return "?";
+}
+
 TraverseResult traverse(const ElevationMap& map, const Params& params, const std::vector<Point3>& smoothed_path,
                         const TraverseOptions& o) {
   TraverseResult res;
   if (smoothed_path.size() < 2) {
-    res.failure = "empty path";
+    res.failure = TraverseFailure::EmptyPath;
     return res;
   }
   const Track track(smoothed_path);
   if (track.p.size() < 2) {
-    res.failure = "empty path";
+    res.failure = TraverseFailure::EmptyPath;
     return res;
   }
   const double l_path = polyline_length(smoothed_path);
@@ -132,7 +147,7 @@ TraverseResult traverse(const ElevationMap& map, const Params& params, const std
     // radius r_robot must lie on the map; a foot beyond the edge stands on the edge's heights
     if (x - params.r_robot < map.x_min() || x + params.r_robot > map.x_max() || y - params.r_robot < map.y_min() ||
         y + params.r_robot > map.y_max()) {
-      res.failure = "off map";
+      res.failure = TraverseFailure::OffMap;
       break;
     }
     // feet
@@ -143,16 +158,16 @@ TraverseResult traverse(const ElevationMap& map, const Params& params, const std
       w = {std::clamp(w.x, map.x_min() + e, map.x_max() - e), std::clamp(w.y, map.y_min() + e, map.y_max() - e)};
       const double h = map.height_at(w);
       if (!std::isfinite(h)) {
-        res.failure = "unknown terrain";
+        res.failure = TraverseFailure::UnknownTerrain;
         break;
       }
       fz[f] = h;
       if (have_prev && std::abs(h - prev_foot[f]) >= params.h_max) {
-        res.failure = "step";
+        res.failure = TraverseFailure::Step;
         break;
       }
     }
-    if (!res.failure.empty()) break;
+    if (res.failure != TraverseFailure::None) break;
 
     // body plane z = a + b * forward + c * left through the feet (least squares; the feet are
     // symmetric about the centre, so the normal equations decouple)
@@ -163,22 +178,22 @@ TraverseResult traverse(const ElevationMap& map, const Params& params, const std
       c += fz[f] * fp.feet[f].y / fp.sum_y2;
     }
     if (std::abs(std::atan(c)) > o.max_roll) {
-      res.failure = "roll";
+      res.failure = TraverseFailure::Roll;
       break;
     }
     if (std::abs(std::atan(b)) > o.max_pitch) {
-      res.failure = "pitch";
+      res.failure = TraverseFailure::Pitch;
       break;
     }
     // body contact: the underside is the feet plane raised by body_clearance
     for (const Point2& u : fp.under) {
       const double h = map.height_at(world(u));
       if (std::isfinite(h) && h > a + b * u.x + c * u.y + o.body_clearance) {
-        res.failure = "body contact";
+        res.failure = TraverseFailure::BodyContact;
         break;
       }
     }
-    if (!res.failure.empty()) break;
+    if (res.failure != TraverseFailure::None) break;
 
     // body centre travel, 3D (z = feet-plane height at the centre), measured between points
     // about smoothing_step apart, as L_path is: at 2.5 cm steps the cell-quantised heights would
@@ -197,7 +212,7 @@ TraverseResult traverse(const ElevationMap& map, const Params& params, const std
       break;
     }
     if (step >= max_steps) {
-      res.failure = "timeout";
+      res.failure = TraverseFailure::Timeout;
       break;
     }
 
