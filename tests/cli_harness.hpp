@@ -15,6 +15,8 @@
 #include <utility>
 #include <vector>
 
+#include "scratch.hpp"
+
 namespace trg_test {
 
 struct CliRun {
@@ -45,30 +47,8 @@ inline CliRun shell(const std::string& line) { return run_shell("TRG='" + std::s
 /// The bundled olinda terrain, the maps most CLI tests plan on.
 inline const std::string kOlinda = std::string(TRG_DATA_DIR) + "/olinda_50m.tif";
 
-/// A scratch path of this test process: TempDir/trg_PREFIX_PID_NAME (ctest runs cases in parallel
-/// processes, so names never collide).
-inline std::string scratch(const std::string& prefix, const std::string& name) {
-  return (std::filesystem::path(::testing::TempDir()) /
-          ("trg_" + prefix + "_" + std::to_string(::getpid()) + "_" + name)).string();
-}
-
-/// scratch(prefix, name) as a fresh, empty folder.
-inline std::string fresh_folder(const std::string& prefix, const std::string& name) {
-  const std::string d = scratch(prefix, name);
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d;
-}
-
 inline bool has(const CliRun& r, const std::string& s) { return r.out.find(s) != std::string::npos; }
 
-/// The whole file (empty when it cannot be read).
-inline std::string slurp(const std::string& f) {
-  std::ifstream in(f, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 /// The x,y rows of a path CSV (its header skipped).
 inline std::vector<std::pair<double, double>> csv_xy(const std::string& file) {

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "scratch.hpp"
 #include "terrains.hpp"
 #include "trg/atomic_file.hpp"
 #include "trg/builder.hpp"
@@ -36,19 +37,9 @@ using namespace trg;
 namespace {
 
 /// A fresh folder of this process for one test.
-fs::path scratch(const std::string& name) {
-  const fs::path d = fs::path(::testing::TempDir()) / ("trg_atomic_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path scratch(const std::string& name) { return trg_test::fresh_folder("atomic", name); }
 
-std::string slurp(const fs::path& f) {
-  std::ifstream in(f, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+std::string slurp(const fs::path& f) { return trg_test::slurp(f.string()); }
 
 void put(const fs::path& f, const std::string& bytes) { std::ofstream(f, std::ios::binary) << bytes; }
 

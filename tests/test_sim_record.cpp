@@ -11,6 +11,7 @@
 
 #include "sim/record.hpp"
 #include "sim/sim.hpp"
+#include "scratch.hpp"
 #include "terrains.hpp"
 
 namespace {
@@ -19,19 +20,9 @@ namespace fs = std::filesystem;
 using trg::sim::SimRecord;
 using trg::sim::SimRecordError;
 
-fs::path scratch_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("trg_simrecord_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path scratch_dir(const std::string& name) { return trg_test::fresh_folder("simrecord", name); }
 
-std::string slurp(const fs::path& f) {
-  std::ifstream in(f, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+std::string slurp(const fs::path& f) { return trg_test::slurp(f.string()); }
 
 /// A real closed-loop run: from nothing known, round a 1 m wall the sensor finds, on a 14 m x 10 m
 /// map (sub-goal and replan events, a last path), with one wall recorded.
