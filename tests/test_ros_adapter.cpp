@@ -46,6 +46,14 @@ const std::vector<Point3>& olinda_cloud() {
   return pts;
 }
 
+/// The olinda points within 5 m (a square) of c: what the robot senses there in local mode.
+std::vector<Point3> olinda_window(Point2 c) {
+  std::vector<Point3> w;
+  for (const Point3& p : olinda_cloud())
+    if (std::abs(p.x - c.x) <= 5 && std::abs(p.y - c.y) <= 5) w.push_back(p);
+  return w;
+}
+
 double dist(const Point3& p, Point2 q) { return std::hypot(p.x - q.x, p.y - q.y); }
 
 }  // namespace
@@ -201,13 +209,7 @@ TEST(RosAdapter, MarkersHaveOneSegmentPerLiveEdgeWithRiskInUnitRange) {
 
 TEST(RosAdapter, LocalMeasurementsGrowTheGraphAndReachTheGoal) {
   // local mode: the robot sees 5 m around itself; the goal is beyond: a sub-goal first
-  const std::vector<Point3>& all = olinda_cloud();
-  const auto window = [&](Point2 c) {
-    std::vector<Point3> w;
-    for (const Point3& p : all)
-      if (std::abs(p.x - c.x) <= 5 && std::abs(p.y - c.y) <= 5) w.push_back(p);
-    return w;
-  };
+  const auto window = olinda_window;
   AdapterOptions o;
   o.map_is_local = true;
   o.map_bounds = trg::Box{0, 0, 50, 50};
@@ -630,13 +632,7 @@ TEST(RosAdapter, MapAsACloudBufferComesBackAsTheSameMap) {
 
 TEST(RosAdapter, LocalModeDrawsTheZonesOnTheKnownMapAndDrivesRoundThem) {
   // local mode: the zones are drawn once on the known map, before any ground is seen there
-  const std::vector<Point3>& all = olinda_cloud();
-  const auto window = [&](Point2 c) {
-    std::vector<Point3> w;
-    for (const Point3& p : all)
-      if (std::abs(p.x - c.x) <= 5 && std::abs(p.y - c.y) <= 5) w.push_back(p);
-    return w;
-  };
+  const auto window = olinda_window;
   AdapterOptions o;
   o.map_is_local = true;
   o.map_bounds = trg::Box{0, 0, 50, 50};
