@@ -18,6 +18,7 @@
 using trg::Point2;
 using trg::Point3;
 using trg::ros_adapter::AdapterOptions;
+using trg::ros_adapter::AdapterState;
 using trg::ros_adapter::PlannerAdapter;
 
 namespace {
@@ -60,20 +61,23 @@ double dist(const Point3& p, Point2 q) { return std::hypot(p.x - q.x, p.y - q.y)
 
 TEST(RosAdapter, PrebuiltMapPathEndsAtTheGoal) {
   PlannerAdapter a(trg::Params{}, AdapterOptions{});
-  EXPECT_EQ(a.path().status, "waiting for map");
+  EXPECT_EQ(a.path().state, AdapterState::WaitingForMap);
+  EXPECT_EQ(a.path().status(), "waiting for map");
   auto u = a.set_map(olinda_cloud());
   EXPECT_TRUE(u.graph_changed);
-  EXPECT_EQ(a.path().status, "waiting for pose");
+  EXPECT_EQ(a.path().status(), "waiting for pose");
   EXPECT_EQ(a.manager()->graph().node_count(), 0);  // built when the pose comes
   EXPECT_NEAR(a.manager()->map().resolution(), 0.1, 1e-12);
   a.set_pose(5, 25, 0);
   EXPECT_GT(a.manager()->graph().node_count(), 1000);
-  EXPECT_EQ(a.path().status, "waiting for goal");
+  EXPECT_EQ(a.path().status(), "waiting for goal");
   u = a.set_goal(45, 5);
   EXPECT_TRUE(u.path_changed);
   const auto& p = a.path();
-  ASSERT_TRUE(p.found) << p.status << ": " << p.message;
-  EXPECT_EQ(p.status, "found");
+  ASSERT_TRUE(p.found) << p.status() << ": " << p.message;
+  EXPECT_EQ(p.status(), "found");
+  EXPECT_EQ(p.state, AdapterState::Planned);
+  EXPECT_EQ(p.plan_status, trg::PlanStatus::Found);
   EXPECT_EQ(p.reason, "new goal");
   EXPECT_FALSE(p.to_subgoal);
   ASSERT_GE(p.raw.size(), 2u);
@@ -99,9 +103,9 @@ TEST(RosAdapter, PrebuiltMapPathEndsAtTheGoal) {
 TEST(RosAdapter, GoalBeforeMapAndPoseThenPlans) {
   PlannerAdapter a(trg::Params{}, AdapterOptions{});
   a.set_goal(45, 5);
-  EXPECT_EQ(a.path().status, "waiting for map");
+  EXPECT_EQ(a.path().status(), "waiting for map");
   a.set_pose(5, 25, 0);
-  EXPECT_EQ(a.path().status, "waiting for map");
+  EXPECT_EQ(a.path().status(), "waiting for map");
   a.set_map(olinda_cloud());  // pose known: builds and plans at once
   ASSERT_TRUE(a.path().found) << a.path().message;
   EXPECT_EQ(a.path().reason, "new map");
@@ -146,7 +150,7 @@ TEST(RosAdapter, OffMapAndUnreachableGoalsGiveAClearStatus) {
   a.set_pose(5, 25, 0);
   a.set_goal(80, 80);
   EXPECT_FALSE(a.path().found);
-  EXPECT_EQ(a.path().status, "goal_off_map");
+  EXPECT_EQ(a.path().status(), "goal_off_map");
   EXPECT_FALSE(a.path().message.empty());
   EXPECT_TRUE(a.path().raw.empty());
   EXPECT_EQ(nlohmann::json::parse(a.metrics_json())["status"], "goal_off_map");
@@ -160,7 +164,7 @@ TEST(RosAdapter, OffMapAndUnreachableGoalsGiveAClearStatus) {
   a.set_map(holed);
   a.set_goal(30, 30);
   EXPECT_FALSE(a.path().found);
-  EXPECT_EQ(a.path().status, "goal_unknown") << a.path().message;  // to_string(PlanStatus)
+  EXPECT_EQ(a.path().status(), "goal_unknown") << a.path().message;  // to_string(PlanStatus)
 }
 
 TEST(RosAdapter, BuildFailsWhereTheRobotCannotStand) {
@@ -174,7 +178,7 @@ TEST(RosAdapter, BuildFailsWhereTheRobotCannotStand) {
   PlannerAdapter a(trg::Params{}, AdapterOptions{});
   a.set_map(pts);
   a.set_pose(5.0, 5.0, 0);
-  EXPECT_EQ(a.path().status, "build failed");
+  EXPECT_EQ(a.path().status(), "build failed");
   EXPECT_NE(a.path().message.find("cannot stand"), std::string::npos) << a.path().message;
   a.set_pose(2.0, 5.0, 0);  // moved to flat ground: built now
   EXPECT_GT(a.manager()->graph().node_count(), 10);
@@ -223,17 +227,19 @@ TEST(RosAdapter, LocalMeasurementsGrowTheGraphAndReachTheGoal) {
   ASSERT_TRUE(a.has_map());
   EXPECT_EQ(a.manager()->map().cols(), 500);
   EXPECT_GT(a.manager()->graph().node_count(), 10);
-  ASSERT_TRUE(a.path().found) << a.path().status << ": " << a.path().message;
+  ASSERT_TRUE(a.path().found) << a.path().status() << ": " << a.path().message;
   EXPECT_TRUE(a.path().to_subgoal);
   // drive along: move to the end of each path, sense, tick
-  for (int k = 0; k < 20 && a.path().status != "goal reached"; ++k) {
+  for (int k = 0; k < 20 && a.path().status() != "goal reached"; ++k) {
     ASSERT_TRUE(a.path().found) << a.path().message;
     const Point3 end = a.path().raw.back();
     a.set_pose(end.x, end.y, 0);
     a.set_map(window({end.x, end.y}));
     a.tick();
   }
-  EXPECT_EQ(a.path().status, "goal reached");
+  EXPECT_EQ(a.path().status(), "goal reached");
+  EXPECT_EQ(a.path().state, AdapterState::GoalReached);
+  EXPECT_EQ(a.path().plan_status, trg::PlanStatus::Found);
   EXPECT_FALSE(a.path().to_subgoal);
   EXPECT_LT(dist(a.path().raw.back(), {15, 25}), 1e-9);
 }
@@ -499,7 +505,7 @@ TEST(RosAdapter, KeepOutSquareAcrossTheRouteForcesADetourAndClearingFreesItsGrou
   EXPECT_TRUE(u.graph_changed);
   EXPECT_NE(u.note.find("keep-out"), std::string::npos) << u.note;
   const auto& p = a.path();
-  ASSERT_TRUE(p.found) << p.status << ": " << p.message;
+  ASSERT_TRUE(p.found) << p.status() << ": " << p.message;
   EXPECT_EQ(p.reason, "zones changed");
   EXPECT_LT(dist(p.raw.back(), {45, 5}), 1e-9);
   // the robot's footprint stays off the square all along the path (sampled every 5 cm)
@@ -531,11 +537,11 @@ TEST(RosAdapter, KeepOutSquareAcrossTheRouteForcesADetourAndClearingFreesItsGrou
   // a goal inside the square is refused by name while the zone is in force
   a.set_goal(mid.x, mid.y);
   EXPECT_FALSE(a.path().found);
-  EXPECT_EQ(a.path().status, "goal_in_zone") << a.path().message;
+  EXPECT_EQ(a.path().status(), "goal_in_zone") << a.path().message;
   // no zones: the ground under the square is usable again (set_zones re-wires the edges there,
   // so the graph, and the path to (45, 5), need not be the first one)
   a.set_zones(trg::ZoneMask());
-  ASSERT_TRUE(a.path().found) << a.path().status << ": " << a.path().message;
+  ASSERT_TRUE(a.path().found) << a.path().status() << ": " << a.path().message;
   EXPECT_EQ(a.path().reason, "zones changed");
   EXPECT_LT(dist(a.path().raw.back(), {mid.x, mid.y}), 1e-9);
   EXPECT_EQ(nlohmann::json::parse(a.metrics_json())["zones"]["keep_out_cells"], 0);
@@ -580,7 +586,7 @@ TEST(RosAdapter, ZonesAreDrawnOnEveryNewMapAndAZoneThatCannotBeRefusesTheMap) {
   a.set_pose(5, 25, 0);
   a.set_goal(45, 5);  // beyond a keep-out wall across the whole map
   EXPECT_FALSE(a.path().found);
-  EXPECT_EQ(a.path().status, "goal_not_on_graph") << a.path().message;
+  EXPECT_EQ(a.path().status(), "goal_not_on_graph") << a.path().message;
   EXPECT_NE(a.path().message.find("keep-out"), std::string::npos) << a.path().message;
   a.set_map(olinda_cloud());  // a new map: drawn again
   EXPECT_EQ(drawn, 2);
@@ -654,8 +660,8 @@ TEST(RosAdapter, LocalModeDrawsTheZonesOnTheKnownMapAndDrivesRoundThem) {
   EXPECT_EQ(drawn, 1);
   ASSERT_TRUE(a.has_map());
   EXPECT_GE(a.manager()->zones().keep_out_cells(), 800u);  // 20 x 40 cells, and those touched
-  for (int k = 0; k < 30 && a.path().status != "goal reached"; ++k) {
-    ASSERT_TRUE(a.path().found) << a.path().status << ": " << a.path().message;
+  for (int k = 0; k < 30 && a.path().status() != "goal reached"; ++k) {
+    ASSERT_TRUE(a.path().found) << a.path().status() << ": " << a.path().message;
     EXPECT_GT(path_box_distance(a.path().raw, x0, y0, x1, y1), a.params().r_robot - 1e-9) << "step " << k;
     const Point3 end = a.path().raw.back();
     a.set_pose(end.x, end.y, 0);
@@ -663,6 +669,6 @@ TEST(RosAdapter, LocalModeDrawsTheZonesOnTheKnownMapAndDrivesRoundThem) {
     a.tick();
   }
   EXPECT_EQ(drawn, 1);  // the known map is made once
-  EXPECT_EQ(a.path().status, "goal reached");
+  EXPECT_EQ(a.path().status(), "goal reached");
   EXPECT_LT(dist(a.path().raw.back(), {15, 25}), 1e-9);
 }

@@ -19,6 +19,18 @@
 
 namespace trg::ros_adapter {
 
+const char* to_string(AdapterState s) {
+  switch (s) {
+    case AdapterState::WaitingForMap: return "waiting for map";
+    case AdapterState::WaitingForPose: return "waiting for pose";
+    case AdapterState::WaitingForGoal: return "waiting for goal";
+    case AdapterState::BuildFailed: return "build failed";
+    case AdapterState::Planned: return "planned";
+    case AdapterState::GoalReached: return "goal reached";
+  }
+  return "?";
+}
+
 namespace {
 
 std::string num(double v) {
@@ -406,8 +418,8 @@ Update PlannerAdapter::set_pose(double x, double y, double yaw) {
   }
   if (navigator_ && path_.found) {
     const bool reached = navigator_->goal_reached(*pose_);
-    if (reached != (path_.status == "goal reached")) {
-      path_.status = reached ? "goal reached" : to_string(PlanStatus::Found);
+    if (reached != (path_.state == AdapterState::GoalReached)) {
+      path_.state = reached ? AdapterState::GoalReached : AdapterState::Planned;
       u.path_changed = true;
     }
   }
@@ -456,7 +468,8 @@ Update PlannerAdapter::navigate(const char* force) {
   const PlanResult& r = cur.plan;
   PathOutput next;
   next.found = r.found();
-  next.status = to_string(r.status);
+  next.state = AdapterState::Planned;
+  next.plan_status = r.status;
   next.message = r.found() ? (cur.to_subgoal ? "heading for a sub-goal on the frontier at " + xy(cur.target) +
                                                    " (the goal is not on the graph yet)"
                                              : "path to the goal " + xy(*goal_))
@@ -472,14 +485,14 @@ Update PlannerAdapter::navigate(const char* force) {
   next.reason = force ? force : to_string(*why);
   next.replans = path_.replans + 1;
   next.plan_ms = ms;
-  if (next.found && navigator_->goal_reached(*pose_) && !next.to_subgoal) next.status = "goal reached";
+  if (next.found && navigator_->goal_reached(*pose_) && !next.to_subgoal) next.state = AdapterState::GoalReached;
   // the Navigator retries every step while there is no path: report a failure once
-  u.path_changed = next.found != path_.found || next.status != path_.status || next.raw.size() != path_.raw.size() ||
+  u.path_changed = next.found != path_.found || next.status() != path_.status() || next.raw.size() != path_.raw.size() ||
                    !std::equal(next.raw.begin(), next.raw.end(), path_.raw.begin(), [](const Point3& a, const Point3& b) {
                      return a.x == b.x && a.y == b.y && a.z == b.z;
                    });
   if (u.path_changed || force)
-    u.note = "planned (" + next.reason + "): " + next.status +
+    u.note = "planned (" + next.reason + "): " + next.status() +
              (next.found ? ", " + num(next.metrics.length) + " m, W = " + num(next.metrics.normalised_risk)
                          : ": " + next.message) +
              " in " + num(ms) + " ms";
@@ -525,16 +538,16 @@ void PlannerAdapter::set_waiting_status() {
   w.replans = path_.replans;
   w.reason = path_.reason;
   if (!manager_) {
-    w.status = "waiting for map";
+    w.state = AdapterState::WaitingForMap;
     w.message = "no map received yet";
   } else if (!pose_) {
-    w.status = "waiting for pose";
+    w.state = AdapterState::WaitingForPose;
     w.message = "no robot pose received yet";
   } else if (!navigator_) {
-    w.status = "build failed";
+    w.state = AdapterState::BuildFailed;
     w.message = build_message_;
   } else if (!goal_) {
-    w.status = "waiting for goal";
+    w.state = AdapterState::WaitingForGoal;
     w.message = "no goal received yet";
   } else {
     return;  // planning decides
@@ -560,10 +573,10 @@ std::string PlannerAdapter::metrics_json() const {
   const PathOutput& p = path_;
   nlohmann::json j;
   j["frame_id"] = options_.frame_id;
-  j["status"] = p.status;
+  j["status"] = p.status();
   j["message"] = p.message;
   j["found"] = p.found;
-  j["goal_reached"] = p.status == "goal reached";
+  j["goal_reached"] = p.state == AdapterState::GoalReached;
   j["to_subgoal"] = p.to_subgoal;
   if (goal_) j["goal"] = {goal_->x, goal_->y};
   if (pose_) j["robot"] = {pose_->x, pose_->y, yaw_};

@@ -78,12 +78,20 @@ struct AdapterOptions {
   void validate(const Params& params) const;
 };
 
+/// Where the adapter stands: waiting for one of its inputs, a failed build, a plan made (its
+/// PlanStatus says how it went) or the goal reached.
+enum class AdapterState { WaitingForMap, WaitingForPose, WaitingForGoal, BuildFailed, Planned, GoalReached };
+/// "waiting for map", "waiting for pose", "waiting for goal", "build failed", "planned", "goal reached".
+const char* to_string(AdapterState s);
+
 /// The current path and why it is what it is.
 struct PathOutput {
   bool found = false;
-  /// "waiting for map", "waiting for pose", "waiting for goal", "build failed", "goal reached",
-  /// or the planner's status (trg::to_string(PlanStatus): "found", "goal off map", ...).
-  std::string status = "waiting for map";
+  AdapterState state = AdapterState::WaitingForMap;
+  PlanStatus plan_status = PlanStatus::NoPath;  ///< the planner's outcome (state Planned or GoalReached)
+  /// The status word the node publishes: to_string(state), or, for a plan,
+  /// trg::to_string(plan_status) ("found", "goal_off_map", ...).
+  std::string status() const { return state == AdapterState::Planned ? to_string(plan_status) : to_string(state); }
   std::string message;               ///< one line for people
   std::vector<Point3> raw;           ///< start, graph nodes, goal (or sub-goal)
   std::vector<Point3> smoothed;
