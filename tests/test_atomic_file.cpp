@@ -103,6 +103,23 @@ std::string big_text(std::size_t bytes) {
 
 }  // namespace
 
+TEST(AtomicFile, WriteAtRewritesWhatWasWrittenAndNothingBeyond) {
+  // a header rewritten with a checksum known at the end (save_graph's one pass)
+  const fs::path d = scratch("write_at");
+  const std::string f = (d / "out.bin").string();
+  {
+    io::AtomicFile out(f);
+    out.write("hello world");
+    out.write_at(0, "J", 1);
+    out.stream() << "!";  // the stream's bytes are flushed before a rewrite too
+    out.write_at(11, "?", 1);
+    EXPECT_THROW(out.write_at(11, "xx", 2), io::IoError);  // one byte beyond the end
+    EXPECT_THROW(out.write_at(100, "x", 1), io::IoError);
+    out.commit();
+  }
+  EXPECT_EQ(slurp(f), "Jello world?");
+}
+
 TEST(AtomicFile, WritesTheFileWithTheUmaskModeAndLeavesNoTemporary) {
   const fs::path d = scratch("new");
   const std::string f = (d / "out.csv").string();

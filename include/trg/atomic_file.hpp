@@ -13,6 +13,7 @@
 // gets 0666 less the umask (0644 with the usual umask 022). Part of the I/O layer (trg::io).
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <ostream>
@@ -47,6 +48,9 @@ class AtomicFile {
   /// Appends bytes. Throws IoError naming the target and strerror on a write error.
   void write(const void* data, std::size_t size);
   void write(std::string_view text) { write(text.data(), text.size()); }
+  /// Overwrites `size` bytes at `offset` of what was written so far (a header whose checksum is
+  /// known only at the end). Throws IoError when the range is not written yet or on an error.
+  void write_at(std::uint64_t offset, const void* data, std::size_t size);
   /// A stream onto the file (buffered). A write error makes it bad(); commit() then throws the
   /// IoError with the error's strerror.
   std::ostream& stream();

@@ -166,6 +166,16 @@ class Graph {
   /// A copy of the graph's arrays (adjacency order and removed slots included), so that
   /// from_data(data()) behaves exactly like this graph.
   GraphData data() const;
+  /// What data() holds without copying it, for writers of big graphs: the spatial index's
+  /// fields (GraphData with empty arrays), the half-edge links and the removed slots.
+  GraphData index_layout() const {
+    GraphData d;
+    d.index_x_min = x_min_, d.index_y_min = y_min_, d.bucket_size = bucket_size_;
+    d.bucket_cols = bucket_cols_, d.bucket_rows = bucket_rows_;
+    return d;
+  }
+  const std::vector<int>& next_half() const { return next_half_; }
+  const std::vector<int>& free_edges() const { return free_edges_; }
   /// Rebuilds a graph from its arrays. Every index, link and value is checked first (positions
   /// and d, w finite, d, w >= 0, endpoints in range, each live edge in both endpoints' lists
   /// exactly once, degrees right, free slots exactly the removed edges); throws

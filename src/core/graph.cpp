@@ -159,12 +159,7 @@ int Graph::nearest_node_within(Point2 p, double radius) const {
 }
 
 GraphData Graph::data() const {
-  GraphData d;
-  d.index_x_min = x_min_;
-  d.index_y_min = y_min_;
-  d.bucket_size = bucket_size_;
-  d.bucket_cols = bucket_cols_;
-  d.bucket_rows = bucket_rows_;
+  GraphData d = index_layout();
   d.nodes = nodes_;
   d.edges = edges_;
   d.next_half = next_half_;

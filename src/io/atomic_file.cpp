@@ -236,6 +236,22 @@ void AtomicFile::write(const void* data, std::size_t size) {
   if (!write_all(fd_, static_cast<const char*>(data), size)) fail("write error", errno);
 }
 
+void AtomicFile::write_at(std::uint64_t offset, const void* data, std::size_t size) {
+  if (fd_ < 0) throw IoError("cannot write '" + target_ + "': the file is already closed");
+  flush_stream();
+  struct stat st {};
+  if (::fstat(fd_, &st) != 0) fail("cannot read the written size", errno);
+  if (offset + size > static_cast<std::uint64_t>(st.st_size))
+    throw IoError("cannot write '" + target_ + "': internal error: rewriting bytes not written yet");
+  const char* p = static_cast<const char*>(data);
+  for (std::size_t done = 0; done < size;) {
+    const ssize_t n = ::pwrite(fd_, p + done, size - done, static_cast<off_t>(offset + done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) fail("write error", n < 0 ? errno : EIO);
+    done += static_cast<std::size_t>(n);
+  }
+}
+
 void AtomicFile::commit() {
   if (committed_) return;
   if (fd_ < 0) throw IoError("cannot write '" + target_ + "': the file was discarded after an error");

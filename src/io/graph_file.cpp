@@ -600,53 +600,49 @@ std::string describe_zones(std::uint64_t signature) {
 
 void save_graph(const std::string& path, const Graph& graph, const Params& params, const ElevationMap& map,
                 const FileProgress& progress, std::uint64_t zones_signature) {
-  // Graph gives no view of its half-edge links and free slots: data() copies them (and the
-  // nodes and edges, which are encoded from the graph itself).
-  const GraphData d = graph.data();
+  // the arrays are read in place (no copy of the graph) and encoded once: the header's payload
+  // checksum is known only after the payload, so the header is written again at the end
+  const GraphData index = graph.index_layout();
   const std::vector<Node>& nodes = graph.nodes();
   const std::vector<Edge>& edges = graph.edges();
+  const std::vector<int>& next_half = graph.next_half();
+  const std::vector<int>& free_edges = graph.free_edges();
   std::vector<float> avoid;  // written only when an edge has a factor
   if (std::any_of(edges.begin(), edges.end(), [](const Edge& e) { return e.avoid != 0.0f; })) {
     avoid.resize(edges.size());
     for (std::size_t e = 0; e < edges.size(); ++e) avoid[e] = edges[e].avoid;
   }
-  const std::string prefix = encode_prefix(d, nodes, edges, d.free_edges.size(), params, map, zones_signature, !avoid.empty());
+  const std::string prefix = encode_prefix(index, nodes, edges, free_edges.size(), params, map, zones_signature, !avoid.empty());
   const std::uint64_t payload_size = prefix.size() + nodes.size() * kNodeBytes + edges.size() * kEdgeBytes +
-                                     (d.next_half.size() + d.free_edges.size()) * sizeof(int) + avoid.size() * sizeof(float);
-  // progress: the checksum pass 0-30 %, the writing pass 30-90 %, fsync and rename the rest
-  std::uint64_t done = 0;
-  const auto report = [&](double from, double share) {
-    if (progress) progress(from + share * static_cast<double>(done) / static_cast<double>(payload_size));
+                                     (next_half.size() + free_edges.size()) * sizeof(int) + avoid.size() * sizeof(float);
+  const auto header = [&](std::uint32_t payload_crc) {
+    Writer head;
+    head.bytes().append(kMagic, sizeof kMagic);
+    head.put<std::uint32_t>(kGraphFileVersion);
+    head.put<std::uint32_t>(kHeaderSize);
+    head.put<std::uint64_t>(payload_size);
+    head.put<std::uint32_t>(payload_crc);
+    head.put<std::uint32_t>(crc32_of(head.bytes().data(), head.bytes().size()));
+    return std::move(head.bytes());
   };
-  std::vector<char> buf;
-  std::uint32_t crc = crc32_of(prefix.data(), prefix.size());
-  emit_arrays(nodes, edges, d.next_half, d.free_edges, avoid, buf, [&](const char* p, std::size_t n) {
-    crc = crc32_update(crc, p, n);
-    done += n;
-    report(0.0, 0.3);
-  });
 
-  Writer head;
-  head.bytes().append(kMagic, sizeof kMagic);
-  head.put<std::uint32_t>(kGraphFileVersion);
-  head.put<std::uint32_t>(kHeaderSize);
-  head.put<std::uint64_t>(payload_size);
-  head.put<std::uint32_t>(crc);
-  head.put<std::uint32_t>(crc32_of(head.bytes().data(), head.bytes().size()));
-
-  // through AtomicFile: a new temporary (O_EXCL) next to the target, fsynced, renamed over it
+  // through AtomicFile: a new temporary (O_EXCL) next to the target, fsynced, renamed over it;
+  // until the header is rewritten with the checksum the temporary is no valid file
   AtomicFile out(path);
-  out.write(head.bytes());
+  out.write(header(0));
   out.write(prefix);
-  done = prefix.size();
+  std::uint32_t crc = crc32_of(prefix.data(), prefix.size());
   std::uint64_t written = prefix.size();
-  emit_arrays(nodes, edges, d.next_half, d.free_edges, avoid, buf, [&](const char* p, std::size_t n) {
+  std::vector<char> buf;
+  emit_arrays(nodes, edges, next_half, free_edges, avoid, buf, [&](const char* p, std::size_t n) {
+    crc = crc32_update(crc, p, n);
     out.write(p, n);
     written += n;
-    done = written;
-    report(0.3, 0.6);
+    if (progress) progress(0.9 * static_cast<double>(written) / static_cast<double>(payload_size));
   });
   if (written != payload_size) throw IoError("cannot write '" + path + "': internal error: payload size changed");
+  const std::string head = header(crc);
+  out.write_at(0, head.data(), head.size());
   out.commit();
   if (progress) progress(1.0);
 }
