@@ -29,6 +29,13 @@ if(TRG_BUILD_APPS)
   endif()
   gtest_discover_tests(trg_io_tests DISCOVERY_TIMEOUT 60)
 
+  # attack pass: map and zone files that make GDAL read other files (a header naming its data
+  # file, a FIFO sidecar)
+  add_executable(trg_gdal_reference_tests test_gdal_references.cpp)
+  target_link_libraries(trg_gdal_reference_tests PRIVATE trg trg_io GDAL::GDAL GTest::gtest GTest::gtest_main)
+  target_compile_definitions(trg_gdal_reference_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+  gtest_discover_tests(trg_gdal_reference_tests DISCOVERY_TIMEOUT 60)
+
   add_executable(trg_sim_tests test_sim.cpp test_sim_record.cpp)
   target_link_libraries(trg_sim_tests PRIVATE trg trg_sim trg_io GTest::gtest GTest::gtest_main)
   target_compile_definitions(trg_sim_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

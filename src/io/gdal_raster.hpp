@@ -35,6 +35,12 @@ using Transform = std::unique_ptr<OGRCoordinateTransformation, TransformDeleter>
 /// A nullptr-terminated list for GDALOpenEx.
 const char* const* raster_drivers();
 
+/// Throws IoError (starting with `what`) when a file next to `path` that GDAL may open with it
+/// as a sidecar (a name starting with the file's name or its stem and a dot, any case:
+/// x.tif.aux.xml, x.aux, x.tfw, x.prj, x.hdr, x.dbf) is not a regular file: GDAL waited for
+/// ever on a FIFO there (a GeoTIFF's .aux.xml, a shapefile's .dbf).
+void check_sidecars(const std::string& path, const std::string& what);
+
 /// Opens `path` (a regular file) read-only as a raster with raster_drivers(); `what` starts
 /// the error ("map 'x.tif'"). Throws IoError: not a raster GDAL can read, or a format that is
 /// not allowed (named, with the conversion that helps).

@@ -4,6 +4,7 @@
 #include <gdal_priv.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <cmath>
 #include <filesystem>
@@ -44,12 +45,41 @@ Dataset open(const std::string& path) {
 const char* const* raster_drivers() {
   static const char* const drivers[] = {
       "GTiff", "PNG", "JPEG", "GIF", "BMP", "AAIGrid", "GRASSASCIIGrid", "XYZ", "HFA", "ENVI", "EHdr",
-      "GSAG", "GSBG", "GS7BG", "USGSDEM", "SRTMHGT", "BT", "netCDF", "JP2OpenJPEG", "PCIDSK", "RST",
-      "NITF", "PNM", "ERS", "ISIS3", "PDS4", nullptr};
+      "GSAG", "GSBG", "GS7BG", "USGSDEM", "SRTMHGT", "BT", "netCDF", "JP2OpenJPEG", "RST",
+      "NITF", "PNM", nullptr};
+  // not ERS, ISIS3, PDS4, PCIDSK: their headers name the data file (any path: /etc/passwd was
+  // read as heights, a FIFO hung), as a VRT does
   return drivers;
 }
 
+void check_sidecars(const std::string& path, const std::string& what) {
+  namespace fs = std::filesystem;
+  const fs::path p(path);
+  const auto lower = [](std::string s) {
+    std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return s;
+  };
+  const std::string name = lower(p.filename().string()), stem = lower(p.stem().string());
+  const auto sidecar = [&](const std::string& n) {
+    return n != name && ((n.size() > name.size() && n.compare(0, name.size(), name) == 0 && n[name.size()] == '.') ||
+                         (!stem.empty() && n.size() > stem.size() && n.compare(0, stem.size(), stem) == 0 && n[stem.size()] == '.'));
+  };
+  std::error_code ec;
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string n = it->path().filename().string();
+    if (!sidecar(lower(n))) continue;
+    std::error_code sec;
+    const fs::file_status st = fs::status(it->path(), sec);  // through symlinks
+    if (sec || !fs::exists(st) || fs::is_regular_file(st) || fs::is_directory(st)) continue;
+    throw IoError(what + ": '" + it->path().string() +
+                  "' next to it is not a regular file (a FIFO, socket or device) and GDAL may read it as a sidecar; "
+                  "move the file to a folder of its own");
+  }
+}
+
 Dataset open_raster(const std::string& path, const std::string& what, const std::string& unreadable) {
+  check_sidecars(path, what);
   register_once();
   CPLErrorReset();
   Dataset ds(GDALDataset::FromHandle(GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, raster_drivers(), nullptr, nullptr)));

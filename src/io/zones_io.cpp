@@ -350,6 +350,7 @@ void add_zone_file(ZoneMask& mask, const ElevationMap& map, const Crs& crs, cons
   // GDAL's GeoJSON driver reads the whole file when it opens it: a text too big is refused
   // before that (300 MB took 16 s to be refused after it)
   if (over && looks_like_json(file.path)) throw too_big();
+  gdal::check_sidecars(file.path, what);  // a shapefile's .dbf or .shx a FIFO: GDAL hung on it
   gdal::register_once();
   CPLErrorReset();
   static const char* const vector_drivers[] = {"GeoJSON", "ESRI Shapefile", "GPKG", nullptr};
