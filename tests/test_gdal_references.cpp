@@ -184,3 +184,18 @@ TEST(GdalReferences, AShapefileZoneWhoseDbfIsAFifoIsRefused) {
   EXPECT_FALSE(fifo.opened()) << "GDAL opened the FIFO .dbf";
   fs::remove_all(dir);
 }
+
+TEST(GdalReferences, SparseXyzTextSpanningAHugeGridIsRefusedBeforeItsCellsAreRead) {
+  // four XYZ lines 300 m apart with a 1 cm step: GDAL makes a 30001 x 30001 grid of them (9e8
+  // cells, 4 GB of heights read from 38 bytes); the same lines 3 m apart (90,601 cells) load
+  const std::string dir = trg_test::fresh_folder("gdalref", "xyz");
+  std::ofstream(dir + "/far.xyz") << "0 300 1\n0.01 300 1\n0 299.99 1\n300 0 1\n";
+  const std::string m = load_error(dir + "/far.xyz");
+  EXPECT_TRUE(has(m, "30001 x 30001 cells")) << m;
+  EXPECT_TRUE(has(m, "XYZ text")) << m;
+  std::ofstream(dir + "/near.xyz") << "0 3 1\n0.01 3 1\n0 2.99 1\n3 0 1\n";
+  const io::LoadedMap near = io::load_map(dir + "/near.xyz");
+  EXPECT_EQ(near.map.rows(), 301);
+  EXPECT_EQ(near.map.cols(), 301);
+  fs::remove_all(dir);
+}

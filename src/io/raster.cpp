@@ -144,6 +144,18 @@ ElevationMap read_heights(GDALDataset& dataset, const std::string& path, const R
                     " MB each (" + std::to_string(bx) + " x " + std::to_string(by) + " cells x " +
                     std::to_string(static_cast<long long>(bands)) + " bands); rewrite it with gdal_translate");
   }
+  if (const GDALDriver* drv = ds->GetDriver(); drv && std::string(drv->GetDescription()) == "XYZ") {
+    // XYZ text is points on a grid the points span: four lines 300 m apart at 1 cm made 9e8
+    // cells (4 GB) from 38 bytes. A line is at least "x y z\n": as for point clouds, over 1e7
+    // cells no more than 64 per line (kept by the file size)
+    std::error_code ec;
+    const double lines = static_cast<double>(std::filesystem::file_size(path, ec)) / 6.0;
+    const double cells = static_cast<double>(rows) * cols;
+    if (!ec && cells > 1e7 && cells > 64.0 * lines)
+      throw IoError("map '" + path + "': XYZ text of " + std::to_string(static_cast<long long>(lines * 6.0)) + " bytes spans " +
+                    std::to_string(cols) + " x " + std::to_string(rows) +
+                    " cells, more than 64 per line it can hold: stray points far from the rest? crop it or grid it with gdal_grid");
+  }
 
   double res = 0, x_min = 0, y_max = 0;
   double gt[6];
