@@ -31,7 +31,7 @@ if(TRG_BUILD_APPS)
 
   # attack pass: map and zone files that make GDAL read other files (a header naming its data
   # file, a FIFO sidecar)
-  add_executable(trg_gdal_reference_tests test_gdal_references.cpp)
+  add_executable(trg_gdal_reference_tests test_gdal_references.cpp test_pointcloud_duplicates.cpp)
   target_link_libraries(trg_gdal_reference_tests PRIVATE trg trg_io GDAL::GDAL GTest::gtest GTest::gtest_main)
   target_compile_definitions(trg_gdal_reference_tests PRIVATE TRG_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   gtest_discover_tests(trg_gdal_reference_tests DISCOVERY_TIMEOUT 60)

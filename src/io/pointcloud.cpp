@@ -315,11 +315,34 @@ ElevationMap from_points(std::size_t n, const PointCloudOptions& o, PointCloudIn
                   " cells (" + fmt_num(hi_x - lo_x) + " x " + fmt_num(hi_y - lo_y) + " m at " + fmt_num(res) +
                   " m), more than the limit of " + fmt_num(max_cells) +
                   " cells; use a coarser resolution or bounds");
+  // points that repeat count once: a small binary_compressed PCD of 4e6 points on two corners
+  // (546 KB) passed as 4e6 points and made 2.6e8 cells (2.2 GB). Per block of 8 x 8 cells at
+  // most 64 distinct cells, so the points count as at most 64 per block they fall in (a bitmap
+  // of the blocks: cells / 512 bytes, at most 4 MB)
+  double distinct = static_cast<double>(inside);
   if (!o.bounds && o.max_cells_per_point > 0.0 && cols_d * rows_d > 1e7 &&
-      cols_d * rows_d > o.max_cells_per_point * static_cast<double>(inside))
-    throw IoError("point cloud: " + fmt_count(static_cast<double>(inside)) + " points span " + fmt_num(hi_x - lo_x) + " x " +
+      cols_d * rows_d <= o.max_cells_per_point * distinct) {
+    const double gx = std::floor(lo_x / res), gy = std::floor(lo_y / res);
+    const auto bcols = static_cast<std::size_t>(std::ceil(cols_d / 8.0)), brows = static_cast<std::size_t>(std::ceil(rows_d / 8.0));
+    std::vector<bool> seen(bcols * brows, false);
+    std::size_t blocks = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      double x, y, z;
+      get(i, x, y, z);
+      if (!(std::isfinite(x) && std::isfinite(y) && fits_float(z))) continue;
+      const auto bx = std::min(bcols - 1, static_cast<std::size_t>(std::max(0.0, std::floor(x / res) - gx) / 8.0));
+      const auto by = std::min(brows - 1, static_cast<std::size_t>(std::max(0.0, std::floor(y / res) - gy) / 8.0));
+      if (!seen[by * bcols + bx]) seen[by * bcols + bx] = true, ++blocks;
+    }
+    distinct = std::min(distinct, 64.0 * static_cast<double>(blocks));
+  }
+  if (!o.bounds && o.max_cells_per_point > 0.0 && cols_d * rows_d > 1e7 &&
+      cols_d * rows_d > o.max_cells_per_point * distinct)
+    throw IoError("point cloud: " + fmt_count(static_cast<double>(inside)) + " points" +
+                  (distinct < static_cast<double>(inside) ? " (at most " + fmt_count(distinct) + " distinct cells of them)" : std::string()) +
+                  " span " + fmt_num(hi_x - lo_x) + " x " +
                   fmt_num(hi_y - lo_y) + " m, a map of " + fmt_count(cols_d - 2.0) + " x " + fmt_count(rows_d - 2.0) +
-                  " cells at " + fmt_num(res) + " m (" + fmt_num(cols_d * rows_d / static_cast<double>(inside)) +
+                  " cells at " + fmt_num(res) + " m (" + fmt_num(cols_d * rows_d / distinct) +
                   " cells per point, more than max_cells_per_point = " + fmt_num(o.max_cells_per_point) +
                   "): stray points far from the rest? crop the cloud, give bounds or use a coarser resolution");
   // the same floor formulas as ElevationMap::cell_of, so every point in the extent lands on the grid
