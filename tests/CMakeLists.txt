@@ -4,7 +4,7 @@ include(GoogleTest)
 # core tests: no I/O libraries needed
 add_executable(trg_core_tests
   test_terrain.cpp test_params.cpp test_risk.cpp test_builder.cpp test_planner.cpp test_path.cpp
-  test_manager.cpp test_zones.cpp test_standing.cpp)
+  test_manager.cpp test_zones.cpp test_standing.cpp test_zones_freed_growth.cpp)
 target_link_libraries(trg_core_tests PRIVATE trg GTest::gtest GTest::gtest_main)
 gtest_discover_tests(trg_core_tests DISCOVERY_TIMEOUT 60)
 

@@ -329,20 +329,27 @@ UpdateStats GraphManager::set_zones(ZoneMask zones) {
     const Box grow{freed.x0 - reach, freed.y0 - reach, freed.x1 + reach, freed.y1 + reach};
     const RiskModel& risk = builder_.risk();
     const double step = params_.r_robot;
+    // the seeds are the nodes near the uncovered points, not every node of the box: two small
+    // zones freed at opposite corners make a box of the whole map, and re-expanding all its
+    // nodes cost more than the build (olinda: 0.36 s against 0.30 s) and added 30 % more edges
+    const double seed_r = 2.0 * params_.r_exp + step;
+    std::vector<char> is_seed(static_cast<std::size_t>(graph_.node_count()), 0);
     bool uncovered = false;
-    for (double y = freed.y0 + 0.5 * step; y < freed.y1 + 0.5 * step && !uncovered; y += step)
-      for (double x = freed.x0 + 0.5 * step; x < freed.x1 + 0.5 * step && !uncovered; x += step) {
+    for (double y = freed.y0 + 0.5 * step; y < freed.y1 + 0.5 * step; y += step)
+      for (double x = freed.x0 + 0.5 * step; x < freed.x1 + 0.5 * step; x += step) {
         const Point2 q{std::min(x, freed.x1), std::min(y, freed.y1)};
         bool near = false;
         graph_.for_each_node_within(q, params_.r_exp, [&](int n, double) { near = near || graph_.node(n).state != NodeState::Invalid; });
-        uncovered = !near && risk.evaluate_node(q).stable;
+        if (near || !risk.evaluate_node(q).stable) continue;
+        uncovered = true;
+        graph_.for_each_node_within(q, seed_r, [&](int n, double) {
+          if (graph_.node(n).state != NodeState::Invalid) is_seed[static_cast<std::size_t>(n)] = 1;
+        });
       }
     if (uncovered) {
       std::vector<int> seeds;
-      graph_.for_each_node_in_box(grow.x0, grow.y0, grow.x1, grow.y1, [&](int n) {
-        if (graph_.node(n).state != NodeState::Invalid) seeds.push_back(n);
-      });
-      std::sort(seeds.begin(), seeds.end());
+      for (std::size_t n = 0; n < is_seed.size(); ++n)
+        if (is_seed[n]) seeds.push_back(static_cast<int>(n));
       const std::vector<int> added = builder_.expand(graph_, seeds, rng_, stats_, &grow);
       st.nodes_added += static_cast<int>(added.size());
       local.insert(local.end(), added.begin(), added.end());
