@@ -109,16 +109,19 @@ TEST(ZoneMask, MarksKindsAndSaysWhatIsForbidden) {
 
   // difference: the box of the cells that differ; none for equal masks
   ZoneMask b(m), c(m);
-  EXPECT_FALSE(b.difference(c, m).x0 <= b.difference(c, m).x1);
+  EXPECT_TRUE(b.difference(c, m).empty());
   c.mark(2, 3, ZoneKind::KeepOut);
-  const Box d = b.difference(c, m);
+  ASSERT_EQ(b.difference(c, m).size(), 1u);
+  const Box d = b.difference(c, m)[0];
   const Point2 centre = m.center_of({2, 3});
   EXPECT_DOUBLE_EQ(d.x0, centre.x - 0.25);
   EXPECT_DOUBLE_EQ(d.x1, centre.x + 0.25);
   EXPECT_DOUBLE_EQ(d.y0, centre.y - 0.25);
   EXPECT_DOUBLE_EQ(d.y1, centre.y + 0.25);
+  EXPECT_TRUE(c.difference(ZoneMask{}, m).size() == 1u);  // against no zones at all
   // allowed areas appearing change the meaning of every cell: the whole map
-  const Box whole = b.difference(a, m);
+  ASSERT_EQ(b.difference(a, m).size(), 1u);
+  const Box whole = b.difference(a, m)[0];
   EXPECT_DOUBLE_EQ(whole.x0, m.x_min());
   EXPECT_DOUBLE_EQ(whole.y1, m.y_max());
   // the same zones give the same signature; another grid does not fit
@@ -180,6 +183,31 @@ TEST(ZoneMask, TiledStorageReadsAndSignsAsACellPerCellMask) {
     copy.mark(100, 100, ZoneKind::KeepOut);
     if (!(flags[100 * m.cols() + 100] & 1)) EXPECT_NE(copy.signature(), z.signature());
   }
+}
+
+TEST(ZoneMask, ChangesFarApartAreSeparateRegions) {
+  // two one-cell zones at opposite corners of a 300 x 300-cell grid: two regions of one cell
+  // each, not the box between them; neighbouring tiles' changes are one region
+  const ElevationMap m(300, 300, 0.1);
+  ZoneMask none(m), two(m);
+  two.mark(1, 1, ZoneKind::KeepOut);
+  two.mark(298, 298, ZoneKind::KeepOut);
+  const std::vector<Box> r = two.difference(none, m);
+  ASSERT_EQ(r.size(), 2u);
+  for (const Box& b : r) {
+    EXPECT_NEAR(b.x1 - b.x0, 0.1, 1e-9);
+    EXPECT_NEAR(b.y1 - b.y0, 0.1, 1e-9);
+  }
+  // freed when they go, the same two regions
+  EXPECT_EQ(none.freed(two, m).size(), 2u);
+  EXPECT_TRUE(two.freed(none, m).empty());  // adding frees nothing
+  // cells on both sides of a tile border (63 | 64) are one region
+  ZoneMask across(m);
+  across.mark(10, 63, ZoneKind::KeepOut);
+  across.mark(10, 64, ZoneKind::KeepOut);
+  const std::vector<Box> one = across.difference(none, m);
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_NEAR(one[0].x1 - one[0].x0, 0.2, 1e-9);
 }
 
 TEST(ZoneRisk, ANodeCircleOrEdgeEllipseMeetingAForbiddenCellFails) {
@@ -426,6 +454,23 @@ TEST(ZoneManager, AZoneGoneAfterTheBuildGivesItsGroundBackGrown) {
     return edge_set(mgr.graph());
   };
   EXPECT_EQ(run(), run());  // deterministic for the seed
+}
+
+TEST(ZoneManager, TwoSmallZonesFarApartReCheckTwoSmallWindows) {
+  // the attack pass: a 0.2 m zone at each corner re-checked every node between them (one box)
+  const ElevationMap m = plane();
+  const Params p;
+  GraphManager mgr(m, p);
+  ASSERT_EQ(mgr.build_from({10.0, 10.0}), BuildStatus::Ok);
+  ZoneMask z(m);
+  mark_box(z, m, {1.0, 1.0, 1.2, 1.2}, ZoneKind::KeepOut);
+  mark_box(z, m, {18.8, 18.8, 19.0, 19.0}, ZoneKind::KeepOut);
+  const UpdateStats st = mgr.set_zones(z);
+  EXPECT_GT(st.invalidated, 0);
+  EXPECT_LT(st.local_nodes, mgr.graph().node_count() / 10) << st.local_nodes << " of " << mgr.graph().node_count();
+  const UpdateStats back = mgr.set_zones(ZoneMask{});
+  EXPECT_EQ(back.revalidated, st.invalidated);
+  EXPECT_LT(back.local_nodes, mgr.graph().node_count() / 10);
 }
 
 TEST(ZoneBuild, TheSameZonesGiveTheSameGraph) {

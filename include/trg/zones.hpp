@@ -63,20 +63,26 @@ class ZoneMask {
   std::size_t allowed_cells() const { return allowed_cells_; }
   std::size_t avoid_cells() const { return avoid_cells_; }
 
-  /// The smallest box [m] holding every cell where this mask and `other` differ (for the
-  /// re-check after a zone change); empty (x0 > x1) when they do not differ. Both on one grid.
-  /// Work: the cells of the two masks' marked extents, not the whole map.
-  Box difference(const ZoneMask& other, const ElevationMap& map) const;
-  /// The smallest box [m] holding every cell that `before` forbade and this mask does not (the
-  /// ground a zone change gives the robot); empty (x0 > x1) when none. Work: the marked extents,
-  /// the whole map only when `before` had allowed areas and this mask has none.
-  Box freed(const ZoneMask& before, const ElevationMap& map) const;
+  /// Where this mask and `other` differ (for the re-check after a zone change): one box [m]
+  /// per 8-connected group of the storage tiles holding differing cells, each the smallest box
+  /// of those cells; none when the masks do not differ; the whole map when allowed areas appear
+  /// or go. Both on one grid (or `other` default-constructed). Work: the tiles either mask has
+  /// marked, so two small zones far apart give two small boxes, not the map between them.
+  std::vector<Box> difference(const ZoneMask& other, const ElevationMap& map) const;
+  /// As difference(), the regions of the cells that `before` forbade and this mask does not
+  /// (the ground a zone change gives the robot); the whole map when `before` had allowed areas
+  /// and this mask has none.
+  std::vector<Box> freed(const ZoneMask& before, const ElevationMap& map) const;
   /// A 64-bit signature of the zones (FNV-1a over the cells), 0 for no zones: graph files
   /// record it and refuse a plan whose zones differ.
   std::uint64_t signature() const;
 
  private:
   static constexpr std::uint8_t kKeepOutBit = 1, kAllowedBit = 2, kAvoidBit = 4;
+  /// The regions (see difference()) of the cells where pred(row, col) holds, looking only in
+  /// the tiles this mask or `other` has marked.
+  template <class Pred>
+  std::vector<Box> regions_where(const ZoneMask& other, const ElevationMap& map, Pred pred) const;
   // Storage in tiles of kTile x kTile cells, allocated when a cell of theirs is first marked: a
   // mask costs its marked tiles, not the map (a 10 m zone on a 400 m map at 5 cm: 25 tiles, where
   // a cell per cell mask was 64 MB to allocate, zero and copy on every change).
@@ -101,8 +107,6 @@ class ZoneMask {
   std::vector<float> avoid_pool_;         // kTileCells factors per allocated tile, once an avoid cell is marked
   bool has_allowed_ = false;
   std::size_t keep_out_cells_ = 0, allowed_cells_ = 0, avoid_cells_ = 0;
-  // the rows and columns holding every marked cell (empty: lo > hi); cells outside hold no zone
-  int row_lo_ = 0, row_hi_ = -1, col_lo_ = 0, col_hi_ = -1;
 };
 
 }  // namespace trg

@@ -305,55 +305,55 @@ UpdateStats GraphManager::update(Point2 robot, const Box& window) {
 UpdateStats GraphManager::set_zones(ZoneMask zones) {
   if (!zones.empty() && !zones.fits(map_)) throw std::invalid_argument("set_zones: the zones do not lie on the map's grid");
   if (zones.empty()) zones = ZoneMask(map_);
-  const Box changed = zones.difference(zones_, map_);
-  const Box freed = zones.freed(zones_, map_);
+  const std::vector<Box> changed = zones.difference(zones_, map_);
+  const std::vector<Box> freed = zones.freed(zones_, map_);
   zones_ = std::move(zones);
   UpdateStats st;
-  if (!(changed.x0 <= changed.x1)) return st;
-  // every node whose circle meets a changed cell lies within r_robot of the box, and both ends
-  // of every edge whose ellipse meets one within r_robot + r_exp (the ellipse lies within
-  // r_robot of its segment): with them all local, a zone that goes gives back the nodes and
-  // the edges it took (the ring re-check outside a window only removes)
+  if (changed.empty()) return st;
+  // every node whose circle meets a changed cell lies within r_robot of its region's box, and
+  // both ends of every edge whose ellipse meets one within r_robot + r_exp (the ellipse lies
+  // within r_robot of its segment): with them all local, a zone that goes gives back the nodes
+  // and the edges it took (the ring re-check outside a window only removes). One window per
+  // region: two small zones far apart re-check two small windows, not the map between them.
   const double reach = params_.r_robot + params_.r_exp;
-  const Box window{changed.x0 - reach, changed.y0 - reach, changed.x1 + reach, changed.y1 + reach};
-  std::vector<int> local;
-  graph_.for_each_node_in_box(window.x0, window.y0, window.x1, window.y1, [&](int n) { local.push_back(n); });
-  std::sort(local.begin(), local.end());
-  st.local_nodes = static_cast<int>(local.size());
-  recheck_window(window, local, {}, st);
+  const auto grown = [&](const Box& b) { return Box{b.x0 - reach, b.y0 - reach, b.x1 + reach, b.y1 + reach}; };
+  std::vector<int> local, in_window;
+  for (const Box& region : changed) {
+    const Box window = grown(region);
+    in_window.clear();
+    graph_.for_each_node_in_box(window.x0, window.y0, window.x1, window.y1, [&](int n) { in_window.push_back(n); });
+    std::sort(in_window.begin(), in_window.end());
+    st.local_nodes += static_cast<int>(in_window.size());
+    recheck_window(window, in_window, {}, st);
+    local.insert(local.end(), in_window.begin(), in_window.end());
+  }
   // Ground the old zones forbade and no node covers (a graph built round a zone that is now
   // gone): grown into from the nodes around it, as construction would (Sec. III-B), inside the
-  // freed box and the reach around it. Ground whose nodes came back above needs no growth: the
-  // check walks the freed box at r_robot spacing for a standable point with no node within r_exp.
-  if (freed.x0 <= freed.x1) {
-    const Box grow{freed.x0 - reach, freed.y0 - reach, freed.x1 + reach, freed.y1 + reach};
-    const RiskModel& risk = builder_.risk();
-    const double step = params_.r_robot;
-    // the seeds are the nodes near the uncovered points, not every node of the box: two small
-    // zones freed at opposite corners make a box of the whole map, and re-expanding all its
-    // nodes cost more than the build (olinda: 0.36 s against 0.30 s) and added 30 % more edges
-    const double seed_r = 2.0 * params_.r_exp + step;
-    std::vector<char> is_seed(static_cast<std::size_t>(graph_.node_count()), 0);
-    bool uncovered = false;
-    for (double y = freed.y0 + 0.5 * step; y < freed.y1 + 0.5 * step; y += step)
-      for (double x = freed.x0 + 0.5 * step; x < freed.x1 + 0.5 * step; x += step) {
-        const Point2 q{std::min(x, freed.x1), std::min(y, freed.y1)};
+  // freed region and the reach around it. Ground whose nodes came back above needs no growth:
+  // the check walks the freed region at r_robot spacing for a standable point with no node
+  // within r_exp. The seeds are the nodes near those points, not every node of the region (a
+  // region can be the whole map: re-expanding all its nodes cost more than the build).
+  const RiskModel& risk = builder_.risk();
+  const double step = params_.r_robot, seed_r = 2.0 * params_.r_exp + step;
+  for (const Box& region : freed) {
+    std::vector<int> seeds;
+    for (double y = region.y0 + 0.5 * step; y < region.y1 + 0.5 * step; y += step)
+      for (double x = region.x0 + 0.5 * step; x < region.x1 + 0.5 * step; x += step) {
+        const Point2 q{std::min(x, region.x1), std::min(y, region.y1)};
         bool near = false;
         graph_.for_each_node_within(q, params_.r_exp, [&](int n, double) { near = near || graph_.node(n).state != NodeState::Invalid; });
         if (near || !risk.evaluate_node(q).stable) continue;
-        uncovered = true;
         graph_.for_each_node_within(q, seed_r, [&](int n, double) {
-          if (graph_.node(n).state != NodeState::Invalid) is_seed[static_cast<std::size_t>(n)] = 1;
+          if (graph_.node(n).state != NodeState::Invalid) seeds.push_back(n);
         });
       }
-    if (uncovered) {
-      std::vector<int> seeds;
-      for (std::size_t n = 0; n < is_seed.size(); ++n)
-        if (is_seed[n]) seeds.push_back(static_cast<int>(n));
-      const std::vector<int> added = builder_.expand(graph_, seeds, rng_, stats_, &grow);
-      st.nodes_added += static_cast<int>(added.size());
-      local.insert(local.end(), added.begin(), added.end());
-    }
+    if (seeds.empty()) continue;
+    std::sort(seeds.begin(), seeds.end());
+    seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
+    const Box grow = grown(region);
+    const std::vector<int> added = builder_.expand(graph_, seeds, rng_, stats_, &grow);
+    st.nodes_added += static_cast<int>(added.size());
+    local.insert(local.end(), added.begin(), added.end());
   }
   // reachability (eq. 2) of the nodes it touched
   for (int i : local)

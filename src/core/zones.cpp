@@ -45,13 +45,6 @@ void ZoneMask::mark(int row, int col, ZoneKind kind, float factor) {
   }
   const std::size_t at = static_cast<std::size_t>(t) * kTileCells + in_tile(row, col);
   std::uint8_t& f = flag_pool_[at];
-  if (row_lo_ > row_hi_) {
-    row_lo_ = row_hi_ = row;
-    col_lo_ = col_hi_ = col;
-  } else {
-    row_lo_ = std::min(row_lo_, row), row_hi_ = std::max(row_hi_, row);
-    col_lo_ = std::min(col_lo_, col), col_hi_ = std::max(col_hi_, col);
-  }
   switch (kind) {
     case ZoneKind::KeepOut:
       if (!(f & kKeepOutBit)) ++keep_out_cells_;
@@ -73,55 +66,79 @@ void ZoneMask::mark(int row, int col, ZoneKind kind, float factor) {
   }
 }
 
-Box ZoneMask::difference(const ZoneMask& other, const ElevationMap& map) const {
-  Box b{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
-        -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+template <class Pred>
+std::vector<Box> ZoneMask::regions_where(const ZoneMask& other, const ElevationMap& map, Pred pred) const {
+  const ZoneMask& grid = tile_of_.empty() ? other : *this;  // the grid (a default mask has none)
+  const int tile_rows = grid.tile_cols_ > 0 ? static_cast<int>(grid.tile_of_.size() / grid.tile_cols_) : 0;
+  const auto allocated = [&](const ZoneMask& z, std::size_t t) { return t < z.tile_of_.size() && z.tile_of_[t] >= 0; };
+  // per tile with a cell where pred holds: the rows and columns of those cells
+  struct Span {
+    int r0, r1, c0, c1;
+  };
+  std::vector<int> span_of(grid.tile_of_.size(), -1);
+  std::vector<Span> spans;
+  std::vector<std::size_t> hit;  // tiles with a span, ascending
+  for (std::size_t t = 0; t < grid.tile_of_.size(); ++t) {
+    if (!allocated(*this, t) && !allocated(other, t)) continue;
+    const int tr = static_cast<int>(t / grid.tile_cols_), tc = static_cast<int>(t % grid.tile_cols_);
+    Span sp{grid.rows_, -1, grid.cols_, -1};
+    for (int r = tr << kTileShift, re = std::min(grid.rows_, (tr + 1) << kTileShift); r < re; ++r)
+      for (int c = tc << kTileShift, ce = std::min(grid.cols_, (tc + 1) << kTileShift); c < ce; ++c)
+        if (pred(r, c)) sp = {std::min(sp.r0, r), std::max(sp.r1, r), std::min(sp.c0, c), std::max(sp.c1, c)};
+    if (sp.r1 < 0) continue;
+    span_of[t] = static_cast<int>(spans.size());
+    spans.push_back(sp);
+    hit.push_back(t);
+  }
+  // 8-connected groups of those tiles (flood fill), each group's cells as one box
+  std::vector<Box> out;
+  std::vector<char> seen(grid.tile_of_.size(), 0);
+  std::vector<std::size_t> stack;
+  const double res = map.resolution();
+  for (const std::size_t start : hit) {
+    if (seen[start]) continue;
+    Span g{grid.rows_, -1, grid.cols_, -1};
+    stack.assign(1, start);
+    seen[start] = 1;
+    while (!stack.empty()) {
+      const std::size_t t = stack.back();
+      stack.pop_back();
+      const Span& sp = spans[static_cast<std::size_t>(span_of[t])];
+      g = {std::min(g.r0, sp.r0), std::max(g.r1, sp.r1), std::min(g.c0, sp.c0), std::max(g.c1, sp.c1)};
+      const int tr = static_cast<int>(t / grid.tile_cols_), tc = static_cast<int>(t % grid.tile_cols_);
+      for (int dr = -1; dr <= 1; ++dr)
+        for (int dc = -1; dc <= 1; ++dc) {
+          const int nr = tr + dr, nc = tc + dc;
+          if (nr < 0 || nc < 0 || nr >= tile_rows || nc >= grid.tile_cols_) continue;
+          const std::size_t n = static_cast<std::size_t>(nr) * grid.tile_cols_ + nc;
+          if (span_of[n] < 0 || seen[n]) continue;
+          seen[n] = 1;
+          stack.push_back(n);
+        }
+    }
+    out.push_back({map.x_min() + g.c0 * res, map.y_max() - (g.r1 + 1) * res, map.x_min() + (g.c1 + 1) * res,
+                   map.y_max() - g.r0 * res});
+  }
+  return out;
+}
+
+std::vector<Box> ZoneMask::difference(const ZoneMask& other, const ElevationMap& map) const {
+  // with allowed areas appearing or going, every cell outside them changes meaning
+  if (has_allowed_ != other.has_allowed_) return {{map.x_min(), map.y_min(), map.x_max(), map.y_max()}};
+  // unmarked cells (tiles neither mask has marked) are the same in both
   const auto cell_at = [&](const ZoneMask& z, int r, int c) -> std::pair<std::uint8_t, float> {
     if (!z.in(r, c)) return {0, 0.0f};
     return {z.flag(r, c), z.avoid(r, c)};
   };
-  // with allowed areas appearing or going, every cell outside them changes meaning
-  if (has_allowed_ != other.has_allowed_) return {map.x_min(), map.y_min(), map.x_max(), map.y_max()};
-  // outside both masks' marked extents every cell is unmarked in both: compare only within them
-  int r0 = map.rows(), r1 = -1, c0 = map.cols(), c1 = -1;
-  for (const ZoneMask* z : {this, &other})
-    if (z->row_lo_ <= z->row_hi_) {
-      r0 = std::min(r0, z->row_lo_), r1 = std::max(r1, z->row_hi_);
-      c0 = std::min(c0, z->col_lo_), c1 = std::max(c1, z->col_hi_);
-    }
-  r0 = std::max(r0, 0), r1 = std::min(r1, map.rows() - 1), c0 = std::max(c0, 0), c1 = std::min(c1, map.cols() - 1);
-  for (int r = r0; r <= r1; ++r)
-    for (int c = c0; c <= c1; ++c) {
-      if (cell_at(*this, r, c) == cell_at(other, r, c)) continue;
-      const Point2 p = map.center_of({r, c});
-      const double h = 0.5 * map.resolution();
-      b = {std::min(b.x0, p.x - h), std::min(b.y0, p.y - h), std::max(b.x1, p.x + h), std::max(b.y1, p.y + h)};
-    }
-  return b;
+  return regions_where(other, map, [&](int r, int c) { return cell_at(*this, r, c) != cell_at(other, r, c); });
 }
 
-Box ZoneMask::freed(const ZoneMask& before, const ElevationMap& map) const {
-  Box b{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
-        -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+std::vector<Box> ZoneMask::freed(const ZoneMask& before, const ElevationMap& map) const {
   // the allowed areas gone: all ground outside them is given back
-  if (before.has_allowed_ && !has_allowed_) return {map.x_min(), map.y_min(), map.x_max(), map.y_max()};
+  if (before.has_allowed_ && !has_allowed_) return {{map.x_min(), map.y_min(), map.x_max(), map.y_max()}};
   // otherwise a freed cell is marked in one of the masks (an unmarked cell is forbidden in both
   // or in neither when allowed areas stay, and before forbade it only by a mark when it had none)
-  int r0 = map.rows(), r1 = -1, c0 = map.cols(), c1 = -1;
-  for (const ZoneMask* z : {this, &before})
-    if (z->row_lo_ <= z->row_hi_) {
-      r0 = std::min(r0, z->row_lo_), r1 = std::max(r1, z->row_hi_);
-      c0 = std::min(c0, z->col_lo_), c1 = std::max(c1, z->col_hi_);
-    }
-  r0 = std::max(r0, 0), r1 = std::min(r1, map.rows() - 1), c0 = std::max(c0, 0), c1 = std::min(c1, map.cols() - 1);
-  const double h = 0.5 * map.resolution();
-  for (int r = r0; r <= r1; ++r)
-    for (int c = c0; c <= c1; ++c) {
-      if (!before.forbidden(r, c) || forbidden(r, c)) continue;
-      const Point2 p = map.center_of({r, c});
-      b = {std::min(b.x0, p.x - h), std::min(b.y0, p.y - h), std::max(b.x1, p.x + h), std::max(b.y1, p.y + h)};
-    }
-  return b;
+  return regions_where(before, map, [&](int r, int c) { return before.forbidden(r, c) && !forbidden(r, c); });
 }
 
 std::uint64_t ZoneMask::signature() const {
