@@ -320,8 +320,8 @@ ElevationMap from_points(std::size_t n, const PointCloudOptions& o, PointCloudIn
   // most 64 distinct cells, so the points count as at most 64 per block they fall in (a bitmap
   // of the blocks: cells / 512 bytes, at most 4 MB)
   double distinct = static_cast<double>(inside);
-  if (!o.bounds && o.max_cells_per_point > 0.0 && cols_d * rows_d > 1e7 &&
-      cols_d * rows_d <= o.max_cells_per_point * distinct) {
+  const bool per_point_rule = !o.bounds && o.max_cells_per_point > 0.0 && cols_d * rows_d > 1e7;
+  if (per_point_rule && cols_d * rows_d <= o.max_cells_per_point * distinct) {
     const double gx = std::floor(lo_x / res), gy = std::floor(lo_y / res);
     const auto bcols = static_cast<std::size_t>(std::ceil(cols_d / 8.0)), brows = static_cast<std::size_t>(std::ceil(rows_d / 8.0));
     std::vector<bool> seen(bcols * brows, false);
@@ -336,8 +336,7 @@ ElevationMap from_points(std::size_t n, const PointCloudOptions& o, PointCloudIn
     }
     distinct = std::min(distinct, 64.0 * static_cast<double>(blocks));
   }
-  if (!o.bounds && o.max_cells_per_point > 0.0 && cols_d * rows_d > 1e7 &&
-      cols_d * rows_d > o.max_cells_per_point * distinct)
+  if (per_point_rule && cols_d * rows_d > o.max_cells_per_point * distinct)
     throw IoError("point cloud: " + fmt_count(static_cast<double>(inside)) + " points" +
                   (distinct < static_cast<double>(inside) ? " (at most " + fmt_count(distinct) + " distinct cells of them)" : std::string()) +
                   " span " + fmt_num(hi_x - lo_x) + " x " +
