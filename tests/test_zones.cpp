@@ -473,6 +473,28 @@ TEST(ZoneManager, TwoSmallZonesFarApartReCheckTwoSmallWindows) {
   EXPECT_LT(back.local_nodes, mgr.graph().node_count() / 10);
 }
 
+TEST(ZoneManager, ManySmallZonesOnAFineGridReCheckEachNodeOnce) {
+  // the second attack pass: a one-cell zone in every other 64 x 64 tile of a 1 cm grid made one
+  // region each, and their windows and rings overlapped many times (729 zones cost 2x a build on
+  // olinda at 1 cm, counting 28,813 local nodes on a graph of 14,383); regions that near are
+  // merged, so the windows are disjoint and no node is counted twice
+  const ElevationMap m = test::flat(8.0, 0.01);  // 800 x 800 cells, 13 x 13 tiles
+  const Params p;
+  GraphManager mgr(m, p);
+  ASSERT_EQ(mgr.build_from({4.0, 4.0}), BuildStatus::Ok);
+  ZoneMask z(m);
+  int zones = 0;
+  for (int r = 0; r < m.rows(); r += 128)
+    for (int c = 0; c < m.cols(); c += 128) z.mark(r, c, ZoneKind::KeepOut), ++zones;
+  ASSERT_EQ(z.difference(ZoneMask{}, m).size(), static_cast<std::size_t>(zones));  // one region per zone
+  const UpdateStats add = mgr.set_zones(z);
+  EXPECT_GT(add.invalidated, 0);
+  EXPECT_LE(add.local_nodes, mgr.graph().node_count());
+  const UpdateStats clear = mgr.set_zones(ZoneMask{});
+  EXPECT_LE(clear.local_nodes, mgr.graph().node_count());
+  EXPECT_GT(clear.revalidated, 0);
+}
+
 TEST(ZoneBuild, TheSameZonesGiveTheSameGraph) {
   const ElevationMap m = plane();
   Params p;

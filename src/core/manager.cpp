@@ -14,6 +14,29 @@ constexpr std::uint64_t kManagerStream = 0x9e3779b97f4a7c15ULL;
 
 Box shrink(const Box& b, double by) { return {b.x0 + by, b.y0 + by, b.x1 - by, b.y1 - by}; }
 
+/// Boxes that come within 2 x `margin` of each other are replaced by their union, until none
+/// do: the re-check windows (a region grown by `margin`) and their rings (another `margin`) of
+/// the boxes left then overlap nowhere, so no node is re-checked twice; at worst one box.
+std::vector<Box> merge_near(std::vector<Box> b, double margin) {
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (std::size_t i = 0; i < b.size(); ++i)
+      for (std::size_t j = i + 1; j < b.size();) {
+        const bool near = b[i].x0 <= b[j].x1 + 2 * margin && b[j].x0 <= b[i].x1 + 2 * margin &&
+                          b[i].y0 <= b[j].y1 + 2 * margin && b[j].y0 <= b[i].y1 + 2 * margin;
+        if (!near) {
+          ++j;
+          continue;
+        }
+        b[i] = {std::min(b[i].x0, b[j].x0), std::min(b[i].y0, b[j].y0), std::max(b[i].x1, b[j].x1), std::max(b[i].y1, b[j].y1)};
+        b[j] = b.back();
+        b.pop_back();
+        merged = true;
+      }
+  }
+  return b;
+}
+
 /// Turns node i invalid (eq. 1 failed) and removes its edges; returns how many it had.
 int drop_node(Graph& g, int i) {
   g.set_state(i, NodeState::Invalid);
@@ -305,7 +328,10 @@ UpdateStats GraphManager::update(Point2 robot, const Box& window) {
 UpdateStats GraphManager::set_zones(ZoneMask zones) {
   if (!zones.empty() && !zones.fits(map_)) throw std::invalid_argument("set_zones: the zones do not lie on the map's grid");
   if (zones.empty()) zones = ZoneMask(map_);
-  const std::vector<Box> changed = zones.difference(zones_, map_);
+  const double reach = params_.r_robot + params_.r_exp;
+  // regions whose windows or rings would overlap are one (many small zones on a fine grid
+  // re-checked the same nodes once per region: 729 zones cost 2x a build on olinda at 1 cm)
+  const std::vector<Box> changed = merge_near(zones.difference(zones_, map_), 2.0 * reach);
   const std::vector<Box> freed = zones.freed(zones_, map_);
   zones_ = std::move(zones);
   UpdateStats st;
@@ -315,7 +341,6 @@ UpdateStats GraphManager::set_zones(ZoneMask zones) {
   // within r_robot of its segment): with them all local, a zone that goes gives back the nodes
   // and the edges it took (the ring re-check outside a window only removes). One window per
   // region: two small zones far apart re-check two small windows, not the map between them.
-  const double reach = params_.r_robot + params_.r_exp;
   const auto grown = [&](const Box& b) { return Box{b.x0 - reach, b.y0 - reach, b.x1 + reach, b.y1 + reach}; };
   std::vector<int> local, in_window;
   for (const Box& region : changed) {
