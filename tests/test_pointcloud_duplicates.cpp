@@ -1,6 +1,6 @@
 // Attack pass regression test: the cells-per-point bound of a point cloud counted repeated
 // points, so a 546 KB binary_compressed PCD of 4e6 points on two corners made a 2.6e8-cell map
-// (2.2 GB); points count at most 64 per 8 x 8-cell block they fill.
+// (2.2 GB); and a second pass spread the repeats one block apart. Distinct cells are counted.
 #include <gtest/gtest.h>
 
 #include <string>
@@ -37,8 +37,18 @@ TEST(PointCloudDuplicates, RepeatedPointsDoNotBuyAHugeMostlyEmptyMap) {
   std::vector<Point3> pts;
   for (int i = 0; i < 200000; ++i) pts.push_back({0.2, 0.2, 0.0}), pts.push_back({3999.7, 3999.7, 0.0});
   const std::string m = error_of(pts, quantile(1.0));
-  EXPECT_NE(m.find("400000 points (at most 128 distinct cells of them)"), std::string::npos) << m;
+  EXPECT_NE(m.find("400000 points (on 2 distinct cells)"), std::string::npos) << m;
   EXPECT_NE(m.find("more than max_cells_per_point = 64"), std::string::npos) << m;
+  // the second attack pass: each point of a 200 x 200 lattice 0.5 m apart repeated 64 times, at
+  // 1 cm: 1e8 cells for 2.56e6 points (39 a point; 64 per 8 x 8-cell block passed), on 40,000
+  // distinct cells (2,500 a cell): refused
+  std::vector<Point3> lattice;
+  lattice.reserve(200 * 200 * 64);
+  for (int y = 0; y < 200; ++y)
+    for (int x = 0; x < 200; ++x)
+      for (int k = 0; k < 64; ++k) lattice.push_back({0.005 + 0.5 * x, 0.005 + 0.5 * y, 0.0});
+  const std::string l = error_of(lattice, quantile(0.01));
+  EXPECT_NE(l.find("2560000 points (on 40000 distinct cells)"), std::string::npos) << l;
   // a sparse cloud that is spread, one point every 7 m on 3400 m (49 cells a point): made
   std::vector<Point3> spread;
   for (int y = 0; y < 486; ++y)

@@ -316,29 +316,29 @@ ElevationMap from_points(std::size_t n, const PointCloudOptions& o, PointCloudIn
                   " m), more than the limit of " + fmt_num(max_cells) +
                   " cells; use a coarser resolution or bounds");
   // points that repeat count once: a small binary_compressed PCD of 4e6 points on two corners
-  // (546 KB) passed as 4e6 points and made 2.6e8 cells (2.2 GB). Per block of 8 x 8 cells at
-  // most 64 distinct cells, so the points count as at most 64 per block they fall in (a bitmap
-  // of the blocks: cells / 512 bytes, at most 4 MB)
+  // (546 KB) passed as 4e6 points and made 2.6e8 cells (2.2 GB), and one point repeated 64 times
+  // per 8 x 8-cell block passed a per-block count. The distinct cells are counted exactly: the
+  // points' cell indices sorted (8 bytes per point, beside the points already in memory)
   double distinct = static_cast<double>(inside);
   const bool per_point_rule = !o.bounds && o.max_cells_per_point > 0.0 && cols_d * rows_d > 1e7;
   if (per_point_rule && cols_d * rows_d <= o.max_cells_per_point * distinct) {
     const double gx = std::floor(lo_x / res), gy = std::floor(lo_y / res);
-    const auto bcols = static_cast<std::size_t>(std::ceil(cols_d / 8.0)), brows = static_cast<std::size_t>(std::ceil(rows_d / 8.0));
-    std::vector<bool> seen(bcols * brows, false);
-    std::size_t blocks = 0;
+    std::vector<std::uint64_t> cell;
+    cell.reserve(inside);
     for (std::size_t i = 0; i < n; ++i) {
       double x, y, z;
       get(i, x, y, z);
       if (!(std::isfinite(x) && std::isfinite(y) && fits_float(z))) continue;
-      const auto bx = std::min(bcols - 1, static_cast<std::size_t>(std::max(0.0, std::floor(x / res) - gx) / 8.0));
-      const auto by = std::min(brows - 1, static_cast<std::size_t>(std::max(0.0, std::floor(y / res) - gy) / 8.0));
-      if (!seen[by * bcols + bx]) seen[by * bcols + bx] = true, ++blocks;
+      const auto cx = static_cast<std::uint64_t>(std::max(0.0, std::floor(x / res) - gx));
+      const auto cy = static_cast<std::uint64_t>(std::max(0.0, std::floor(y / res) - gy));
+      cell.push_back(cy * static_cast<std::uint64_t>(cols_d) + cx);
     }
-    distinct = std::min(distinct, 64.0 * static_cast<double>(blocks));
+    std::sort(cell.begin(), cell.end());
+    distinct = static_cast<double>(std::unique(cell.begin(), cell.end()) - cell.begin());
   }
   if (per_point_rule && cols_d * rows_d > o.max_cells_per_point * distinct)
     throw IoError("point cloud: " + fmt_count(static_cast<double>(inside)) + " points" +
-                  (distinct < static_cast<double>(inside) ? " (at most " + fmt_count(distinct) + " distinct cells of them)" : std::string()) +
+                  (distinct < static_cast<double>(inside) ? " (on " + fmt_count(distinct) + " distinct cells)" : std::string()) +
                   " span " + fmt_num(hi_x - lo_x) + " x " +
                   fmt_num(hi_y - lo_y) + " m, a map of " + fmt_count(cols_d - 2.0) + " x " + fmt_count(rows_d - 2.0) +
                   " cells at " + fmt_num(res) + " m (" + fmt_num(cols_d * rows_d / distinct) +
