@@ -445,22 +445,30 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
   double alt_prepare_s = std::nan(""), plan_alt_ms = std::nan(""), plan_plain_warm_ms = std::nan("");
   int alt_expanded = 0;
   double rss_alt = rss_planner;
-  if (plan.found()) {
-    t0 = Clock::now();
-    planner.plan(start, goal);  // the search again, warm, without landmarks
-    plan_plain_warm_ms = 1e3 * seconds_since(t0);
-  }
+  // warm plans are timed as the median of 5 (one plan is a few ms: a single run is noise on a
+  // shared machine)
+  const auto median_plan_ms = [&](PlanResult* last) {
+    std::vector<double> ms;
+    for (int k = 0; k < 5; ++k) {
+      t0 = Clock::now();
+      PlanResult r = planner.plan(start, goal);
+      ms.push_back(1e3 * seconds_since(t0));
+      if (last) *last = std::move(r);
+    }
+    std::sort(ms.begin(), ms.end());
+    return ms[2];
+  };
+  if (plan.found()) plan_plain_warm_ms = median_plan_ms(nullptr);  // the search again, warm, without landmarks
   if (o.landmarks > 0 && plan.found()) {
     t0 = Clock::now();
     planner.prepare_landmarks(o.landmarks);
     alt_prepare_s = seconds_since(t0);
     rss_alt = peak_rss_mb();
-    t0 = Clock::now();
-    const PlanResult alt = planner.plan(start, goal);
-    plan_alt_ms = 1e3 * seconds_since(t0);
+    PlanResult alt;
+    plan_alt_ms = median_plan_ms(&alt);
     alt_expanded = alt.expanded;
     const PlannerInfo pi = planner.info();
-    fmt::print("landmarks {} made in {:.2f} s ({:.0f} MB); the plan again: {:.2f} ms against {:.2f} ms without ({:.1f}x), {} nodes "
+    fmt::print("landmarks {} made in {:.2f} s ({:.0f} MB); the plan again (median of 5): {:.2f} ms against {:.2f} ms without ({:.1f}x), {} nodes "
                "expanded against {}, cost {} ({:.6f} / {:.6f}); {}\n",
                o.landmarks, alt_prepare_s, pi.landmark_bytes / 1048576.0, plan_alt_ms, plan_plain_warm_ms, plan_plain_warm_ms / plan_alt_ms,
                alt.expanded, plan.expanded, std::abs(alt.cost - plan.cost) <= 1e-9 * plan.cost ? "the same" : "DIFFERENT",
