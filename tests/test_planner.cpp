@@ -409,3 +409,65 @@ TEST(Planner, LandmarksKeepTheOptimalCostAndExpandFewerNodesAlsoAfterChanges) {
   std::printf("[ ALT ] expansions before changes: plain %ld, ALT %ld (%.1fx fewer); after: plain %ld, ALT %ld\n", plain_before,
               alt_before, static_cast<double>(plain_before) / alt_before, plain_expanded - plain_before, alt_expanded - alt_before);
 }
+
+// The landmark table is indexed by the search graph's slots; making the search graph whole
+// (compact(), or a large change) numbers the slots anew, and the table follows its nodes: the
+// same bounds, so the same expansions, before and after, and still the optimal cost after
+// changes made before the compaction (their slots were appended: no row, the changed regions'
+// bound instead).
+TEST(Planner, LandmarksFollowTheSlotsWhenTheSearchGraphIsMadeWhole) {
+  ElevationMap truth = test::sine_hills(0.35, 6.0, 30.0, 0.1);
+  test::add_noise(truth, 0.01, 7);
+  ElevationMap prior = truth;
+  test::make_unknown(prior, 20.0, 0.0, 30.0, 30.0);
+  Params params;
+  GraphManager mgr(prior, params);
+  ASSERT_EQ(mgr.build_from({3, 15}), BuildStatus::Ok);
+  const Planner alt(mgr.graph(), mgr.map(), params);
+  alt.prepare_landmarks(8);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(1.0, 19.0);
+  std::vector<std::pair<Point2, Point2>> queries;
+  for (int k = 0; k < 40; ++k) queries.push_back({{u(rng), u(rng)}, {u(rng), u(rng)}});
+  const auto run = [&] {
+    std::vector<PlanResult> out;
+    for (const auto& [a, b] : queries) out.push_back(alt.plan(a, b));
+    return out;
+  };
+  const std::vector<PlanResult> before = run();
+  const PlannerInfo info_before = alt.info();
+  alt.compact();
+  const PlannerInfo info_after = alt.info();
+  EXPECT_EQ(info_after.landmarks, 8) << "the landmarks were dropped by the compaction";
+  EXPECT_EQ(info_after.patches, 0u);
+  EXPECT_EQ(info_after.slots, info_before.slots);
+  const std::vector<PlanResult> after = run();
+  int found = 0;
+  for (std::size_t k = 0; k < queries.size(); ++k) {
+    ASSERT_EQ(before[k].status, after[k].status) << "query " << k;
+    if (!before[k].found()) continue;
+    ++found;
+    EXPECT_EQ(before[k].cost, after[k].cost) << "query " << k;
+    EXPECT_EQ(before[k].expanded, after[k].expanded) << "query " << k << ": other bounds after the compaction";
+    EXPECT_EQ(before[k].path.node_ids, after[k].path.node_ids) << "query " << k;
+  }
+  EXPECT_GT(found, 20);
+  // changes (new nodes in the east, slots appended), then a compaction: optimal still
+  for (double x = 16.0; x <= 26.0; x += 2.5) mgr.update(test::window_of(truth, {x, 15.0}, 4.0), {x, 15.0});
+  ASSERT_GT(alt.info().appended_slots, 0);
+  alt.compact();
+  EXPECT_EQ(alt.info().landmarks, 8);
+  EXPECT_GT(alt.info().changed_regions, 0);
+  const Planner plain(mgr.graph(), mgr.map(), params);
+  std::uniform_real_distribution<double> w(1.0, 29.0);
+  int compared = 0;
+  for (int k = 0; k < 60; ++k) {
+    const Point2 a{w(rng), w(rng)}, b{w(rng), w(rng)};
+    const PlanResult p = plain.plan(a, b), x = alt.plan(a, b);
+    ASSERT_EQ(p.status, x.status) << "query " << k;
+    if (!p.found()) continue;
+    ++compared;
+    EXPECT_NEAR(x.cost, p.cost, 1e-9 * p.cost) << "query " << k;
+  }
+  EXPECT_GT(compared, 30);
+}

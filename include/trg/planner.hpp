@@ -150,6 +150,9 @@ class Planner {
   std::string zone_note(PlanStatus s, Point2 p) const;
   /// The compact graph of the graph's current revision, built if needed.
   std::shared_ptr<const SearchGraph> search_graph() const;
+  /// Before `next` (a whole copy, new slot numbers) replaces graph_copy_: the landmarks
+  /// follow it (remapped), or are dropped when out of date. Holds mutex_.
+  void carry_landmarks(const SearchGraph& next) const;
   std::unique_ptr<Search> take_search() const;
   void give_back(std::unique_ptr<Search> q) const;
 

@@ -2,6 +2,7 @@
 #include "trg/planner.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <initializer_list>
 #include <bit>
 #include <cmath>
@@ -143,6 +144,7 @@ struct Planner::SearchGraph {
   };
 
   std::uint64_t lineage = 0, revision = 0;
+  std::uint64_t numbering = 0;  // the whole copy this version descends from: its slots mean the same nodes
   int slots = 0;            // slots in use or retired
   int nodes = 0;            // graph nodes slot_of covers
   int appended = 0;         // slots added by patches since the copy was made whole
@@ -210,7 +212,14 @@ void Planner::SearchGraph::rebuild_page(const Graph& g, int p, const std::vector
   pages[p] = std::move(page);
 }
 
-Planner::SearchGraph::SearchGraph(const Graph& g) : lineage(g.lineage()), revision(g.revision()) {
+namespace {
+std::uint64_t new_numbering() {
+  static std::atomic<std::uint64_t> next{1};
+  return next.fetch_add(1, std::memory_order_relaxed);
+}
+}  // namespace
+
+Planner::SearchGraph::SearchGraph(const Graph& g) : lineage(g.lineage()), revision(g.revision()), numbering(new_numbering()) {
   const int n = g.node_count();
   // Slot order: usable nodes ordered by the Hilbert index of the cell they fall in, on a grid
   // over their bounding box with about one cell per node (a counting sort; nodes that share a
@@ -281,6 +290,7 @@ std::shared_ptr<const Planner::SearchGraph> Planner::SearchGraph::patched(const 
   std::shared_ptr<SearchGraph> next(new SearchGraph());
   next->lineage = g.lineage();
   next->revision = g.revision();
+  next->numbering = old.numbering;
   next->slots = old.slots;
   next->nodes = n;
   next->appended = old.appended;
@@ -392,19 +402,38 @@ struct Planner::Search {
 };
 
 // ALT lower bounds: for `count` landmarks, the eq. 7 cost (Gamma = gamma) from each landmark
-// to every graph node, by node index (node indices never change, so the table outlives
-// compactions), rounded down to float; kUnreachable where a node cannot be reached. `slack`
-// is subtracted from every bound: float rounding can make a difference of two rounded
-// distances exceed the true one by an ulp.
+// to every slot of the search graphs of one numbering (so that the rows of slots near each
+// other on the terrain lie near each other in memory, as the search reads them), rounded down
+// to float; kUnreachable where a slot cannot be reached or was added after the table was made.
+// When the search graph is made whole (new slot numbers), the table is carried over to the new
+// numbering (remapped). `slack` is subtracted from every bound: float rounding can make a
+// difference of two rounded distances exceed the true one by an ulp.
 struct Planner::Landmarks {
   static constexpr float kUnreachable = 1e30f;
   std::uint64_t lineage = 0, revision = 0;
+  std::uint64_t numbering = 0;  // of the search graphs whose slots index the table
   double gamma = 0.0;
   int count = 0;
-  int nodes = 0;
+  int slots = 0;  // slots with a row
   double slack = 0.0;
-  std::vector<float> dist;  // node * count + l
-  const float* of(int node) const { return dist.data() + static_cast<std::size_t>(node) * count; }
+  std::vector<float> dist;  // slot * count + l
+  const float* of(int slot) const { return dist.data() + static_cast<std::size_t>(slot) * count; }
+  /// This table for the slots of `to` (a whole copy of the same graph's history) from those of
+  /// `from` (a version of the table's numbering): rows follow their nodes.
+  std::shared_ptr<const Landmarks> remapped(const SearchGraph& from, const SearchGraph& to) const {
+    auto out = std::make_shared<Landmarks>(*this);
+    out->numbering = to.numbering;
+    out->slots = to.slots;
+    out->dist.assign(static_cast<std::size_t>(to.slots) * count, kUnreachable);
+    for (int s = 0; s < to.slots; ++s) {
+      const int node = to.place(s).node;
+      if (node < 0 || node >= from.nodes) continue;
+      const int fs = from.slot(node);
+      if (fs < 0 || fs >= slots) continue;
+      std::copy_n(of(fs), count, out->dist.data() + static_cast<std::size_t>(s) * count);
+    }
+    return out;
+  }
 };
 
 Planner::Planner(const Graph& graph, const ElevationMap& map, const Params& params, const ZoneMask* zones)
@@ -451,6 +480,7 @@ std::shared_ptr<const Planner::SearchGraph> Planner::search_graph() const {
     change_log_start_ = g.revision();
   }
   if (!next) next = std::make_shared<const SearchGraph>(g);  // queries running keep theirs
+  carry_landmarks(*next);
   graph_copy_ = std::move(next);
   return graph_copy_;
 }
@@ -499,8 +529,9 @@ void Planner::prepare_landmarks(const Snapshot& snapshot, int count) const {
   lm->revision = sg->revision;
   lm->gamma = params_.safety_factor;
   lm->count = count;
-  lm->nodes = sg->nodes;
-  lm->dist.assign(static_cast<std::size_t>(lm->nodes) * count, Landmarks::kUnreachable);
+  lm->numbering = sg->numbering;
+  lm->slots = sg->slots;
+  lm->dist.assign(static_cast<std::size_t>(lm->slots) * count, Landmarks::kUnreachable);
   std::vector<double> dist, nearest(static_cast<std::size_t>(sg->slots), std::numeric_limits<double>::infinity());
   double farthest = 0.0;
   // farthest-first: the first landmark is the slot farthest from slot 0, each next one the slot
@@ -523,7 +554,7 @@ void Planner::prepare_landmarks(const Snapshot& snapshot, int count) const {
       if (node < 0 || !std::isfinite(dist[s])) continue;
       float f = static_cast<float>(dist[s]);
       if (static_cast<double>(f) > dist[s]) f = std::nextafter(f, 0.0f);  // round down
-      lm->dist[static_cast<std::size_t>(node) * count + l] = f;
+      lm->dist[static_cast<std::size_t>(s) * count + l] = f;
       farthest = std::max(farthest, dist[s]);
       nearest[s] = std::min(nearest[s], dist[s]);
     }
@@ -534,7 +565,20 @@ void Planner::prepare_landmarks(const Snapshot& snapshot, int count) const {
   std::lock_guard lock(mutex_);
   landmarks_wanted_ = true;
   // the graph's latest version (not the graph itself, which may be changing now)
-  if (graph_copy_ && lm->lineage == graph_copy_->lineage && lm->revision >= change_log_start_) landmarks_ = std::move(lm);
+  if (graph_copy_ && lm->lineage == graph_copy_->lineage && lm->revision >= change_log_start_) {
+    // made whole meanwhile: the table follows the new slot numbers
+    landmarks_ = lm->numbering == graph_copy_->numbering ? std::move(lm) : lm->remapped(*sg, *graph_copy_);
+  }
+}
+
+void Planner::carry_landmarks(const SearchGraph& next) const {
+  if (!landmarks_ || !graph_copy_ || landmarks_->numbering == next.numbering) return;
+  if (landmarks_->lineage != next.lineage || landmarks_->revision < change_log_start_ ||
+      landmarks_->numbering != graph_copy_->numbering) {
+    landmarks_.reset();  // out of date: prepare_landmarks() makes new ones
+    return;
+  }
+  landmarks_ = landmarks_->remapped(*graph_copy_, next);
 }
 
 bool Planner::needs_landmarks() const {
@@ -559,7 +603,8 @@ PlannerInfo Planner::info() const {
     bytes += p->arc_to.capacity() * sizeof(int) + p->arc_data.capacity() * sizeof(SearchGraph::ArcData);
   out.memory_bytes = bytes;
   std::lock_guard lock(mutex_);
-  if (landmarks_ && landmarks_->lineage == sg->lineage && landmarks_->revision >= change_log_start_) {
+  if (landmarks_ && landmarks_->lineage == sg->lineage && landmarks_->numbering == sg->numbering &&
+      landmarks_->revision >= change_log_start_) {
     out.landmarks = landmarks_->count;
     for (const auto& [rev, box] : change_log_) out.changed_regions += rev > landmarks_->revision;
     out.landmark_bytes = landmarks_->dist.capacity() * sizeof(float);
@@ -568,8 +613,10 @@ PlannerInfo Planner::info() const {
 }
 
 void Planner::compact() const {
+  search_graph();  // the change log (the landmarks' changed regions) up to the graph as it is
   auto whole = std::make_shared<const SearchGraph>(*graph_);
   std::lock_guard lock(mutex_);
+  carry_landmarks(*whole);
   graph_copy_ = std::move(whole);
 }
 
@@ -707,8 +754,8 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
   q.regions.clear();
   {
     std::lock_guard lock(mutex_);
-    if (landmarks_ && landmarks_->lineage == sg.lineage && landmarks_->revision >= change_log_start_ &&
-        landmarks_->revision <= sg.revision) {
+    if (landmarks_ && landmarks_->lineage == sg.lineage && landmarks_->numbering == sg.numbering &&
+        landmarks_->revision >= change_log_start_ && landmarks_->revision <= sg.revision) {
       lm = landmarks_;
       for (const auto& [rev, box] : change_log_)
         if (rev > lm->revision && rev <= sg.revision) q.regions.push_back({box, 0.0});
@@ -722,14 +769,15 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
   };
   for (Search::Region& r : q.regions) r.to_goal = box_distance(r.box, gx, gy);
   const int lm_count = alt ? lm->count : 0;
-  const float* const goal_row = alt && t.node < lm->nodes ? lm->of(t.node) : nullptr;
+  const int s_slot = sg.slot(s.node), t_slot = sg.slot(t.node);
+  const float* const goal_row = alt && t_slot < lm->slots ? lm->of(t_slot) : nullptr;
   const double lm_scale = alt ? std::min(1.0, (1.0 + safety_factor) / (1.0 + lm->gamma)) : 0.0;
   const double lm_slack = alt ? lm->slack : 0.0;
   // a lower bound of the cost from a slot to the goal beyond the Euclidean one (ALT case)
-  const auto alt_bound = [&](const SearchGraph::Place& pv) {
+  const auto alt_bound = [&](int v, const SearchGraph::Place& pv) {
     double a = std::numeric_limits<double>::infinity();  // unknown to the table: changed
-    if (goal_row && pv.node < lm->nodes) {
-      const float* row = lm->of(pv.node);
+    if (goal_row && v < lm->slots) {
+      const float* row = lm->of(v);
       float m = 0.0f;
       for (int l = 0; l < lm_count; ++l) m = std::max(m, std::abs(goal_row[l] - row[l]));
       a = std::max(0.0, static_cast<double>(m) - lm_slack) * lm_scale;
@@ -743,7 +791,7 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
     const SearchGraph::Place& pv = pages[v >> kPageBits]->place[v & kPageMask];
     const double dx = pv.x - gx, dy = pv.y - gy, dz = pv.z - gz;
     double h = std::sqrt(dx * dx + dy * dy + dz * dz);
-    if (alt) h = std::max(h, alt_bound(pv));
+    if (alt) h = std::max(h, alt_bound(v, pv));
     return OpenEntry{order_bits(gv + h), static_cast<std::uint32_t>(pv.node), static_cast<std::uint32_t>(v)};
   };
   // The open list: an indexed 4-ary min-heap on (f, graph node index) with decrease-key, so
@@ -796,7 +844,6 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
   // landmarks' bound is consistent but for float rounding, so with it a closed slot keeps its g
   // and is opened again if an arc improves it: the path stays optimal.
   constexpr double inf = std::numeric_limits<double>::infinity();
-  const int s_slot = sg.slot(s.node), t_slot = sg.slot(t.node);
   state[s_slot] = {s.d * (1.0 + s.avoid) * (Gamma * s.w + 1.0), open_tag, -1};
   grow();
   sift_up(size++, entry(s_slot, state[s_slot].g));
