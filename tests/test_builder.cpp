@@ -194,3 +194,47 @@ TEST(Builder, MaxNodesBoundsTheGraph) {
   EXPECT_EQ(r.graph.node_count(), 40);
   EXPECT_TRUE(r.stats.truncated);
 }
+
+// Graph arrays past 8 MB grow on huge pages (moved into a new, advised buffer): every node,
+// edge and adjacency list is intact across those moves, and edge slots are still reused.
+TEST(Graph, ArraysKeepEveryNodeAndEdgeWhenTheyGrowOntoHugePages) {
+  const int side = 400;  // 160,000 nodes (6.4 MB), about 320,000 edges (10 MB)
+  Graph g(0.0, 0.0, side, side, 1.0);
+  for (int y = 0; y < side; ++y)
+    for (int x = 0; x < side; ++x) g.add_node({x + 0.5, y + 0.5, 0.001 * x});
+  const auto id = [&](int x, int y) { return y * side + x; };
+  for (int y = 0; y < side; ++y)
+    for (int x = 0; x < side; ++x) {
+      if (x + 1 < side) g.add_edge(id(x, y), id(x + 1, y), 1.0 + x, 0.5 * y, 0.0f);
+      if (y + 1 < side) g.add_edge(id(x, y), id(x, y + 1), 2.0 + y, 0.25 * x, 0.5f);
+    }
+  ASSERT_EQ(g.node_count(), side * side);
+  ASSERT_EQ(g.live_edge_count(), 2 * side * (side - 1));
+  long checked = 0;
+  for (int y = 0; y < side; ++y)
+    for (int x = 0; x < side; ++x) {
+      const Node& n = g.node(id(x, y));
+      ASSERT_EQ(n.p.x, x + 0.5);
+      ASSERT_EQ(n.p.z, 0.001 * x);
+      ASSERT_EQ(n.degree, (x > 0) + (x + 1 < side) + (y > 0) + (y + 1 < side));
+      g.for_each_edge(id(x, y), [&](int e, int other) {
+        const Edge& ed = g.edge(e);
+        const int ox = other % side, oy = other / side;
+        const int lx = std::min(x, ox), ly = std::min(y, oy);
+        if (oy == y) {
+          EXPECT_EQ(ed.d, 1.0 + lx);
+          EXPECT_EQ(ed.w, 0.5 * y);
+        } else {
+          EXPECT_EQ(ed.d, 2.0 + ly);
+          EXPECT_EQ(ed.w, 0.25 * x);
+          EXPECT_EQ(ed.avoid, 0.5f);
+        }
+        ++checked;
+      });
+    }
+  EXPECT_EQ(checked, 2L * g.live_edge_count());
+  const int e = g.find_edge(id(7, 9), id(8, 9));
+  ASSERT_GE(e, 0);
+  g.remove_edge(e);
+  EXPECT_EQ(g.add_edge(id(7, 9), id(8, 9), 3.0, 0.0), e) << "the removed slot is reused";
+}

@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "huge_pages.hpp"
+
 namespace trg {
 
 const char* to_string(NodeState s) {
@@ -86,6 +88,8 @@ int Graph::add_node(const Point3& p, NodeState state) {
   Node n;
   n.p = p;
   n.state = state;
+  detail::reserve_huge(nodes_, nodes_.size() + 1);
+  detail::reserve_huge(bucket_next_, bucket_next_.size() + 1);
   nodes_.push_back(n);
   const std::size_t b = static_cast<std::size_t>(bucket_row(p.y)) * bucket_cols_ + bucket_col(p.x);
   bucket_next_.push_back(bucket_head_[b]);
@@ -105,6 +109,8 @@ int Graph::add_edge(int a, int b, double d, double w, float avoid) {
     edges_[e] = {a, b, d, w, avoid, true};
   } else {
     e = edge_count();
+    detail::reserve_huge(edges_, edges_.size() + 1);
+    detail::reserve_huge(next_half_, next_half_.size() + 2);
     edges_.push_back({a, b, d, w, avoid, true});
     next_half_.resize(next_half_.size() + 2);
   }

@@ -1,6 +1,8 @@
 // Risk-aware A* on the TRG (paper Sec. III-D, eq. 7).
 #include "trg/planner.hpp"
 
+#include "huge_pages.hpp"
+
 #include <algorithm>
 #include <atomic>
 #include <initializer_list>
@@ -424,7 +426,7 @@ struct Planner::Landmarks {
     auto out = std::make_shared<Landmarks>(*this);
     out->numbering = to.numbering;
     out->slots = to.slots;
-    out->dist.assign(static_cast<std::size_t>(to.slots) * count, kUnreachable);
+    detail::assign_huge(out->dist, static_cast<std::size_t>(to.slots) * count, kUnreachable);
     for (int s = 0; s < to.slots; ++s) {
       const int node = to.place(s).node;
       if (node < 0 || node >= from.nodes) continue;
@@ -531,7 +533,7 @@ void Planner::prepare_landmarks(const Snapshot& snapshot, int count) const {
   lm->count = count;
   lm->numbering = sg->numbering;
   lm->slots = sg->slots;
-  lm->dist.assign(static_cast<std::size_t>(lm->slots) * count, Landmarks::kUnreachable);
+  detail::assign_huge(lm->dist, static_cast<std::size_t>(lm->slots) * count, Landmarks::kUnreachable);
   std::vector<double> dist, nearest(static_cast<std::size_t>(sg->slots), std::numeric_limits<double>::infinity());
   double farthest = 0.0;
   // farthest-first: the first landmark is the slot farthest from slot 0, each next one the slot

@@ -1,5 +1,7 @@
 #include "trg/terrain.hpp"
 
+#include "huge_pages.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -25,7 +27,7 @@ void check_geometry(int rows, int cols, double resolution, double x_min, double 
 ElevationMap::ElevationMap(int rows, int cols, double resolution, double x_min, double y_max)
     : rows_(rows), cols_(cols), resolution_(resolution), x_min_(x_min), y_max_(y_max) {
   check_geometry(rows, cols, resolution, x_min, y_max);
-  heights_.assign(static_cast<std::size_t>(rows) * cols, std::numeric_limits<float>::quiet_NaN());
+  detail::assign_huge(heights_, static_cast<std::size_t>(rows) * cols, std::numeric_limits<float>::quiet_NaN());
 }
 
 ElevationMap::ElevationMap(int rows, int cols, double resolution, double x_min, double y_max,

@@ -1,0 +1,65 @@
+// trg: growth of big arrays on transparent huge pages (an internal helper of the core).
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <iterator>
+#include <vector>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
+namespace trg::detail {
+
+/// Arrays from this size up are grown on huge pages.
+constexpr std::size_t kHugePageMin = std::size_t{8} << 20;
+
+/// Asks the kernel to back the 2 MB-aligned part of [p, p + bytes) with transparent huge pages
+/// (Linux madvise MADV_HUGEPAGE; elsewhere nothing). A hint: one fault per 2 MB instead of per
+/// 4 kB, and fewer TLB misses, for arrays of hundreds of MB; the contents are unchanged and a
+/// kernel that refuses it (THP "never") leaves everything as it was.
+inline void advise_huge_pages(const void* p, std::size_t bytes) {
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  constexpr std::uintptr_t huge = std::uintptr_t{2} << 20;
+  const std::uintptr_t begin = (reinterpret_cast<std::uintptr_t>(p) + huge - 1) & ~(huge - 1);
+  const std::uintptr_t end = (reinterpret_cast<std::uintptr_t>(p) + bytes) & ~(huge - 1);
+  if (end > begin) (void)madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+#else
+  (void)p;
+  (void)bytes;
+#endif
+}
+
+/// Makes room in `v` for at least `n` elements, doubling as push_back would; a buffer of
+/// kHugePageMin or more is advised onto huge pages before the elements are moved into it (so
+/// that the move itself faults in huge pages).
+template <class T>
+void reserve_huge(std::vector<T>& v, std::size_t n) {
+  if (n <= v.capacity()) return;
+  const std::size_t cap = std::max(n, 2 * v.capacity());
+  if (cap * sizeof(T) < kHugePageMin) {
+    v.reserve(cap);
+    return;
+  }
+  std::vector<T> next;
+  next.reserve(cap);
+  advise_huge_pages(next.data(), cap * sizeof(T));
+  next.insert(next.end(), std::make_move_iterator(v.begin()), std::make_move_iterator(v.end()));
+  v.swap(next);
+}
+
+/// `v` holding `n` copies of `value` (as assign), in a buffer advised onto huge pages when large.
+template <class T>
+void assign_huge(std::vector<T>& v, std::size_t n, const T& value) {
+  if (n * sizeof(T) >= kHugePageMin && n > v.capacity()) {
+    std::vector<T> next;
+    next.reserve(n);
+    advise_huge_pages(next.data(), n * sizeof(T));
+    v.swap(next);
+  }
+  v.assign(n, value);
+}
+
+}  // namespace trg::detail
