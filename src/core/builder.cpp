@@ -69,6 +69,13 @@ struct Ahead {
   enum class Guess : std::uint8_t { Skip, Merge, MergeTentative, New };
   Guess guess = Guess::Skip;
   int near = -1;       // Merge: the existing node within r_robot; MergeTentative: the sample index
+  // round 0: the sample off the map (or the bounds), else the nearest node within r_robot of
+  // the graph as it was at the batch's start (-1: none), its distance, and whether it takes
+  // no edge from the ref (itself, Invalid, or wired to it already)
+  bool off = false;
+  int near_g = -1;
+  double near_g_d = 0.0;
+  bool near_g_done = false;
   bool has_node = false, has_ref_edge = false, has_merge_edge = false;
   NodeEval node;
   EdgeEval ref_edge, merge_edge;
@@ -95,7 +102,13 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
   std::vector<Ahead> ahead;         // same index
   std::vector<int> created;         // sample index -> the node it created (-1: none yet)
   std::vector<int> tentative;       // sample indices guessed New, in order
-  std::vector<RiskModel> models;    // one per worker (a model keeps scratch memory)
+  // one model per worker (a model keeps scratch memory), each on cache lines of its own: the
+  // scratch vectors' ends change with every height read, and a neighbour's parameters on the
+  // same line would travel between the cores
+  struct alignas(128) WorkerModel {
+    RiskModel risk;
+  };
+  std::vector<WorkerModel> models;
   std::mt19937_64 batch_rng;        // rng as it was at the start of the batch
   std::size_t batch_begin = 0, batch_end = 0;  // queue[batch_begin, batch_end) have angles
   int batch_nodes = 0;              // nodes in the graph when the batch started
@@ -127,7 +140,40 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
           if (dx * dx + dy * dy <= r * r) f(j, std::sqrt(dx * dx + dy * dy));
         }
   };
-  if (ahead_mode) models.assign(static_cast<std::size_t>(parallel->workers), risk_);
+  if (ahead_mode) models.assign(static_cast<std::size_t>(parallel->workers), WorkerModel{risk_});
+  // the nodes created in the current batch, in a hash grid like the tentative ones: with round
+  // 0's nearest node they give the nearest node of the graph as it is now
+  std::vector<GridSlot> made_grid(ahead_mode ? kGridSlots : 0, GridSlot{0, -1});
+  std::vector<std::size_t> made_used;
+  std::vector<int> made_next;  // node batch_nodes + i -> next node of its cell
+  const auto made_find = [&](std::int64_t key) -> GridSlot& {
+    std::size_t h = static_cast<std::size_t>((static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ull) >> 49);
+    for (;; h = (h + 1) & (kGridSlots - 1))
+      if (made_grid[h].head < 0 || made_grid[h].key == key) return made_grid[h];
+  };
+  const auto cell_of = [&](Point2 p) {
+    return cell_key(std::lround(std::floor(p.x / prm.r_exp)), std::lround(std::floor(p.y / prm.r_exp)));
+  };
+  // the nearest node within r_robot of sample j's position s now, as g.nearest_node_within
+  // would find it (the same distances; ties to the lower index): round 0's node, or one made since
+  const auto nearest_now = [&](const Ahead& a, Point2 s) {
+    int best = a.near_g;
+    double best_d = a.near_g_d;
+    const double r = prm.r_robot, r2 = r * r;
+    const long cx0 = std::lround(std::floor((s.x - r) / prm.r_exp)), cx1 = std::lround(std::floor((s.x + r) / prm.r_exp));
+    const long cy0 = std::lround(std::floor((s.y - r) / prm.r_exp)), cy1 = std::lround(std::floor((s.y + r) / prm.r_exp));
+    for (long cy = cy0; cy <= cy1; ++cy)
+      for (long cx = cx0; cx <= cx1; ++cx)
+        for (int n = made_find(cell_key(cx, cy)).head; n >= 0; n = made_next[n - batch_nodes]) {
+          const Point3& q = g.node(n).p;
+          const double dx = q.x - s.x, dy = q.y - s.y;
+          const double dd = dx * dx + dy * dy;
+          if (dd > r2) continue;
+          const double d = std::sqrt(dd);
+          if (best < 0 || d < best_d || (d == best_d && n < best)) best = n, best_d = d;
+        }
+    return best;
+  };
   const auto start_batch = [&] {
     batch_rng = rng;
     batch_begin = head;
@@ -139,6 +185,30 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
     where.resize(n * S);
     for (double& t : theta) t = two_pi * unit_double(rng);
     ahead.resize(n * S);
+    for (const std::size_t h : made_used) made_grid[h] = GridSlot{0, -1};
+    made_used.clear();
+    made_next.clear();
+    // round 0: positions and the nearest existing nodes (the graph does not change meanwhile)
+    parallel->run(static_cast<int>(n), [&](int b, int) {
+      const int ref = queue[batch_begin + b];
+      const Point3 pref = g.node(ref).p;
+      for (int k = 0; k < S; ++k) {
+        const std::size_t j = static_cast<std::size_t>(b) * S + k;
+        Ahead& a = ahead[j];
+        const Point2 s{pref.x + prm.r_exp * std::cos(theta[j]), pref.y + prm.r_exp * std::sin(theta[j])};
+        where[j] = s;
+        a.off = !map.contains(s) || (bounds && !bounds->contains(s));
+        a.near_g = -1;
+        if (a.off) continue;
+        // the distance as for_each_node_within computes it, so that nearest_now compares alike
+        a.near_g = g.nearest_node_within(s, prm.r_robot);
+        if (a.near_g < 0) continue;
+        const Point3& q = g.node(a.near_g).p;
+        const double dx = q.x - s.x, dy = q.y - s.y;
+        a.near_g_d = std::sqrt(dx * dx + dy * dy);
+        a.near_g_done = a.near_g == ref || g.node(a.near_g).state == NodeState::Invalid || g.has_edge(ref, a.near_g);
+      }
+    });
     created.assign(n * S, -1);
     tentative.clear();
     drawn_in_batch = 0;
@@ -162,16 +232,15 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
         a.guess = Ahead::Guess::Skip;
         a.has_node = a.has_ref_edge = a.has_merge_edge = false;
         a.wires.clear();
-        const Point2 s{pref.x + prm.r_exp * std::cos(theta[j]), pref.y + prm.r_exp * std::sin(theta[j])};
-        where[j] = s;
-        if (!map.contains(s) || (bounds && !bounds->contains(s))) continue;
+        const Point2 s = where[j];
+        if (a.off) continue;
         int near_t = -1;
         double near_t_d = 0.0;
         for_each_tentative_within(s, prm.r_robot, [&](int t, double d) {
           if (near_t < 0 || d < near_t_d) near_t = t, near_t_d = d;
         });
-        const int near_g = g.nearest_node_within(s, prm.r_robot);
-        if (near_t >= 0 && (near_g < 0 || near_t_d < std::hypot(g.node(near_g).p.x - s.x, g.node(near_g).p.y - s.y))) {
+        const int near_g = a.near_g;
+        if (near_t >= 0 && (near_g < 0 || near_t_d < a.near_g_d)) {
           // merges with a node an earlier sample of the batch will likely add: not one of this
           // ref's own (tried already), not one within r_exp of the ref (wired to it when added),
           // not one this ref met already
@@ -181,7 +250,7 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
           continue;
         }
         if (near_g >= 0) {
-          if (near_g != ref && g.node(near_g).state != NodeState::Invalid && !g.has_edge(ref, near_g) && !seen(near_g))
+          if (!a.near_g_done && !seen(near_g))
             a.guess = Ahead::Guess::Merge, a.near = near_g;
           continue;
         }
@@ -198,7 +267,7 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
     }
     // round 1: the nodes
     parallel->run(static_cast<int>(n), [&](int b, int worker) {
-      const RiskModel& risk = models[static_cast<std::size_t>(worker)];
+      const RiskModel& risk = models[static_cast<std::size_t>(worker)].risk;
       for (int k = 0; k < S; ++k) {
         Ahead& a = ahead[static_cast<std::size_t>(b) * S + k];
         if (a.guess == Ahead::Guess::Skip) continue;
@@ -208,7 +277,7 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
     });
     // round 2: the edges those nodes would get
     parallel->run(static_cast<int>(n), [&](int b, int worker) {
-      const RiskModel& risk = models[static_cast<std::size_t>(worker)];
+      const RiskModel& risk = models[static_cast<std::size_t>(worker)].risk;
       const int ref = queue[batch_begin + b];
       const Point3 pref = g.node(ref).p;
       for (int k = 0; k < S; ++k) {
@@ -272,7 +341,7 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
         s = {pref.x + prm.r_exp * std::cos(t), pref.y + prm.r_exp * std::sin(t)};
       }
       ++st.samples;
-      if (!map.contains(s) || (bounds && !bounds->contains(s))) {
+      if (a ? a->off : !map.contains(s) || (bounds && !bounds->contains(s))) {
         ++st.discarded_off_map;
         continue;
       }
@@ -280,7 +349,7 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
       // and is discarded otherwise (case i). Either way nothing changes once ref and that node
       // are wired (or the edge was refused), so the stability test is skipped then: the same
       // graph with fewer tests. The counters count such samples as merged.
-      const int near = g.nearest_node_within(s, prm.r_robot);
+      const int near = a ? nearest_now(*a, s) : g.nearest_node_within(s, prm.r_robot);
       // (an Invalid node, which graph management leaves in place, takes no new edges)
       const bool near_done = near >= 0 && (near == ref || g.node(near).state == NodeState::Invalid ||
                                            std::find(tried.begin(), tried.end(), near) != tried.end() ||
@@ -328,6 +397,13 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
       if (ahead_mode) {
         created[j0 + k] = id;
         created_by.push_back(static_cast<int>(j0 + k));
+        GridSlot& cell = made_find(cell_of(s));
+        if (cell.head < 0) {
+          cell.key = cell_of(s);
+          made_used.push_back(static_cast<std::size_t>(&cell - made_grid.data()));
+        }
+        made_next.push_back(cell.head);
+        cell.head = id;
       }
       added.push_back(id);
       queue.push_back(id);
