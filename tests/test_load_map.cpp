@@ -13,10 +13,12 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <optional>
 
 #include "trg/io.hpp"
 #include "trg/load_map.hpp"
+#include "trg/traversability_tif.hpp"
 
 using namespace trg;
 namespace fs = std::filesystem;
@@ -348,4 +350,31 @@ TEST(LoadMap, PointCloudsTakeAResolutionAndNoRasterOptions) {
   EXPECT_EQ(field, "") << msg;
   EXPECT_TRUE(has(msg, "min_points")) << msg;
 #endif
+}
+
+// write_elevation_tif (bench scale --save-terrain) writes a map that loads back cell for cell:
+// heights, unknown cells, frame and resolution.
+TEST(LoadMap, AnElevationGeoTiffWrittenByTrgLoadsBackCellForCell) {
+  ElevationMap m(40, 30, 0.25, 12.5, 107.0);
+  for (int r = 0; r < m.rows(); ++r)
+    for (int c = 0; c < m.cols(); ++c) m.at(r, c) = static_cast<float>(0.013 * r - 0.007 * c * c);
+  m.at(3, 4) = std::numeric_limits<float>::quiet_NaN();
+  m.at(39, 29) = std::numeric_limits<float>::quiet_NaN();
+  io::write_elevation_tif(tmp("elev.tif"), m);
+  const io::LoadedMap back = io::load_map(tmp("elev.tif"));
+  ASSERT_EQ(back.map.rows(), m.rows());
+  ASSERT_EQ(back.map.cols(), m.cols());
+  EXPECT_DOUBLE_EQ(back.map.resolution(), 0.25);
+  EXPECT_DOUBLE_EQ(back.map.x_min(), 12.5);
+  EXPECT_DOUBLE_EQ(back.map.y_max(), 107.0);
+  for (int r = 0; r < m.rows(); ++r)
+    for (int c = 0; c < m.cols(); ++c) {
+      if (std::isnan(m.at(r, c))) {
+        EXPECT_TRUE(std::isnan(back.map.at(r, c))) << r << ", " << c;
+      } else {
+        EXPECT_EQ(back.map.at(r, c), m.at(r, c)) << r << ", " << c;
+      }
+    }
+  EXPECT_THROW(io::write_elevation_tif(tmp("empty.tif"), ElevationMap()), io::IoError);
+  fs::remove(tmp("elev.tif"));
 }

@@ -31,6 +31,7 @@ int run_bench_scale_command(const BenchScaleOptions& scale_opts, const std::stri
   files.input("--config", scale_config);
   files.folder("--out", scale_opts.out, {"scale.csv"});
   files.output("--image", scale_opts.image, {".png"});
+  files.output("--save-terrain", scale_opts.save_terrain, {".tif", ".tiff"});
   files.check();
   return run_bench_scale(scale_opts, load_params(so));
 }

@@ -30,6 +30,7 @@
 #include "trg/planner.hpp"
 #include "trg/render.hpp"
 #include "trg/risk.hpp"
+#include "trg/traversability_tif.hpp"
 
 namespace trg::cli {
 
@@ -333,6 +334,10 @@ int run_bench_scale(const BenchScaleOptions& o, const Params& base) {
     fmt::print("terrain   {} x {} cells ({:.1f} M, {:.0f} MB of heights), z [{:.1f}, {:.1f}] m, generated in {:.2f} s; {}\n",
                generated.cols(), generated.rows(), cells / 1e6, cells * sizeof(float) / 1048576.0, lo, hi, gen_s,
                rss_note());
+  }
+  if (!o.save_terrain.empty()) {
+    io::write_elevation_tif(o.save_terrain, generated);
+    fmt::print("wrote     {} (the terrain)\n", o.save_terrain);
   }
   std::fflush(stdout);
 

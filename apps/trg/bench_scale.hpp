@@ -18,6 +18,7 @@ struct BenchScaleOptions {
   double max_nodes = 2.0e7;    ///< Params::max_nodes for the build
   int updates = 20;            ///< local updates along the path
   std::string image;           ///< optional PNG of terrain and path
+  std::string save_terrain;    ///< optional GeoTIFF of the generated terrain
   int threads = 0;             ///< build threads (0: one per core)
   bool one_thread_too = false; ///< also time the build on one thread (the same graph)
   int landmarks = 8;           ///< ALT landmarks for the planner (0: none)

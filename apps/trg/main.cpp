@@ -190,6 +190,8 @@ int main(int argc, char** argv) {
   scale->add_option("--max-nodes", scale_opts.max_nodes, "Params::max_nodes for the build (default 2e7; the Params default is 5e6)");
   scale->add_option("--updates", scale_opts.updates, "local updates along the path, 1 to 1000 (default 20)")->check(CLI::Range(1, 1000));
   scale->add_option("--image", scale_opts.image, "also write a PNG of the terrain and the path");
+  scale->add_option("--save-terrain", scale_opts.save_terrain,
+                    "also write the generated terrain as a GeoTIFF (heights in m), for trg build / plan / serve --map");
   scale->add_option("--threads", scale_opts.threads, "build threads (default 0: one per core)")->check(CLI::Range(0, 256));
   scale->add_flag("--one-thread-too", scale_opts.one_thread_too, "also time the build on one thread (the same graph)");
   scale->add_option("--landmarks", scale_opts.landmarks, "ALT landmarks for the planner, 0 to 64 (default 8)")->check(CLI::Range(0, 64));

@@ -16,4 +16,8 @@ namespace trg::io {
 void write_traversability_tif(const std::string& file, const ElevationMap& map, const std::vector<float>& values,
                               const Crs& crs = {});
 
+/// Writes the map's heights [m] as a one-band Float32 GeoTIFF (NaN unknown and nodata, DEFLATE)
+/// that load_map reads back cell for cell; atomically. Throws IoError naming the file.
+void write_elevation_tif(const std::string& file, const ElevationMap& map, const Crs& crs = {});
+
 }  // namespace trg::io

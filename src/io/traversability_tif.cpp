@@ -15,15 +15,18 @@
 
 namespace trg::io {
 
-void write_traversability_tif(const std::string& file, const ElevationMap& map, const std::vector<float>& values,
-                              const Crs& crs) {
-  if (map.empty()) throw IoError("traversability '" + file + "': the map is empty");
+namespace {
+// One Float32 band on the map's grid as a DEFLATE GeoTIFF, written atomically; `what` names
+// the raster in errors, `description` is the band's.
+void write_float_tif(const std::string& what, const std::string& file, const ElevationMap& map, const std::vector<float>& values,
+                     const Crs& crs, const char* description) {
+  if (map.empty()) throw IoError(what + " '" + file + "': the map is empty");
   if (values.size() != static_cast<std::size_t>(map.rows()) * map.cols())
-    throw IoError("traversability '" + file + "': " + std::to_string(values.size()) + " values for a map of " +
+    throw IoError(what + " '" + file + "': " + std::to_string(values.size()) + " values for a map of " +
                   std::to_string(map.rows()) + " x " + std::to_string(map.cols()) + " cells");
   gdal::register_once();
   GDALDriver* gtiff = GetGDALDriverManager()->GetDriverByName("GTiff");
-  if (!gtiff) throw IoError("traversability '" + file + "': GDAL has no GTiff driver");
+  if (!gtiff) throw IoError(what + " '" + file + "': GDAL has no GTiff driver");
   // GDAL writes to a file name: a per-call in-memory file, then its bytes atomically to `file`
   static std::atomic<unsigned> counter{0};
   const std::string mem = "/vsimem/trg_traversability_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + ".tif";
@@ -33,13 +36,13 @@ void write_traversability_tif(const std::string& file, const ElevationMap& map, 
   options = CSLSetNameValue(options, "TILED", "YES");
   GDALDataset* ds = gtiff->Create(mem.c_str(), map.cols(), map.rows(), 1, GDT_Float32, options);
   CSLDestroy(options);
-  if (!ds) throw IoError("traversability '" + file + "': GDAL cannot create the GeoTIFF: " + CPLGetLastErrorMsg());
+  if (!ds) throw IoError(what + " '" + file + "': GDAL cannot create the GeoTIFF: " + CPLGetLastErrorMsg());
   double gt[6] = {map.x_min(), map.resolution(), 0.0, map.y_max(), 0.0, -map.resolution()};
   bool ok = ds->SetGeoTransform(gt) == CE_None;
   if (ok && !crs.empty()) ok = ds->SetProjection(crs.wkt.c_str()) == CE_None;
   GDALRasterBand* band = ds->GetRasterBand(1);
   ok = ok && band->SetNoDataValue(std::nan("")) == CE_None;
-  band->SetDescription("traversability: best edge risk w in [0, 1]; -1 not standable; -2 standable, not reached");
+  band->SetDescription(description);
   ok = ok && band->RasterIO(GF_Write, 0, 0, map.cols(), map.rows(), const_cast<float*>(values.data()), map.cols(), map.rows(),
                             GDT_Float32, 0, 0) == CE_None;
   GDALClose(ds);  // flushes the file (GDAL 3.6: no status returned; a failed flush shows in the buffer check)
@@ -48,7 +51,7 @@ void write_traversability_tif(const std::string& file, const ElevationMap& map, 
   const std::string err = CPLGetLastErrorMsg();
   if (!bytes) {
     VSIUnlink(mem.c_str());
-    throw IoError("traversability '" + file + "': GDAL cannot write the GeoTIFF: " + err);
+    throw IoError(what + " '" + file + "': GDAL cannot write the GeoTIFF: " + err);
   }
   try {
     write_file_atomically(file, [&](std::ostream& out) { out.write(reinterpret_cast<const char*>(bytes), static_cast<std::streamsize>(size)); });
@@ -57,6 +60,17 @@ void write_traversability_tif(const std::string& file, const ElevationMap& map, 
     throw;
   }
   VSIUnlink(mem.c_str());
+}
+}  // namespace
+
+void write_traversability_tif(const std::string& file, const ElevationMap& map, const std::vector<float>& values,
+                              const Crs& crs) {
+  write_float_tif("traversability", file, map, values, crs,
+                  "traversability: best edge risk w in [0, 1]; -1 not standable; -2 standable, not reached");
+}
+
+void write_elevation_tif(const std::string& file, const ElevationMap& map, const Crs& crs) {
+  write_float_tif("elevation map", file, map, map.heights(), crs, "height [m]; NaN unknown");
 }
 
 }  // namespace trg::io
