@@ -15,6 +15,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -115,6 +116,8 @@ TEST(AtomicFile, WriteAtRewritesWhatWasWrittenAndNothingBeyond) {
     out.write_at(11, "?", 1);
     EXPECT_THROW(out.write_at(11, "xx", 2), io::IoError);  // one byte beyond the end
     EXPECT_THROW(out.write_at(100, "x", 1), io::IoError);
+    // an offset whose sum with the size wraps round: refused like any other, the file kept
+    EXPECT_THROW(out.write_at(std::numeric_limits<std::uint64_t>::max(), "xx", 2), io::IoError);
     out.commit();
   }
   EXPECT_EQ(slurp(f), "Jello world?");

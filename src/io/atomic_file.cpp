@@ -241,7 +241,8 @@ void AtomicFile::write_at(std::uint64_t offset, const void* data, std::size_t si
   flush_stream();
   struct stat st {};
   if (::fstat(fd_, &st) != 0) fail("cannot read the written size", errno);
-  if (offset + size > static_cast<std::uint64_t>(st.st_size))
+  const std::uint64_t written = static_cast<std::uint64_t>(st.st_size);
+  if (offset > written || size > written - offset)  // (offset + size could wrap)
     throw IoError("cannot write '" + target_ + "': internal error: rewriting bytes not written yet");
   const char* p = static_cast<const char*>(data);
   for (std::size_t done = 0; done < size;) {
