@@ -32,6 +32,21 @@ inline void advise_huge_pages(const void* p, std::size_t bytes) {
 #endif
 }
 
+/// Gives the whole 4 kB pages inside [p, p + bytes) back to the kernel (Linux madvise
+/// MADV_DONTNEED; elsewhere nothing): for a part of a big array that is no longer read while
+/// the array lives on. Reading them afterwards gives zeros; the caller must not.
+inline void release_pages(const void* p, std::size_t bytes) {
+#if defined(__linux__) && defined(MADV_DONTNEED)
+  constexpr std::uintptr_t page = 4096;
+  const std::uintptr_t begin = (reinterpret_cast<std::uintptr_t>(p) + page - 1) & ~(page - 1);
+  const std::uintptr_t end = (reinterpret_cast<std::uintptr_t>(p) + bytes) & ~(page - 1);
+  if (end > begin) (void)madvise(reinterpret_cast<void*>(begin), end - begin, MADV_DONTNEED);
+#else
+  (void)p;
+  (void)bytes;
+#endif
+}
+
 /// Makes room in `v` for at least `n` elements, doubling as push_back would; a buffer of
 /// kHugePageMin or more is advised onto huge pages before the elements are moved into it (so
 /// that the move itself faults in huge pages).

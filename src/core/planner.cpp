@@ -138,8 +138,9 @@ struct Planner::SearchGraph {
     int size = 0;                       // slots in this page (kPageSlots but in the last page)
     Place place[kPageSlots];            // per slot (inline: one load fewer in the heuristic)
     int first_arc[kPageSlots + 1];      // local slot -> its first arc
-    std::vector<int> arc_to;            // arc -> head slot
-    std::vector<ArcData> arc_data;
+    const int* arc_to = nullptr;        // arc -> head slot (first_arc[size] arcs)
+    const ArcData* arc_data = nullptr;  // (both in the page's own storage or the whole copy's)
+    int arcs() const { return first_arc[size]; }
   };
   struct SlotPage {  // graph node -> slot (-1: none) for kPageSlots consecutive nodes
     int slot[kPageSlots];
@@ -166,7 +167,12 @@ struct Planner::SearchGraph {
 
  private:
   SearchGraph() = default;
-  /// Fills page p from the graph: positions and arcs of its slots (node per slot from `node_of`).
+  /// Arcs page p would hold (node per slot from `node_of`).
+  int count_arcs(const Graph& g, int p, const int* node_of) const;
+  /// Fills `page` as page p from the graph: positions and arcs of its slots (node per slot from
+  /// `node_of`), the arcs into `to` and `data` (count_arcs() of them).
+  void fill_page(const Graph& g, int p, const int* node_of, Page& page, int* to, ArcData* data) const;
+  /// Replaces page p by a page of its own (a patch).
   void rebuild_page(const Graph& g, int p, const std::vector<int>& node_of);
   void index_pages() {
     page_ptr.resize(pages.size());
@@ -178,22 +184,26 @@ namespace {
 bool usable(const Graph& g, int u) { return g.node(u).state != NodeState::Invalid; }
 }  // namespace
 
-void Planner::SearchGraph::rebuild_page(const Graph& g, int p, const std::vector<int>& node_of) {
-  auto page = std::make_shared<Page>();
+int Planner::SearchGraph::count_arcs(const Graph& g, int p, const int* node_of) const {
   const int s0 = p << kPageBits, s1 = std::min(slots, s0 + kPageSlots);
-  page->size = s1 - s0;
-  page->first_arc[0] = 0;
   int count = 0;
   for (int s = s0; s < s1; ++s) {
     const int u = node_of[s - s0];
     if (u >= 0 && usable(g, u)) g.for_each_edge(u, [&](int, int v) { count += usable(g, v) && slot(v) >= 0; });
   }
-  page->arc_to.resize(static_cast<std::size_t>(count));
-  page->arc_data.resize(static_cast<std::size_t>(count));
+  return count;
+}
+
+void Planner::SearchGraph::fill_page(const Graph& g, int p, const int* node_of, Page& page, int* to, ArcData* data) const {
+  const int s0 = p << kPageBits, s1 = std::min(slots, s0 + kPageSlots);
+  page.size = s1 - s0;
+  page.first_arc[0] = 0;
+  page.arc_to = to;
+  page.arc_data = data;
   int k = 0;
   for (int s = s0; s < s1; ++s) {
     const int u = node_of[s - s0];
-    Place& pl = page->place[s - s0];
+    Place& pl = page.place[s - s0];
     if (u < 0) {
       pl = {0.0, 0.0, 0.0, -1};
     } else {
@@ -204,14 +214,27 @@ void Planner::SearchGraph::rebuild_page(const Graph& g, int p, const std::vector
           if (!usable(g, v)) return;
           const int sv = slot(v);
           if (sv < 0) return;
-          page->arc_to[k] = sv;
-          page->arc_data[k] = {g.edge(e).d * (1.0 + g.edge(e).avoid), g.edge(e).w};
+          to[k] = sv;
+          data[k] = {g.edge(e).d * (1.0 + g.edge(e).avoid), g.edge(e).w};
           ++k;
         });
     }
-    page->first_arc[s - s0 + 1] = k;
+    page.first_arc[s - s0 + 1] = k;
   }
-  pages[p] = std::move(page);
+}
+
+void Planner::SearchGraph::rebuild_page(const Graph& g, int p, const std::vector<int>& node_of) {
+  struct OwnPage {  // a patched page and its arcs
+    Page page;
+    std::vector<int> to;
+    std::vector<ArcData> data;
+  };
+  auto own = std::make_shared<OwnPage>();
+  const int count = count_arcs(g, p, node_of.data());
+  own->to.resize(static_cast<std::size_t>(count));
+  own->data.resize(static_cast<std::size_t>(count));
+  fill_page(g, p, node_of.data(), own->page, own->to.data(), own->data.data());
+  pages[p] = std::shared_ptr<const Page>(own, &own->page);
 }
 
 namespace {
@@ -271,13 +294,39 @@ Planner::SearchGraph::SearchGraph(const Graph& g) : lineage(g.lineage()), revisi
     node_of[i] = u;
   }
   for (std::size_t k = 0; k < own.size(); ++k) slot_of[k] = std::move(own[k]);
-  pages.resize(static_cast<std::size_t>((m + kPageSlots - 1) >> kPageBits));
-  std::vector<int> page_nodes;
-  for (int p = 0; p < static_cast<int>(pages.size()); ++p) {
-    const int s0 = p << kPageBits, s1 = std::min(m, s0 + kPageSlots);
-    page_nodes.assign(node_of.begin() + s0, node_of.begin() + s1);
-    rebuild_page(g, p, page_nodes);
+  // the pages and their arcs in three arrays (on huge pages: a whole copy of a big graph is
+  // hundreds of MB of new memory, and 4 kB page faults were a good part of its time), shared
+  // by every page of this copy and of the patched versions that keep them. A page that no
+  // version holds any more (a patch replaced it) gives its memory back at once, as a page of
+  // its own would, so that patches do not make the copy grow.
+  const int page_count = (m + kPageSlots - 1) >> kPageBits;
+  struct Whole {
+    std::vector<Page> pages;
+    std::vector<int> to;
+    std::vector<ArcData> data;
+    std::atomic<int> alive{0};  // pages still held
+  };
+  auto whole = std::make_shared<Whole>();
+  std::vector<int> first(static_cast<std::size_t>(page_count) + 1, 0);  // page -> its first arc
+  for (int p = 0; p < page_count; ++p) first[p + 1] = first[p] + count_arcs(g, p, node_of.data() + (p << kPageBits));
+  detail::reserve_huge(whole->pages, static_cast<std::size_t>(page_count));
+  whole->pages.resize(static_cast<std::size_t>(page_count));
+  detail::reserve_huge(whole->to, static_cast<std::size_t>(first[page_count]));
+  whole->to.resize(static_cast<std::size_t>(first[page_count]));
+  detail::reserve_huge(whole->data, static_cast<std::size_t>(first[page_count]));
+  whole->data.resize(static_cast<std::size_t>(first[page_count]));
+  pages.resize(static_cast<std::size_t>(page_count));
+  for (int p = 0; p < page_count; ++p) {
+    fill_page(g, p, node_of.data() + (p << kPageBits), whole->pages[p], whole->to.data() + first[p], whole->data.data() + first[p]);
   }
+  whole->alive.store(page_count, std::memory_order_relaxed);
+  for (int p = 0; p < page_count; ++p)
+    pages[p] = std::shared_ptr<const Page>(&whole->pages[p], [whole](const Page* page) {
+      if (whole->alive.fetch_sub(1, std::memory_order_acq_rel) == 1) return;  // the last: all of it goes now
+      detail::release_pages(page->arc_to, static_cast<std::size_t>(page->arcs()) * sizeof(int));
+      detail::release_pages(page->arc_data, static_cast<std::size_t>(page->arcs()) * sizeof(ArcData));
+      detail::release_pages(page, sizeof(Page));
+    });
   index_pages();
 }
 
@@ -602,7 +651,7 @@ PlannerInfo Planner::info() const {
   out.patches = sg->patches;
   std::size_t bytes = sg->slot_of.size() * sizeof(SearchGraph::SlotPage) + sg->pages.size() * sizeof(SearchGraph::Page);
   for (const auto& p : sg->pages)
-    bytes += p->arc_to.capacity() * sizeof(int) + p->arc_data.capacity() * sizeof(SearchGraph::ArcData);
+    bytes += static_cast<std::size_t>(p->arcs()) * (sizeof(int) + sizeof(SearchGraph::ArcData));
   out.memory_bytes = bytes;
   std::lock_guard lock(mutex_);
   if (landmarks_ && landmarks_->lineage == sg->lineage && landmarks_->numbering == sg->numbering &&
@@ -867,8 +916,8 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
     const SearchGraph::Page& pu = *pages[u >> kPageBits];
     const int lu = u & kPageMask;
     const int k0 = pu.first_arc[lu], k1 = pu.first_arc[lu + 1];
-    const int* const arc_to = pu.arc_to.data();
-    const SearchGraph::ArcData* const arc_data = pu.arc_data.data();
+    const int* const arc_to = pu.arc_to;
+    const SearchGraph::ArcData* const arc_data = pu.arc_data;
     for (int k = k0; k < k1; ++k) {
       const int v = arc_to[k];
       Search::State& sv = state[v];
