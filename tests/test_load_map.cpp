@@ -378,3 +378,18 @@ TEST(LoadMap, AnElevationGeoTiffWrittenByTrgLoadsBackCellForCell) {
   EXPECT_THROW(io::write_elevation_tif(tmp("empty.tif"), ElevationMap()), io::IoError);
   fs::remove(tmp("elev.tif"));
 }
+
+// A file in a format trg opens that GDAL cannot read (an XYZ whose points are not on a grid) is
+// reported with GDAL's reason, not as a format trg does not open.
+TEST(LoadMap, AnAllowedFormatGdalCannotReadSaysWhy) {
+  {
+    std::ofstream f(tmp("ungridded.xyz"));
+    f << "0 0 1\n1 0 2\n2.5 0 3\n0 1 1\n";
+  }
+  const auto [field, message] = option_error(tmp("ungridded.xyz"), {});
+  EXPECT_EQ(field, "");
+  EXPECT_NE(message.find("GDAL takes it for XYZ but cannot read it"), std::string::npos) << message;
+  EXPECT_NE(message.find("spacing"), std::string::npos) << message;
+  EXPECT_EQ(message.find("does not open"), std::string::npos) << message;
+  fs::remove(tmp("ungridded.xyz"));
+}

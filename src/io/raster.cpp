@@ -87,10 +87,15 @@ Dataset open_raster(const std::string& path, const std::string& what, const std:
   const std::string err = last_error();
   // a format GDAL knows but trg does not open: say which, and how to get a plain file
   CPLErrorReset();
-  if (GDALDriverH any = GDALIdentifyDriverEx(path.c_str(), GDAL_OF_RASTER, nullptr, nullptr))
-    throw IoError(what + ": GDAL reads it as " + GDALGetDriverShortName(any) +
+  if (GDALDriverH any = GDALIdentifyDriverEx(path.c_str(), GDAL_OF_RASTER, nullptr, nullptr)) {
+    const std::string driver = GDALGetDriverShortName(any);
+    for (const char* const* d = raster_drivers(); *d; ++d)
+      if (driver == *d)  // a format trg opens, that GDAL could not read: say why
+        throw IoError(what + ": GDAL takes it for " + driver + " but cannot read it" + err);
+    throw IoError(what + ": GDAL reads it as " + driver +
                   ", a format trg does not open (it can read other files or the network); "
                   "convert it to a GeoTIFF first (gdal_translate IN OUT.tif)");
+  }
   throw IoError(what + ": " + unreadable + err);
 }
 
