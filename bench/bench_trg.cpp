@@ -331,8 +331,42 @@ void BM_ImageAtScale(benchmark::State& state) {
   std::filesystem::remove(out);
 }
 
+/// A long plan on the scale graph (from near (0.2 S, 0.2 S) to near (0.8 S, 0.8 S), graph
+/// nodes both), with state.range(0) ALT landmarks (0: plain A*): the search and the path's
+/// per-segment risk, as Planner::plan returns them.
+void BM_PlanAtScale(benchmark::State& state) {
+  const ScaleGraph& g = scale_graph();
+  const trg::Params params;
+  const trg::Planner planner(g.graph, g.map, params);
+  const int landmarks = static_cast<int>(state.range(0));
+  if (landmarks > 0) planner.prepare_landmarks(landmarks);
+  const auto node_near = [&](double x, double y) {
+    for (double r = 0.5;; r *= 2.0) {
+      const int n = g.graph.nearest_node_within({x, y}, r);
+      if (n >= 0 || r > g_scale_size) return n;
+    }
+  };
+  const int a = node_near(0.2 * g_scale_size, 0.2 * g_scale_size), b = node_near(0.8 * g_scale_size, 0.8 * g_scale_size);
+  if (a < 0 || b < 0) {
+    state.SkipWithError("no graph node near the query's ends");
+    return;
+  }
+  const trg::Point2 start{g.graph.node(a).p.x, g.graph.node(a).p.y}, goal{g.graph.node(b).p.x, g.graph.node(b).p.y};
+  trg::PlanResult r;
+  for (auto _ : state) {
+    r = planner.plan(start, goal);
+    benchmark::DoNotOptimize(r.cost);
+  }
+  scale_counters(state, g);
+  state.counters["found"] = r.found();
+  state.counters["expanded"] = r.expanded;
+  state.counters["path_m"] = r.metrics.length;
+  state.counters["landmarks"] = landmarks;
+}
+
 }  // namespace
 
+BENCHMARK(BM_PlanAtScale)->Arg(0)->Arg(8)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_LoadGraphAtScale)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_SaveGraphAtScale)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_ImageAtScale)->Arg(1200)->Unit(benchmark::kMillisecond)->MinTime(2.0);

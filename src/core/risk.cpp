@@ -280,14 +280,16 @@ const char* to_string(SegmentZone z) {
 PathRisk path_risk(const std::vector<Point3>& points, const RiskModel& risk) {
   PathRisk out;
   out.node_margin.reserve(points.size());
-  for (const Point3& p : points) {
+  if (points.size() >= 2) out.segments.reserve(points.size() - 1);
+  // point k, then the segment that ends there: the segment's ellipse reads mostly the map rows
+  // its two end circles have just brought into the cache (memory-bound on a big map: a pass
+  // over all points and then one over all segments read every row twice from memory)
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const Point3& p = points[k];
     const NodeEval ne = risk.evaluate_node({p.x, p.y});
     out.node_margin.push_back(std::isnan(ne.z) ? std::numeric_limits<double>::quiet_NaN()
                                                : risk.params().h_max - ne.max_deviation);
-  }
-  if (points.size() < 2) return out;
-  out.segments.reserve(points.size() - 1);
-  for (std::size_t k = 1; k < points.size(); ++k) {
+    if (k == 0) continue;
     const Point3 &a = points[k - 1], &b = points[k];
     SegmentRisk s;
     if (std::hypot(b.x - a.x, b.y - a.y) > 0.0) {
