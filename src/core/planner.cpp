@@ -472,7 +472,12 @@ struct Planner::Landmarks {
   /// This table for the slots of `to` (a whole copy of the same graph's history) from those of
   /// `from` (a version of the table's numbering): rows follow their nodes.
   std::shared_ptr<const Landmarks> remapped(const SearchGraph& from, const SearchGraph& to) const {
-    auto out = std::make_shared<Landmarks>(*this);
+    auto out = std::make_shared<Landmarks>();  // (not a copy: the table is rewritten)
+    out->lineage = lineage;
+    out->revision = revision;
+    out->gamma = gamma;
+    out->count = count;
+    out->slack = slack;
     out->numbering = to.numbering;
     out->slots = to.slots;
     detail::assign_huge(out->dist, static_cast<std::size_t>(to.slots) * count, kUnreachable);
