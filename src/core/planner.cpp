@@ -145,6 +145,16 @@ struct Planner::SearchGraph {
   struct SlotPage {  // graph node -> slot (-1: none) for kPageSlots consecutive nodes
     int slot[kPageSlots];
   };
+  // The pages and arcs of a whole copy in three arrays, shared by the versions patched from
+  // it. A page no version holds any more gives its part back (a patch replaced it), unless the
+  // whole copy is going anyway (`dropping`: one syscall per page for memory about to be freed).
+  struct Arena {
+    std::vector<Page> pages;
+    std::vector<int> to;
+    std::vector<ArcData> data;
+    std::atomic<int> alive{0};  // pages still held
+    std::atomic<bool> dropping{false};
+  };
 
   std::uint64_t lineage = 0, revision = 0;
   std::uint64_t numbering = 0;  // the whole copy this version descends from: its slots mean the same nodes
@@ -155,12 +165,16 @@ struct Planner::SearchGraph {
   std::vector<std::shared_ptr<const Page>> pages;
   std::vector<const Page*> page_ptr;  // pages[k].get(), for the search's inner loop
   std::vector<std::shared_ptr<const SlotPage>> slot_of;
+  std::weak_ptr<Arena> arena;  // of the whole copy this version descends from (its pages hold it)
 
   int slot(int node) const { return slot_of[node >> kPageBits]->slot[node & kPageMask]; }
   const Place& place(int s) const { return pages[s >> kPageBits]->place[s & kPageMask]; }
 
   /// The whole graph, in Hilbert order.
   explicit SearchGraph(const Graph& g);
+  ~SearchGraph();
+  SearchGraph(const SearchGraph&) = delete;
+  SearchGraph& operator=(const SearchGraph&) = delete;
   /// The next version of `old` for graph `g`, rebuilding the pages of the slots of `changed`;
   /// nullptr when a whole copy is the better choice.
   static std::shared_ptr<const SearchGraph> patched(const SearchGraph& old, const Graph& g, std::vector<int>& changed);
@@ -300,13 +314,8 @@ Planner::SearchGraph::SearchGraph(const Graph& g) : lineage(g.lineage()), revisi
   // version holds any more (a patch replaced it) gives its memory back at once, as a page of
   // its own would, so that patches do not make the copy grow.
   const int page_count = (m + kPageSlots - 1) >> kPageBits;
-  struct Whole {
-    std::vector<Page> pages;
-    std::vector<int> to;
-    std::vector<ArcData> data;
-    std::atomic<int> alive{0};  // pages still held
-  };
-  auto whole = std::make_shared<Whole>();
+  auto whole = std::make_shared<Arena>();
+  arena = whole;
   std::vector<int> first(static_cast<std::size_t>(page_count) + 1, 0);  // page -> its first arc
   for (int p = 0; p < page_count; ++p) first[p + 1] = first[p] + count_arcs(g, p, node_of.data() + (p << kPageBits));
   detail::reserve_huge(whole->pages, static_cast<std::size_t>(page_count));
@@ -323,11 +332,25 @@ Planner::SearchGraph::SearchGraph(const Graph& g) : lineage(g.lineage()), revisi
   for (int p = 0; p < page_count; ++p)
     pages[p] = std::shared_ptr<const Page>(&whole->pages[p], [whole](const Page* page) {
       if (whole->alive.fetch_sub(1, std::memory_order_acq_rel) == 1) return;  // the last: all of it goes now
+      if (whole->dropping.load(std::memory_order_relaxed)) return;
       detail::release_pages(page->arc_to, static_cast<std::size_t>(page->arcs()) * sizeof(int));
       detail::release_pages(page->arc_data, static_cast<std::size_t>(page->arcs()) * sizeof(ArcData));
       detail::release_pages(page, sizeof(Page));
     });
   index_pages();
+}
+
+Planner::SearchGraph::~SearchGraph() {
+  // the last holder of every page of its arena that is still held: they all go now, and the
+  // arena with them, so its pages need not be given back one by one
+  const std::shared_ptr<Arena> a = arena.lock();
+  if (!a) return;
+  const Page* const first = a->pages.data();
+  const Page* const end = first + a->pages.size();
+  int unique = 0;
+  for (const auto& p : pages)
+    if (p && p.get() >= first && p.get() < end && p.use_count() == 1) ++unique;
+  if (unique == a->alive.load(std::memory_order_acquire)) a->dropping.store(true, std::memory_order_relaxed);
 }
 
 std::shared_ptr<const Planner::SearchGraph> Planner::SearchGraph::patched(const SearchGraph& old, const Graph& g,
@@ -342,6 +365,7 @@ std::shared_ptr<const Planner::SearchGraph> Planner::SearchGraph::patched(const 
   next->lineage = g.lineage();
   next->revision = g.revision();
   next->numbering = old.numbering;
+  next->arena = old.arena;
   next->slots = old.slots;
   next->nodes = n;
   next->appended = old.appended;
