@@ -471,3 +471,41 @@ TEST(Planner, LandmarksFollowTheSlotsWhenTheSearchGraphIsMadeWhole) {
   }
   EXPECT_GT(compared, 30);
 }
+
+// The landmarks' bound for a Gamma below theirs is scaled by the least ratio of an edge's two
+// costs, (1 + Gamma w) / (1 + Gamma_L w): with w <= 1 (eq. 4) that is (1 + Gamma) / (1 +
+// Gamma_L), but a graph from a file or a caller may hold larger weights, and then that scale
+// overestimates (attack pass: a short route of w = 5 against a long one of w = 0, Gamma 0: cost
+// 15 with landmarks, 10 without).
+TEST(Planner, LandmarksStayLowerBoundsOnGraphsWithRiskWeightsAboveOne) {
+  const ElevationMap map = test::flat(12.0, 0.05);
+  Graph g(map.x_min(), map.y_min(), map.x_max(), map.y_max(), 0.6);
+  const auto chain = [&](int from, Point2 a, Point2 b, double w, int to) {
+    const double len = std::hypot(b.x - a.x, b.y - a.y);
+    const int steps = static_cast<int>(std::round(len / 0.5));
+    int prev = from;
+    for (int k = 1; k <= steps; ++k) {
+      const double t = static_cast<double>(k) / steps;
+      const int n = (k == steps && to >= 0) ? to : g.add_node({a.x + t * (b.x - a.x), a.y + t * (b.y - a.y), 0.0});
+      g.add_edge(prev, n, len / steps, w);
+      prev = n;
+    }
+    return prev;
+  };
+  const int s = g.add_node({1.0, 3.0, 0.0}), t = g.add_node({11.0, 3.0, 0.0});
+  chain(s, {1.0, 3.0}, {11.0, 3.0}, 5.0, t);  // short and risky: w = 5
+  const int c1 = chain(s, {1.0, 3.0}, {1.0, 5.5}, 0.0, -1);
+  const int c2 = chain(c1, {1.0, 5.5}, {11.0, 5.5}, 0.0, -1);
+  chain(c2, {11.0, 5.5}, {11.0, 3.0}, 0.0, t);  // long and flat
+  const Graph graph = Graph::from_data(g.data());  // as a graph file gives it
+  const Params params;                              // safety_factor 3: the landmarks' Gamma
+  const Planner plain(graph, map, params), alt(graph, map, params);
+  alt.prepare_landmarks(8);
+  ASSERT_EQ(alt.info().landmarks, 8);
+  for (const double gamma : {0.0, 0.1, 0.5, 3.0, 10.0}) {
+    const PlanResult p = plain.plan({1.0, 3.0}, {11.0, 3.0}, gamma), x = alt.plan({1.0, 3.0}, {11.0, 3.0}, gamma);
+    ASSERT_TRUE(p.found());
+    ASSERT_TRUE(x.found());
+    EXPECT_NEAR(x.cost, p.cost, 1e-9 * p.cost) << "Gamma " << gamma;
+  }
+}

@@ -107,7 +107,8 @@ class Planner {
   /// Computes ALT lower bounds (landmarks, the triangle inequality: Goldberg and Harrelson,
   /// SODA 2005): `count` landmarks chosen farthest-first, the eq. 7 cost with Gamma =
   /// Params::safety_factor from each to every node. Later plans take h = max(Euclidean, ALT)
-  /// (for a smaller Gamma the ALT bound is scaled by (1 + Gamma) / (1 + Gamma_L)), which finds
+  /// (for a smaller Gamma the ALT bound is scaled by (1 + Gamma w_max) / (1 + Gamma_L w_max),
+  /// w_max the largest risk weight of the graph: 1 at most for eq. 4), which finds
   /// the same optimal path with fewer expansions. Graph changes made after it keep the bound
   /// admissible and consistent: a region that changed (edges added or cheaper, new nodes) gets
   /// the bound min(ALT, distance to the region + the region's distance to the goal), so the

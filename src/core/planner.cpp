@@ -488,6 +488,7 @@ struct Planner::Landmarks {
   std::uint64_t lineage = 0, revision = 0;
   std::uint64_t numbering = 0;  // of the search graphs whose slots index the table
   double gamma = 0.0;
+  double w_max = 0.0;  // the largest risk weight of an arc the table was made on
   int count = 0;
   int slots = 0;  // slots with a row
   double slack = 0.0;
@@ -500,6 +501,7 @@ struct Planner::Landmarks {
     out->lineage = lineage;
     out->revision = revision;
     out->gamma = gamma;
+    out->w_max = w_max;
     out->count = count;
     out->slack = slack;
     out->numbering = to.numbering;
@@ -608,6 +610,11 @@ void Planner::prepare_landmarks(const Snapshot& snapshot, int count) const {
   lm->lineage = sg->lineage;
   lm->revision = sg->revision;
   lm->gamma = params_.safety_factor;
+  // for a smaller Gamma the bound is scaled by the least ratio of an arc's two costs,
+  // (1 + Gamma w) / (1 + Gamma_L w), which is at the largest w: 1 for graphs of eq. 4, but a
+  // graph from a file or a caller may hold any w >= 0
+  for (const SearchGraph::Page* page : sg->page_ptr)
+    for (int k = 0; k < page->arcs(); ++k) lm->w_max = std::max(lm->w_max, page->arc_data[k].w);
   lm->count = count;
   lm->numbering = sg->numbering;
   lm->slots = sg->slots;
@@ -851,7 +858,8 @@ PlanResult Planner::plan(Point2 start, Point2 goal, double safety_factor) const 
   const int lm_count = alt ? lm->count : 0;
   const int s_slot = sg.slot(s.node), t_slot = sg.slot(t.node);
   const float* const goal_row = alt && t_slot < lm->slots ? lm->of(t_slot) : nullptr;
-  const double lm_scale = alt ? std::min(1.0, (1.0 + safety_factor) / (1.0 + lm->gamma)) : 0.0;
+  double lm_scale = alt ? std::min(1.0, (1.0 + safety_factor * lm->w_max) / (1.0 + lm->gamma * lm->w_max)) : 0.0;
+  if (!(lm_scale >= 0.0)) lm_scale = 0.0;  // weights so large that the ratio is inf / inf
   const double lm_slack = alt ? lm->slack : 0.0;
   // a lower bound of the cost from a slot to the goal beyond the Euclidean one (ALT case)
   const auto alt_bound = [&](int v, const SearchGraph::Place& pv) {
