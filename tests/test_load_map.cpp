@@ -393,3 +393,65 @@ TEST(LoadMap, AnAllowedFormatGdalCannotReadSaysWhy) {
   EXPECT_EQ(message.find("does not open"), std::string::npos) << message;
   fs::remove(tmp("ungridded.xyz"));
 }
+
+// write_elevation_tif under memory pressure: GDAL writes the tiles when the dataset closes, and
+// a tile that cannot be flushed there used to leave a short in-memory file that was installed
+// as a success (attack pass: 2.6 MB of 14.4 MB, read back with most cells NaN). With the
+// address space limited to more and more above what the process uses, every write either
+// throws (and leaves nothing) or gives the whole file.
+TEST(LoadMap, AnElevationGeoTiffIsWrittenWholeOrNotAtAll) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer reserves address space: RLIMIT_AS says nothing about the writer";
+#endif
+  ElevationMap m(1000, 1000, 0.1);
+  for (int r = 0; r < m.rows(); ++r)
+    for (int c = 0; c < m.cols(); ++c) m.at(r, c) = static_cast<float>(std::sin(0.01 * r * c) + 1e-4 * r);
+  const std::string full = tmp("whole.tif");
+  io::write_elevation_tif(full, m);
+  const auto size_of = [](const std::string& f) {
+    std::error_code ec;
+    const auto s = fs::file_size(f, ec);
+    return ec ? -1L : static_cast<long>(s);
+  };
+  const long full_size = size_of(full);
+  ASSERT_GT(full_size, 0);
+  const auto vm_kb = [] {  // this process's address space [kB]
+    std::ifstream st("/proc/self/status");
+    for (std::string line; std::getline(st, line);)
+      if (line.rfind("VmSize:", 0) == 0) return std::stol(line.substr(7));
+    return 0L;
+  };
+  int threw = 0, whole = 0;
+  for (long extra_kb = 0; extra_kb <= 24 * 1024; extra_kb += 512) {
+    const std::string out = tmp("limited_" + std::to_string(extra_kb) + ".tif");
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      const rlim_t limit = static_cast<rlim_t>(vm_kb() + extra_kb) * 1024;
+      rlimit rl{limit, limit};
+      ::setrlimit(RLIMIT_AS, &rl);
+      try {
+        io::write_elevation_tif(out, m);
+      } catch (const io::IoError&) {
+        ::_exit(3);
+      } catch (...) {
+        ::_exit(4);  // bad_alloc outside GDAL: also no file
+      }
+      ::_exit(0);
+    }
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    const long got = size_of(out);
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+      ++whole;
+      EXPECT_EQ(got, full_size) << "a write that returned normally left " << got << " of " << full_size << " bytes (limit +" << extra_kb << " kB)";
+    } else {
+      ++threw;
+      EXPECT_EQ(got, -1) << "a failed write left a file (limit +" << extra_kb << " kB)";
+    }
+    fs::remove(out);
+  }
+  EXPECT_GT(threw, 0) << "no limit was tight enough to make the write fail";
+  EXPECT_GT(whole, 0) << "no limit was loose enough for the write";
+  fs::remove(full);
+}

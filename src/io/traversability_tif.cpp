@@ -16,6 +16,29 @@
 namespace trg::io {
 
 namespace {
+// Every GDAL error raised on this thread while it lives, the first failure's text kept: GDAL
+// 3.6's GDALClose returns nothing, and a tile that fails to flush there leaves a short file
+// whose buffer looks like any other.
+class GdalErrors {
+ public:
+  GdalErrors() { CPLPushErrorHandlerEx(&record, this); }
+  ~GdalErrors() { CPLPopErrorHandler(); }
+  GdalErrors(const GdalErrors&) = delete;
+  GdalErrors& operator=(const GdalErrors&) = delete;
+  bool failed() const { return failed_; }
+  const std::string& message() const { return message_; }
+
+ private:
+  static void CPL_STDCALL record(CPLErr level, CPLErrorNum, const char* msg) {
+    auto* self = static_cast<GdalErrors*>(CPLGetErrorHandlerUserData());
+    if (!self || level < CE_Failure || self->failed_) return;
+    self->failed_ = true;
+    self->message_ = msg ? msg : "unknown error";
+  }
+  bool failed_ = false;
+  std::string message_;
+};
+
 // One Float32 band on the map's grid as a DEFLATE GeoTIFF, written atomically; `what` names
 // the raster in errors, `description` is the band's.
 void write_float_tif(const std::string& what, const std::string& file, const ElevationMap& map, const std::vector<float>& values,
@@ -34,6 +57,8 @@ void write_float_tif(const std::string& what, const std::string& file, const Ele
   options = CSLSetNameValue(options, "COMPRESS", "DEFLATE");
   options = CSLSetNameValue(options, "PREDICTOR", "3");
   options = CSLSetNameValue(options, "TILED", "YES");
+  options = CSLSetNameValue(options, "BIGTIFF", "IF_SAFER");  // a map of more than 4 GB: BigTIFF, not a failure
+  GdalErrors errors;
   GDALDataset* ds = gtiff->Create(mem.c_str(), map.cols(), map.rows(), 1, GDT_Float32, options);
   CSLDestroy(options);
   if (!ds) throw IoError(what + " '" + file + "': GDAL cannot create the GeoTIFF: " + CPLGetLastErrorMsg());
@@ -45,10 +70,10 @@ void write_float_tif(const std::string& what, const std::string& file, const Ele
   band->SetDescription(description);
   ok = ok && band->RasterIO(GF_Write, 0, 0, map.cols(), map.rows(), const_cast<float*>(values.data()), map.cols(), map.rows(),
                             GDT_Float32, 0, 0) == CE_None;
-  GDALClose(ds);  // flushes the file (GDAL 3.6: no status returned; a failed flush shows in the buffer check)
+  GDALClose(ds);  // flushes the file (GDAL 3.6: no status returned; a failed flush is an error raised)
   vsi_l_offset size = 0;
-  GByte* bytes = ok ? VSIGetMemFileBuffer(mem.c_str(), &size, FALSE) : nullptr;
-  const std::string err = CPLGetLastErrorMsg();
+  GByte* bytes = ok && !errors.failed() ? VSIGetMemFileBuffer(mem.c_str(), &size, FALSE) : nullptr;
+  const std::string err = errors.failed() ? errors.message() : std::string(CPLGetLastErrorMsg());
   if (!bytes) {
     VSIUnlink(mem.c_str());
     throw IoError(what + " '" + file + "': GDAL cannot write the GeoTIFF: " + err);
