@@ -397,7 +397,7 @@ TEST(LoadMap, AnAllowedFormatGdalCannotReadSaysWhy) {
 // write_elevation_tif under memory pressure: GDAL writes the tiles when the dataset closes, and
 // a tile that cannot be flushed there used to leave a short in-memory file that was installed
 // as a success (attack pass: 2.6 MB of 14.4 MB, read back with most cells NaN). With the
-// address space limited to more and more above what the process uses, every write either
+// address space limited from below to above what the process uses, every write either
 // throws (and leaves nothing) or gives the whole file.
 TEST(LoadMap, AnElevationGeoTiffIsWrittenWholeOrNotAtAll) {
 #if defined(__SANITIZE_ADDRESS__)
@@ -422,12 +422,13 @@ TEST(LoadMap, AnElevationGeoTiffIsWrittenWholeOrNotAtAll) {
     return 0L;
   };
   int threw = 0, whole = 0;
-  for (long extra_kb = 0; extra_kb <= 24 * 1024; extra_kb += 512) {
+  // one write under a limit `extra_kb` off the process's size: true when it returned normally
+  const auto attempt = [&](long extra_kb) {
     const std::string out = tmp("limited_" + std::to_string(extra_kb) + ".tif");
     const pid_t child = ::fork();
-    ASSERT_GE(child, 0);
+    if (child < 0) return false;
     if (child == 0) {
-      const rlim_t limit = static_cast<rlim_t>(vm_kb() + extra_kb) * 1024;
+      const rlim_t limit = static_cast<rlim_t>(std::max(vm_kb() + extra_kb, 1024L)) * 1024;
       rlimit rl{limit, limit};
       ::setrlimit(RLIMIT_AS, &rl);
       try {
@@ -440,17 +441,29 @@ TEST(LoadMap, AnElevationGeoTiffIsWrittenWholeOrNotAtAll) {
       ::_exit(0);
     }
     int status = 0;
-    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    ::waitpid(child, &status, 0);
     const long got = size_of(out);
-    if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+    const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+    if (ok) {
       ++whole;
-      EXPECT_EQ(got, full_size) << "a write that returned normally left " << got << " of " << full_size << " bytes (limit +" << extra_kb << " kB)";
+      EXPECT_EQ(got, full_size) << "a write that returned normally left " << got << " of " << full_size << " bytes (limit " << extra_kb << " kB off)";
     } else {
       ++threw;
-      EXPECT_EQ(got, -1) << "a failed write left a file (limit +" << extra_kb << " kB)";
+      EXPECT_EQ(got, -1) << "a failed write left a file (limit " << extra_kb << " kB off)";
     }
     fs::remove(out);
+    return ok;
+  };
+  // the process may keep much freed heap (it counts in its size and is reused): find the first
+  // limit that lets the write through in steps of 8 MB, then go over the 8 MB below it finely
+  long first = -512 * 1024;
+  if (attempt(first)) {
+    fs::remove(full);
+    GTEST_SKIP() << "this process keeps so much reusable address space (earlier tests in it) that RLIMIT_AS does not "
+                    "bite; run the test on its own (as ctest does)";
   }
+  while (first <= 64 * 1024 && !attempt(first)) first += 8 * 1024;
+  for (long extra_kb = first - 8 * 1024; extra_kb < first; extra_kb += 256) attempt(extra_kb);
   EXPECT_GT(threw, 0) << "no limit was tight enough to make the write fail";
   EXPECT_GT(whole, 0) << "no limit was loose enough for the write";
   fs::remove(full);
