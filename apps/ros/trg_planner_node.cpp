@@ -11,6 +11,7 @@
 #include <nav_msgs/Path.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/PointField.h>
+#include <std_msgs/Empty.h>
 #include <std_msgs/String.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
@@ -163,6 +164,7 @@ class Node {
         "allowed_area", 10, [this](const geometry_msgs::PolygonStampedConstPtr& m) { on_polygon(*m, trg::ZoneKind::Allowed); });
     avoid_sub_ = nh.subscribe<geometry_msgs::PolygonStamped>(
         "avoid", 10, [this](const geometry_msgs::PolygonStampedConstPtr& m) { on_polygon(*m, trg::ZoneKind::Avoid); });
+    clear_zones_sub_ = nh.subscribe<std_msgs::Empty>("clear_zones", 1, [this](const std_msgs::EmptyConstPtr&) { on_clear_zones(); });
     replan_timer_ = nh.createTimer(ros::Duration(replan_period), [this](const ros::TimerEvent&) {
       guarded("replanning", [&] { handle(adapter_->tick()); });
     });
@@ -309,6 +311,19 @@ class Node {
     trg::io::add_zone_geojson(mask, map, trg::io::Crs{}, z.geojson, z.kind, z.factor, z.what, lo);
   }
 
+  /// clear_zones: every polygon received at run time goes; the zone files stay. The zones in
+  /// force are drawn again from the files alone and applied (the graph grows back where they
+  /// freed ground, and the plan is made again).
+  void on_clear_zones() {
+    guarded("clear_zones", [&] {
+      const std::size_t n = polygons_.size();
+      polygons_.clear();
+      polygon_vertices_ = 0;
+      ROS_INFO("trg_planner_node: %zu run-time zone polygon(s) cleared; the zone files stay", n);
+      if (const trg::GraphManager* m = adapter_->manager()) handle(adapter_->set_zones(draw_zones(m->map())));
+    });
+  }
+
   /// A zone polygon at run time: transformed into the planning frame (tf2), drawn onto the
   /// zones in force and applied; refused with a warning naming the frames when there is no
   /// transform, with an error when it cannot be drawn (invalid, wholly off the map).
@@ -327,7 +342,7 @@ class Node {
         throw std::invalid_argument(std::string(trg::to_string(kind)) + " polygon of " +
                                     std::to_string(msg.polygon.points.size()) + " vertices refused: at most " +
                                     std::to_string(kMaxPolygons) + " polygons and " + std::to_string(kMaxPolygonVertices) +
-                                    " vertices in all (restart the node to clear them)");
+                                    " vertices in all (publish on clear_zones to clear them)");
       std::vector<trg::Point2> ring;
       ring.reserve(msg.polygon.points.size());
       for (const geometry_msgs::Point32& p : msg.polygon.points) {
@@ -503,7 +518,7 @@ class Node {
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
   ros::Publisher path_pub_, smoothed_pub_, markers_pub_, metrics_pub_, grid_pub_;
-  ros::Subscriber cloud_sub_, odom_sub_, pose_sub_, goal_sub_, keep_out_sub_, allowed_sub_, avoid_sub_;
+  ros::Subscriber cloud_sub_, odom_sub_, pose_sub_, goal_sub_, keep_out_sub_, allowed_sub_, avoid_sub_, clear_zones_sub_;
   ros::Timer replan_timer_, markers_timer_;
 };
 

@@ -6,13 +6,14 @@ map (--map, a GeoTIFF, at --resolution) on map_cloud. Publishes
   - odom (nav_msgs/Odometry): the robot at --start,
   - /move_base_simple/goal (geometry_msgs/PoseStamped): --goal, then --goal2,
   - avoid (geometry_msgs/PolygonStamped) in a frame with no transform (the node must refuse it),
-    then keep_out: a square across the route to --goal2,
+    then keep_out: a square across the route to --goal2, then clear_zones (std_msgs/Empty),
 and checks that a nav_msgs/Path on `path` ends within the goal tolerance of each goal, that
 `path_smoothed` and `path_metrics` agree (per-segment values included), that `graph_markers`
 holds the graph's edges, that `traversability` (nav_msgs/OccupancyGrid) covers the map with
 steep ground higher than flat ground, that the zone files (--file-keep-out-cells,
 --file-avoid-cells) are in force and that the next plan keeps the robot out of the keep-out
-square. Exits 0 when everything holds, 1 with a message otherwise.
+square, and that after clear_zones only the zone files are in force again. Exits 0 when
+everything holds, 1 with a message otherwise.
 """
 import argparse
 import json
@@ -26,7 +27,7 @@ import rospy
 from geometry_msgs.msg import Point32, PolygonStamped, PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from osgeo import gdal
-from std_msgs.msg import String
+from std_msgs.msg import Empty, String
 from visualization_msgs.msg import MarkerArray
 
 
@@ -135,8 +136,9 @@ def main():
     goal_pub = rospy.Publisher("/move_base_simple/goal", PoseStamped, queue_size=1, latch=True)
     keep_out_pub = rospy.Publisher("keep_out", PolygonStamped, queue_size=1, latch=True)
     avoid_pub = rospy.Publisher("avoid", PolygonStamped, queue_size=1, latch=True)
+    clear_pub = rospy.Publisher("clear_zones", Empty, queue_size=1)
     for pub, what in ((odom_pub, "odom"), (goal_pub, "/move_base_simple/goal"), (keep_out_pub, "keep_out"),
-                      (avoid_pub, "avoid")):
+                      (avoid_pub, "avoid"), (clear_pub, "clear_zones")):
         wait_connected(pub, what)
 
     # the node starts with an empty path and its status
@@ -266,6 +268,24 @@ def main():
     print("keep-out square %s: detour of %.2f m (was %.2f m), %.2f m clear of it, %d cells added (%.1f s)"
           % (tuple(round(v, 2) for v in box), zj["length"], last_metrics["length"], clearance, added, time.time() - t0),
           flush=True)
+
+    # clear_zones: the run-time polygons go, the zone files stay, and the plan is made again
+    clear_pub.publish(Empty())
+
+    def cleared(m):
+        j = json.loads(m.data)
+        return j.get("reason") == "zones changed" and j.get("zones", {}).get("keep_out_cells") == zones["keep_out_cells"]
+
+    cm = metrics.wait(cleared, a.timeout)
+    if cm is None:
+        fail("no path_metrics with the zone files' %d keep-out cells after clear_zones" % zones["keep_out_cells"])
+    cj = json.loads(cm.data)
+    if cj["status"] != "found":
+        fail("no path after clear_zones: %s: %s" % (cj["status"], cj["message"]))
+    if cj["zones"]["avoid_cells"] != zones["avoid_cells"]:
+        fail("clear_zones changed the zone files' avoid cells: %d, %d before" % (cj["zones"]["avoid_cells"], zones["avoid_cells"]))
+    print("clear_zones: back to the zone files' %d keep-out cells, path %.2f m (detour %.2f m, first %.2f m)"
+          % (zones["keep_out_cells"], cj["length"], zj["length"], last_metrics["length"]), flush=True)
     print("OK", flush=True)
     rospy.signal_shutdown("done")
 
