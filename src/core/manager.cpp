@@ -18,23 +18,48 @@ Box shrink(const Box& b, double by) { return {b.x0 + by, b.y0 + by, b.x1 - by, b
 /// do: the re-check windows (a region grown by `margin`) and their rings (another `margin`) of
 /// the boxes left then overlap nowhere, so no node is re-checked twice; at worst one box.
 std::vector<Box> merge_near(std::vector<Box> b, double margin) {
-  for (bool merged = true; merged;) {
-    merged = false;
-    for (std::size_t i = 0; i < b.size(); ++i)
-      for (std::size_t j = i + 1; j < b.size();) {
-        const bool near = b[i].x0 <= b[j].x1 + 2 * margin && b[j].x0 <= b[i].x1 + 2 * margin &&
-                          b[i].y0 <= b[j].y1 + 2 * margin && b[j].y0 <= b[i].y1 + 2 * margin;
-        if (!near) {
-          ++j;
-          continue;
+  const double gap = 2 * margin;
+  // Each pass finds every near pair by a sweep over the boxes in order of x0 (a box is near the
+  // earlier ones whose x1 + gap reaches its x0 and whose y ranges come within gap), joins them
+  // in groups (union-find) and replaces each group by its union; unions may be near boxes they
+  // were not, so passes repeat until one joins nothing. n log n per pass for boxes spread over
+  // the map (it compared every pair: ~0.3 s for a checkerboard mask of 12,000 tiles).
+  for (;;) {
+    const std::size_t n = b.size();
+    if (n < 2) return b;
+    std::vector<std::size_t> order(n), parent(n), active;
+    for (std::size_t k = 0; k < n; ++k) order[k] = parent[k] = k;
+    std::sort(order.begin(), order.end(), [&](std::size_t i, std::size_t j) { return b[i].x0 < b[j].x0 || (b[i].x0 == b[j].x0 && i < j); });
+    const auto root = [&](std::size_t k) {
+      while (parent[k] != k) k = parent[k] = parent[parent[k]];
+      return k;
+    };
+    bool joined = false;
+    for (const std::size_t i : order) {
+      active.erase(std::remove_if(active.begin(), active.end(), [&](std::size_t j) { return b[j].x1 + gap < b[i].x0; }), active.end());
+      for (const std::size_t j : active)
+        if (b[i].y0 <= b[j].y1 + gap && b[j].y0 <= b[i].y1 + gap) {
+          const std::size_t ri = root(i), rj = root(j);
+          if (ri != rj) parent[std::max(ri, rj)] = std::min(ri, rj), joined = true;
         }
-        b[i] = {std::min(b[i].x0, b[j].x0), std::min(b[i].y0, b[j].y0), std::max(b[i].x1, b[j].x1), std::max(b[i].y1, b[j].y1)};
-        b[j] = b.back();
-        b.pop_back();
-        merged = true;
+      active.push_back(i);
+    }
+    if (!joined) return b;
+    // one box per group, in the order of the groups' first boxes
+    std::vector<Box> merged;
+    std::vector<std::size_t> slot(n, n);
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::size_t r = root(k);
+      if (slot[r] == n) {
+        slot[r] = merged.size();
+        merged.push_back(b[k]);
+      } else {
+        Box& m = merged[slot[r]];
+        m = {std::min(m.x0, b[k].x0), std::min(m.y0, b[k].y0), std::max(m.x1, b[k].x1), std::max(m.y1, b[k].y1)};
       }
+    }
+    b = std::move(merged);
   }
-  return b;
 }
 
 /// Turns node i invalid (eq. 1 failed) and removes its edges; returns how many it had.
