@@ -509,3 +509,20 @@ TEST(Planner, LandmarksStayLowerBoundsOnGraphsWithRiskWeightsAboveOne) {
     EXPECT_NEAR(x.cost, p.cost, 1e-9 * p.cost) << "Gamma " << gamma;
   }
 }
+
+// prepare_landmarks takes this planner's snapshots only (attack pass: a table from another
+// planner's newer snapshot was installed on a planner whose search graph had not seen that
+// revision, and its changes were never counted as changed regions: 10 of 20 seeds planned
+// paths costlier than the optimum, reported as found).
+TEST(Planner, LandmarksRefuseAnotherPlannersSnapshot) {
+  ElevationMap map = test::sine_hills(0.3, 6.0, 20.0, 0.1);
+  Params params;
+  GraphManager mgr(map, params);
+  ASSERT_EQ(mgr.build_from({3, 10}), BuildStatus::Ok);
+  const Planner a(mgr.graph(), mgr.map(), params), b(mgr.graph(), mgr.map(), params);
+  EXPECT_THROW(a.prepare_landmarks(b.snapshot(), 4), std::invalid_argument);
+  EXPECT_THROW(a.prepare_landmarks(Planner::Snapshot{}, 4), std::invalid_argument);
+  EXPECT_EQ(a.info().landmarks, 0);
+  a.prepare_landmarks(a.snapshot(), 4);
+  EXPECT_EQ(a.info().landmarks, 4);
+}

@@ -127,10 +127,13 @@ class Planner {
    private:
     friend class Planner;
     std::shared_ptr<const SearchGraph> graph_;
+    const Planner* owner_ = nullptr;
   };
   Snapshot snapshot() const;
   /// prepare_landmarks() on a snapshot: the long part needs no lock of the caller's, only the
-  /// snapshot() call does.
+  /// snapshot() call does. The snapshot must come from this planner's snapshot() (throws
+  /// std::invalid_argument otherwise: another planner's may be of a revision this one has not
+  /// seen, whose changes the landmarks would then not count as changed regions).
   void prepare_landmarks(const Snapshot& snapshot, int count) const;
   /// True when landmarks were prepared and are now out of date or too weak (many changed
   /// regions): a caller with a spare thread calls prepare_landmarks() again.

@@ -597,6 +597,7 @@ void dijkstra_slots(const SG& sg, int src, double Gamma, std::vector<double>& di
 Planner::Snapshot Planner::snapshot() const {
   Snapshot s;
   s.graph_ = search_graph();
+  s.owner_ = this;
   return s;
 }
 
@@ -605,6 +606,7 @@ void Planner::prepare_landmarks(int count) const { prepare_landmarks(snapshot(),
 void Planner::prepare_landmarks(const Snapshot& snapshot, int count) const {
   if (count < 1 || count > 64) throw ParamError("landmark count must lie in [1, 64], got " + std::to_string(count));
   if (!snapshot.graph_) throw std::invalid_argument("prepare_landmarks: an empty snapshot");
+  if (snapshot.owner_ != this) throw std::invalid_argument("prepare_landmarks: a snapshot of another planner");
   const std::shared_ptr<const SearchGraph> sg = snapshot.graph_;  // no lock held below
   auto lm = std::make_shared<Landmarks>();
   lm->lineage = sg->lineage;
@@ -652,7 +654,8 @@ void Planner::prepare_landmarks(const Snapshot& snapshot, int count) const {
   std::lock_guard lock(mutex_);
   landmarks_wanted_ = true;
   // the graph's latest version (not the graph itself, which may be changing now)
-  if (graph_copy_ && lm->lineage == graph_copy_->lineage && lm->revision >= change_log_start_) {
+  if (graph_copy_ && lm->lineage == graph_copy_->lineage && lm->revision >= change_log_start_ &&
+      lm->revision <= graph_copy_->revision) {
     // made whole meanwhile: the table follows the new slot numbers
     landmarks_ = lm->numbering == graph_copy_->numbering ? std::move(lm) : lm->remapped(*sg, *graph_copy_);
   }
