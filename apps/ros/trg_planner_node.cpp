@@ -316,11 +316,15 @@ class Node {
   /// freed ground, and the plan is made again).
   void on_clear_zones() {
     guarded("clear_zones", [&] {
+      // the zone files drawn first: if that fails (a file gone since), nothing is cleared
+      const trg::GraphManager* m = adapter_->manager();
+      std::optional<trg::ZoneMask> files;
+      if (m) files = trg::io::load_zones(m->map(), map_crs_, zone_files_);
       const std::size_t n = polygons_.size();
       polygons_.clear();
       polygon_vertices_ = 0;
       ROS_INFO("trg_planner_node: %zu run-time zone polygon(s) cleared; the zone files stay", n);
-      if (const trg::GraphManager* m = adapter_->manager()) handle(adapter_->set_zones(draw_zones(m->map())));
+      if (files) handle(adapter_->set_zones(std::move(*files)));
     });
   }
 
