@@ -82,6 +82,54 @@ struct Ahead {
   // New: edges from nodes within r_exp: (existing node index, or -1 - tentative sample index)
   std::vector<std::pair<int, EdgeEval>> wires;
 };
+
+// Items (sample indices or node indices) filed by cells of side `cell` [m] in a small hash
+// grid: per occupied cell the head of a list through an array the caller keeps (open
+// addressing; a batch occupies at most a few thousand cells, so the table stays under half
+// full). Used for a batch's tentative nodes and for the nodes it made.
+class CellLists {
+ public:
+  explicit CellLists(double cell, bool used) : cell_(cell), table_(used ? kSlots : 0, Slot{0, -1}) {}
+  /// Puts `item` at the head of p's cell; returns the old head (the caller's next link).
+  int push(Point2 p, int item) {
+    const std::int64_t k = key(col(p.x), col(p.y));
+    Slot& s = find(k);
+    if (s.head < 0) {
+      s.key = k;
+      used_.push_back(static_cast<std::size_t>(&s - table_.data()));
+    }
+    const int old = s.head;
+    s.head = item;
+    return old;
+  }
+  /// Calls f(head) for the list of every cell that meets the square [p - r, p + r].
+  template <class F>
+  void for_each_list_near(Point2 p, double r, F&& f) {
+    for (long cy = col(p.y - r), cy1 = col(p.y + r); cy <= cy1; ++cy)
+      for (long cx = col(p.x - r), cx1 = col(p.x + r); cx <= cx1; ++cx) f(find(key(cx, cy)).head);
+  }
+  void clear() {
+    for (const std::size_t h : used_) table_[h] = Slot{0, -1};
+    used_.clear();
+  }
+
+ private:
+  static constexpr std::size_t kSlots = 1u << 15;
+  struct Slot {
+    std::int64_t key;
+    int head;
+  };
+  long col(double v) const { return std::lround(std::floor(v / cell_)); }
+  static std::int64_t key(long cx, long cy) { return (static_cast<std::int64_t>(cx) << 32) ^ (cy & 0xffffffffL); }
+  Slot& find(std::int64_t k) {
+    std::size_t h = static_cast<std::size_t>((static_cast<std::uint64_t>(k) * 0x9E3779B97F4A7C15ull) >> 49);
+    for (;; h = (h + 1) & (kSlots - 1))
+      if (table_[h].head < 0 || table_[h].key == k) return table_[h];
+  }
+  double cell_;
+  std::vector<Slot> table_;
+  std::vector<std::size_t> used_;  // slots in use, to clear them
+};
 }  // namespace
 
 std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt19937_64& rng, BuildStats& st,
@@ -113,65 +161,38 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
   std::size_t batch_begin = 0, batch_end = 0;  // queue[batch_begin, batch_end) have angles
   int batch_nodes = 0;              // nodes in the graph when the batch started
   std::uint64_t drawn_in_batch = 0;  // angles the wavefront has taken from this batch
-  // the tentative nodes of a batch in a small hash grid, cells of r_exp: per occupied cell the
-  // head of a list of sample indices through grid_next (open addressing; a batch occupies at
-  // most its sample count of cells, so the table stays under half full)
-  constexpr std::size_t kGridSlots = 1u << 15;
-  struct GridSlot {
-    std::int64_t key;
-    int head;
-  };
-  std::vector<GridSlot> grid(ahead_mode ? kGridSlots : 0, GridSlot{0, -1});
-  std::vector<std::size_t> grid_used;  // slots in use, to clear them
+  // the tentative nodes of a batch by cells of r_exp (a list through grid_next per cell)
+  CellLists grid(prm.r_exp, ahead_mode);
   std::vector<int> grid_next;
-  const auto cell_key = [&](long cx, long cy) { return (static_cast<std::int64_t>(cx) << 32) ^ (cy & 0xffffffffL); };
-  const auto grid_find = [&](std::int64_t key) -> GridSlot& {
-    std::size_t h = static_cast<std::size_t>((static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ull) >> 49);
-    for (;; h = (h + 1) & (kGridSlots - 1))
-      if (grid[h].head < 0 || grid[h].key == key) return grid[h];
-  };
   const auto for_each_tentative_within = [&](Point2 p, double r, auto&& f) {
-    const long cx0 = std::lround(std::floor((p.x - r) / prm.r_exp)), cx1 = std::lround(std::floor((p.x + r) / prm.r_exp));
-    const long cy0 = std::lround(std::floor((p.y - r) / prm.r_exp)), cy1 = std::lround(std::floor((p.y + r) / prm.r_exp));
-    for (long cy = cy0; cy <= cy1; ++cy)
-      for (long cx = cx0; cx <= cx1; ++cx)
-        for (int j = grid_find(cell_key(cx, cy)).head; j >= 0; j = grid_next[j]) {
-          const double dx = where[j].x - p.x, dy = where[j].y - p.y;
-          if (dx * dx + dy * dy <= r * r) f(j, std::sqrt(dx * dx + dy * dy));
-        }
+    grid.for_each_list_near(p, r, [&](int head) {
+      for (int j = head; j >= 0; j = grid_next[j]) {
+        const double dx = where[j].x - p.x, dy = where[j].y - p.y;
+        if (dx * dx + dy * dy <= r * r) f(j, std::sqrt(dx * dx + dy * dy));
+      }
+    });
   };
   if (ahead_mode) models.assign(static_cast<std::size_t>(parallel->workers), WorkerModel{risk_});
   // the nodes created in the current batch, in a hash grid like the tentative ones: with round
   // 0's nearest node they give the nearest node of the graph as it is now
-  std::vector<GridSlot> made_grid(ahead_mode ? kGridSlots : 0, GridSlot{0, -1});
-  std::vector<std::size_t> made_used;
+  CellLists made(prm.r_exp, ahead_mode);
   std::vector<int> made_next;  // node batch_nodes + i -> next node of its cell
-  const auto made_find = [&](std::int64_t key) -> GridSlot& {
-    std::size_t h = static_cast<std::size_t>((static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ull) >> 49);
-    for (;; h = (h + 1) & (kGridSlots - 1))
-      if (made_grid[h].head < 0 || made_grid[h].key == key) return made_grid[h];
-  };
-  const auto cell_of = [&](Point2 p) {
-    return cell_key(std::lround(std::floor(p.x / prm.r_exp)), std::lround(std::floor(p.y / prm.r_exp)));
-  };
   // the nearest node within r_robot of sample j's position s now, as g.nearest_node_within
   // would find it (the same distances; ties to the lower index): round 0's node, or one made since
   const auto nearest_now = [&](const Ahead& a, Point2 s) {
     int best = a.near_g;
     double best_d = a.near_g_d;
     const double r = prm.r_robot, r2 = r * r;
-    const long cx0 = std::lround(std::floor((s.x - r) / prm.r_exp)), cx1 = std::lround(std::floor((s.x + r) / prm.r_exp));
-    const long cy0 = std::lround(std::floor((s.y - r) / prm.r_exp)), cy1 = std::lround(std::floor((s.y + r) / prm.r_exp));
-    for (long cy = cy0; cy <= cy1; ++cy)
-      for (long cx = cx0; cx <= cx1; ++cx)
-        for (int n = made_find(cell_key(cx, cy)).head; n >= 0; n = made_next[n - batch_nodes]) {
-          const Point3& q = g.node(n).p;
-          const double dx = q.x - s.x, dy = q.y - s.y;
-          const double dd = dx * dx + dy * dy;
-          if (dd > r2) continue;
-          const double d = std::sqrt(dd);
-          if (best < 0 || d < best_d || (d == best_d && n < best)) best = n, best_d = d;
-        }
+    made.for_each_list_near(s, r, [&](int head) {
+      for (int n = head; n >= 0; n = made_next[n - batch_nodes]) {
+        const Point3& q = g.node(n).p;
+        const double dx = q.x - s.x, dy = q.y - s.y;
+        const double dd = dx * dx + dy * dy;
+        if (dd > r2) continue;
+        const double d = std::sqrt(dd);
+        if (best < 0 || d < best_d || (d == best_d && n < best)) best = n, best_d = d;
+      }
+    });
     return best;
   };
   const auto start_batch = [&] {
@@ -185,8 +206,7 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
     where.resize(n * S);
     for (double& t : theta) t = two_pi * unit_double(rng);
     ahead.resize(n * S);
-    for (const std::size_t h : made_used) made_grid[h] = GridSlot{0, -1};
-    made_used.clear();
+    made.clear();
     made_next.clear();
     // round 0: positions and the nearest existing nodes (the graph does not change meanwhile)
     parallel->run(static_cast<int>(n), [&](int b, int) {
@@ -212,8 +232,7 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
     created.assign(n * S, -1);
     tentative.clear();
     drawn_in_batch = 0;
-    for (const std::size_t h : grid_used) grid[h] = GridSlot{0, -1};
-    grid_used.clear();
+    grid.clear();
     grid_next.assign(n * S, -1);
     // the guesses, in the wavefront's order
     std::vector<int> guessed;  // this ref's targets so far (node index, or -1 - sample index)
@@ -256,13 +275,7 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
         }
         a.guess = Ahead::Guess::New;
         tentative.push_back(static_cast<int>(j));
-        GridSlot& cell = grid_find(cell_key(std::lround(std::floor(s.x / prm.r_exp)), std::lround(std::floor(s.y / prm.r_exp))));
-        if (cell.head < 0) {
-          cell.key = cell_key(std::lround(std::floor(s.x / prm.r_exp)), std::lround(std::floor(s.y / prm.r_exp)));
-          grid_used.push_back(static_cast<std::size_t>(&cell - grid.data()));
-        }
-        grid_next[j] = cell.head;
-        cell.head = static_cast<int>(j);
+        grid_next[j] = grid.push(s, static_cast<int>(j));
       }
     }
     // round 1: the nodes
@@ -397,13 +410,7 @@ std::vector<int> GraphBuilder::expand(Graph& g, std::vector<int> queue, std::mt1
       if (ahead_mode) {
         created[j0 + k] = id;
         created_by.push_back(static_cast<int>(j0 + k));
-        GridSlot& cell = made_find(cell_of(s));
-        if (cell.head < 0) {
-          cell.key = cell_of(s);
-          made_used.push_back(static_cast<std::size_t>(&cell - made_grid.data()));
-        }
-        made_next.push_back(cell.head);
-        cell.head = id;
+        made_next.push_back(made.push(s, id));
       }
       added.push_back(id);
       queue.push_back(id);
