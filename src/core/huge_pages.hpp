@@ -16,16 +16,22 @@ namespace trg::detail {
 /// Arrays from this size up are grown on huge pages.
 constexpr std::size_t kHugePageMin = std::size_t{8} << 20;
 
+#if defined(__linux__)
+/// madvise(advice) on the whole `align`-byte pages inside [p, p + bytes), if there are any.
+inline void advise_inside(const void* p, std::size_t bytes, std::uintptr_t align, int advice) {
+  const std::uintptr_t begin = (reinterpret_cast<std::uintptr_t>(p) + align - 1) & ~(align - 1);
+  const std::uintptr_t end = (reinterpret_cast<std::uintptr_t>(p) + bytes) & ~(align - 1);
+  if (end > begin) (void)madvise(reinterpret_cast<void*>(begin), end - begin, advice);
+}
+#endif
+
 /// Asks the kernel to back the 2 MB-aligned part of [p, p + bytes) with transparent huge pages
 /// (Linux madvise MADV_HUGEPAGE; elsewhere nothing). A hint: one fault per 2 MB instead of per
 /// 4 kB, and fewer TLB misses, for arrays of hundreds of MB; the contents are unchanged and a
 /// kernel that refuses it (THP "never") leaves everything as it was.
 inline void advise_huge_pages(const void* p, std::size_t bytes) {
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
-  constexpr std::uintptr_t huge = std::uintptr_t{2} << 20;
-  const std::uintptr_t begin = (reinterpret_cast<std::uintptr_t>(p) + huge - 1) & ~(huge - 1);
-  const std::uintptr_t end = (reinterpret_cast<std::uintptr_t>(p) + bytes) & ~(huge - 1);
-  if (end > begin) (void)madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+  advise_inside(p, bytes, std::uintptr_t{2} << 20, MADV_HUGEPAGE);
 #else
   (void)p;
   (void)bytes;
@@ -37,10 +43,7 @@ inline void advise_huge_pages(const void* p, std::size_t bytes) {
 /// the array lives on. Reading them afterwards gives zeros; the caller must not.
 inline void release_pages(const void* p, std::size_t bytes) {
 #if defined(__linux__) && defined(MADV_DONTNEED)
-  constexpr std::uintptr_t page = 4096;
-  const std::uintptr_t begin = (reinterpret_cast<std::uintptr_t>(p) + page - 1) & ~(page - 1);
-  const std::uintptr_t end = (reinterpret_cast<std::uintptr_t>(p) + bytes) & ~(page - 1);
-  if (end > begin) (void)madvise(reinterpret_cast<void*>(begin), end - begin, MADV_DONTNEED);
+  advise_inside(p, bytes, 4096, MADV_DONTNEED);
 #else
   (void)p;
   (void)bytes;
