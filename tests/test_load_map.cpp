@@ -376,6 +376,16 @@ TEST(LoadMap, AnElevationGeoTiffWrittenByTrgLoadsBackCellForCell) {
       }
     }
   EXPECT_THROW(io::write_elevation_tif(tmp("empty.tif"), ElevationMap()), io::IoError);
+  // a CRS that is not WKT: one line naming it, no file (GDAL's own reason is empty here)
+  io::Crs garbage;
+  garbage.wkt = "not a CRS";
+  try {
+    io::write_elevation_tif(tmp("bad_crs.tif"), m, garbage);
+    ADD_FAILURE() << "a CRS that is not WKT was written";
+  } catch (const io::IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("does not take the CRS"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(tmp("bad_crs.tif")));
   fs::remove(tmp("elev.tif"));
 }
 

@@ -64,7 +64,12 @@ void write_float_tif(const std::string& what, const std::string& file, const Ele
   if (!ds) throw IoError(what + " '" + file + "': GDAL cannot create the GeoTIFF: " + CPLGetLastErrorMsg());
   double gt[6] = {map.x_min(), map.resolution(), 0.0, map.y_max(), 0.0, -map.resolution()};
   bool ok = ds->SetGeoTransform(gt) == CE_None;
-  if (ok && !crs.empty()) ok = ds->SetProjection(crs.wkt.c_str()) == CE_None;
+  if (ok && !crs.empty() && ds->SetProjection(crs.wkt.c_str()) != CE_None) {  // (GDAL may say nothing)
+    GDALClose(ds);
+    VSIUnlink(mem.c_str());
+    throw IoError(what + " '" + file + "': GDAL does not take the CRS" + (crs.name.empty() ? std::string() : " '" + crs.name + "'") +
+                  " as a projection (not valid WKT)");
+  }
   GDALRasterBand* band = ds->GetRasterBand(1);
   ok = ok && band->SetNoDataValue(std::nan("")) == CE_None;
   band->SetDescription(description);
