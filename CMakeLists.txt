@@ -33,12 +33,15 @@ add_library(trg
   src/core/manager.cpp
   src/core/navigator.cpp
   src/core/zones.cpp
+  src/core/merge_boxes.cpp
   src/core/standing.cpp)
 add_library(trg::trg ALIAS trg)
 target_include_directories(trg PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
-target_link_libraries(trg PRIVATE Eigen3::Eigen)
+# Boost.Geometry's R-tree (header-only) inside the core's sources only: not part of the package
+find_package(Boost 1.74 REQUIRED)
+target_link_libraries(trg PRIVATE Eigen3::Eigen $<BUILD_INTERFACE:Boost::headers>)
 target_compile_options(trg PRIVATE -Wall -Wextra -Wpedantic)
 
 # --- thread-safe planning service (threads live here, not in the core) -------------------

@@ -4,8 +4,9 @@ include(GoogleTest)
 # core tests: no I/O libraries needed
 add_executable(trg_core_tests
   test_terrain.cpp test_params.cpp test_risk.cpp test_builder.cpp test_planner.cpp test_path.cpp
-  test_manager.cpp test_zones.cpp test_standing.cpp test_zones_freed_growth.cpp)
+  test_manager.cpp test_zones.cpp test_standing.cpp test_zones_freed_growth.cpp test_merge_boxes.cpp)
 target_link_libraries(trg_core_tests PRIVATE trg GTest::gtest GTest::gtest_main)
+target_include_directories(trg_core_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)  # core/merge_boxes.hpp
 gtest_discover_tests(trg_core_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(trg_service_tests test_service.cpp)

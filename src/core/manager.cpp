@@ -1,6 +1,8 @@
 // Hierarchical graph management (paper Sec. III-C).
 #include "trg/manager.hpp"
 
+#include "merge_boxes.hpp"
+
 #include <algorithm>
 #include <initializer_list>
 #include <cmath>
@@ -13,54 +15,6 @@ namespace {
 constexpr std::uint64_t kManagerStream = 0x9e3779b97f4a7c15ULL;
 
 Box shrink(const Box& b, double by) { return {b.x0 + by, b.y0 + by, b.x1 - by, b.y1 - by}; }
-
-/// Boxes that come within 2 x `margin` of each other are replaced by their union, until none
-/// do: the re-check windows (a region grown by `margin`) and their rings (another `margin`) of
-/// the boxes left then overlap nowhere, so no node is re-checked twice; at worst one box.
-std::vector<Box> merge_near(std::vector<Box> b, double margin) {
-  const double gap = 2 * margin;
-  // Each pass finds every near pair by a sweep over the boxes in order of x0 (a box is near the
-  // earlier ones whose x1 + gap reaches its x0 and whose y ranges come within gap), joins them
-  // in groups (union-find) and replaces each group by its union; unions may be near boxes they
-  // were not, so passes repeat until one joins nothing. n log n per pass for boxes spread over
-  // the map (it compared every pair: ~0.3 s for a checkerboard mask of 12,000 tiles).
-  for (;;) {
-    const std::size_t n = b.size();
-    if (n < 2) return b;
-    std::vector<std::size_t> order(n), parent(n), active;
-    for (std::size_t k = 0; k < n; ++k) order[k] = parent[k] = k;
-    std::sort(order.begin(), order.end(), [&](std::size_t i, std::size_t j) { return b[i].x0 < b[j].x0 || (b[i].x0 == b[j].x0 && i < j); });
-    const auto root = [&](std::size_t k) {
-      while (parent[k] != k) k = parent[k] = parent[parent[k]];
-      return k;
-    };
-    bool joined = false;
-    for (const std::size_t i : order) {
-      active.erase(std::remove_if(active.begin(), active.end(), [&](std::size_t j) { return b[j].x1 + gap < b[i].x0; }), active.end());
-      for (const std::size_t j : active)
-        if (b[i].y0 <= b[j].y1 + gap && b[j].y0 <= b[i].y1 + gap) {
-          const std::size_t ri = root(i), rj = root(j);
-          if (ri != rj) parent[std::max(ri, rj)] = std::min(ri, rj), joined = true;
-        }
-      active.push_back(i);
-    }
-    if (!joined) return b;
-    // one box per group, in the order of the groups' first boxes
-    std::vector<Box> merged;
-    std::vector<std::size_t> slot(n, n);
-    for (std::size_t k = 0; k < n; ++k) {
-      const std::size_t r = root(k);
-      if (slot[r] == n) {
-        slot[r] = merged.size();
-        merged.push_back(b[k]);
-      } else {
-        Box& m = merged[slot[r]];
-        m = {std::min(m.x0, b[k].x0), std::min(m.y0, b[k].y0), std::max(m.x1, b[k].x1), std::max(m.y1, b[k].y1)};
-      }
-    }
-    b = std::move(merged);
-  }
-}
 
 /// Turns node i invalid (eq. 1 failed) and removes its edges; returns how many it had.
 int drop_node(Graph& g, int i) {
@@ -356,7 +310,10 @@ UpdateStats GraphManager::set_zones(ZoneMask zones) {
   const double reach = params_.r_robot + params_.r_exp;
   // regions whose windows or rings would overlap are one (many small zones on a fine grid
   // re-checked the same nodes once per region: 729 zones cost 2x a build on olinda at 1 cm)
-  const std::vector<Box> changed = merge_near(zones.difference(zones_, map_), 2.0 * reach);
+  // boxes within 4 reach of each other are joined: a box's re-check window (grown by reach) and
+  // its ring (another reach) reach 2 reach out, so those of the boxes left overlap nowhere and
+  // no node is re-checked twice; at worst one box
+  const std::vector<Box> changed = detail::merge_near(zones.difference(zones_, map_), 4.0 * reach);
   const std::vector<Box> freed = zones.freed(zones_, map_);
   zones_ = std::move(zones);
   UpdateStats st;
