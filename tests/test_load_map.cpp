@@ -1,5 +1,7 @@
 // The front door for map files (trg/load_map.hpp): one set of rules for the CLI, Python, serve
 // and ROS, each rule tested on a real file.
+#include <cpl_string.h>
+#include <cpl_vsi.h>
 #include <gdal_priv.h>
 #include <gtest/gtest.h>
 #include <ogr_spatialref.h>
@@ -386,6 +388,10 @@ TEST(LoadMap, AnElevationGeoTiffWrittenByTrgLoadsBackCellForCell) {
     EXPECT_NE(std::string(e.what()).find("does not take the CRS"), std::string::npos) << e.what();
   }
   EXPECT_FALSE(fs::exists(tmp("bad_crs.tif")));
+  // and neither the failure nor the writes before it left their in-memory file behind
+  char** mem = VSIReadDir("/vsimem/");
+  for (char** f = mem; f && *f; ++f) EXPECT_NE(std::string(*f).rfind("trg_traversability_", 0), 0u) << "/vsimem/" << *f << " left";
+  CSLDestroy(mem);
   fs::remove(tmp("elev.tif"));
 }
 

@@ -1,6 +1,7 @@
 // The traversability raster as a GeoTIFF (trg/traversability_tif.hpp).
 #include "trg/traversability_tif.hpp"
 
+#include <cpl_string.h>
 #include <cpl_vsi.h>
 #include <gdal_priv.h>
 
@@ -50,46 +51,42 @@ void write_float_tif(const std::string& what, const std::string& file, const Ele
   gdal::register_once();
   GDALDriver* gtiff = GetGDALDriverManager()->GetDriverByName("GTiff");
   if (!gtiff) throw IoError(what + " '" + file + "': GDAL has no GTiff driver");
-  // GDAL writes to a file name: a per-call in-memory file, then its bytes atomically to `file`
+  // GDAL writes to a file name: a per-call in-memory file, then its bytes atomically to `file`;
+  // the file, the dataset and the options go however this ends (an error, or bad_alloc thrown
+  // from inside GDAL)
   static std::atomic<unsigned> counter{0};
-  const std::string mem = "/vsimem/trg_traversability_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + ".tif";
-  char** options = nullptr;
-  options = CSLSetNameValue(options, "COMPRESS", "DEFLATE");
-  options = CSLSetNameValue(options, "PREDICTOR", "3");
-  options = CSLSetNameValue(options, "TILED", "YES");
-  options = CSLSetNameValue(options, "BIGTIFF", "IF_SAFER");  // a map of more than 4 GB: BigTIFF, not a failure
+  struct MemFile {
+    std::string name;
+    ~MemFile() { VSIUnlink(name.c_str()); }
+  } mem{"/vsimem/trg_traversability_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + ".tif"};
+  struct Close {
+    void operator()(GDALDataset* d) const { GDALClose(d); }
+  };
+  CPLStringList options;
+  options.SetNameValue("COMPRESS", "DEFLATE");
+  options.SetNameValue("PREDICTOR", "3");
+  options.SetNameValue("TILED", "YES");
+  options.SetNameValue("BIGTIFF", "IF_SAFER");  // a map of more than 4 GB: BigTIFF, not a failure
   GdalErrors errors;
-  GDALDataset* ds = gtiff->Create(mem.c_str(), map.cols(), map.rows(), 1, GDT_Float32, options);
-  CSLDestroy(options);
+  std::unique_ptr<GDALDataset, Close> ds(gtiff->Create(mem.name.c_str(), map.cols(), map.rows(), 1, GDT_Float32, options.List()));
   if (!ds) throw IoError(what + " '" + file + "': GDAL cannot create the GeoTIFF: " + CPLGetLastErrorMsg());
   double gt[6] = {map.x_min(), map.resolution(), 0.0, map.y_max(), 0.0, -map.resolution()};
   bool ok = ds->SetGeoTransform(gt) == CE_None;
-  if (ok && !crs.empty() && ds->SetProjection(crs.wkt.c_str()) != CE_None) {  // (GDAL may say nothing)
-    GDALClose(ds);
-    VSIUnlink(mem.c_str());
+  if (ok && !crs.empty() && ds->SetProjection(crs.wkt.c_str()) != CE_None)  // (GDAL may say nothing)
     throw IoError(what + " '" + file + "': GDAL does not take the CRS" + (crs.name.empty() ? std::string() : " '" + crs.name + "'") +
                   " as a projection (not valid WKT)");
-  }
   GDALRasterBand* band = ds->GetRasterBand(1);
   ok = ok && band->SetNoDataValue(std::nan("")) == CE_None;
   band->SetDescription(description);
   ok = ok && band->RasterIO(GF_Write, 0, 0, map.cols(), map.rows(), const_cast<float*>(values.data()), map.cols(), map.rows(),
                             GDT_Float32, 0, 0) == CE_None;
-  GDALClose(ds);  // flushes the file (GDAL 3.6: no status returned; a failed flush is an error raised)
+  ds.reset();  // flushes the file (GDAL 3.6: no status returned; a failed flush is an error raised)
   vsi_l_offset size = 0;
-  GByte* bytes = ok && !errors.failed() ? VSIGetMemFileBuffer(mem.c_str(), &size, FALSE) : nullptr;
-  const std::string err = errors.failed() ? errors.message() : std::string(CPLGetLastErrorMsg());
-  if (!bytes) {
-    VSIUnlink(mem.c_str());
-    throw IoError(what + " '" + file + "': GDAL cannot write the GeoTIFF: " + err);
-  }
-  try {
-    write_file_atomically(file, [&](std::ostream& out) { out.write(reinterpret_cast<const char*>(bytes), static_cast<std::streamsize>(size)); });
-  } catch (...) {
-    VSIUnlink(mem.c_str());
-    throw;
-  }
-  VSIUnlink(mem.c_str());
+  GByte* bytes = ok && !errors.failed() ? VSIGetMemFileBuffer(mem.name.c_str(), &size, FALSE) : nullptr;
+  if (!bytes)
+    throw IoError(what + " '" + file + "': GDAL cannot write the GeoTIFF: " +
+                  (errors.failed() ? errors.message() : std::string(CPLGetLastErrorMsg())));
+  write_file_atomically(file, [&](std::ostream& out) { out.write(reinterpret_cast<const char*>(bytes), static_cast<std::streamsize>(size)); });
 }
 }  // namespace
 
