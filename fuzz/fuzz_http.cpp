@@ -48,6 +48,13 @@ struct Fixture {
     std::error_code ec;
     fs::create_directory_symlink("/etc", web / "etcdir", ec);
     o.web_dir = web.string();
+    // gone when libFuzzer exits (it calls exit(), which runs atexit handlers; a crash keeps it)
+    static std::string to_remove;
+    to_remove = web.string();
+    std::atexit([] {
+      std::error_code e;
+      std::filesystem::remove_all(to_remove, e);
+    });
     server = std::make_unique<trg::serve::Server>(service, trg::Params{}, o);
     port = server->bind();
     thread = std::thread([this] { server->listen(); });
