@@ -62,15 +62,15 @@ double dist(const Point3& p, Point2 q) { return std::hypot(p.x - q.x, p.y - q.y)
 TEST(RosAdapter, PrebuiltMapPathEndsAtTheGoal) {
   PlannerAdapter a(trg::Params{}, AdapterOptions{});
   EXPECT_EQ(a.path().state, AdapterState::WaitingForMap);
-  EXPECT_EQ(a.path().status(), "waiting for map");
+  EXPECT_EQ(a.path().status(), "waiting_for_map");
   auto u = a.set_map(olinda_cloud());
   EXPECT_TRUE(u.graph_changed);
-  EXPECT_EQ(a.path().status(), "waiting for pose");
+  EXPECT_EQ(a.path().status(), "waiting_for_pose");
   EXPECT_EQ(a.manager()->graph().node_count(), 0);  // built when the pose comes
   EXPECT_NEAR(a.manager()->map().resolution(), 0.1, 1e-12);
   a.set_pose(5, 25, 0);
   EXPECT_GT(a.manager()->graph().node_count(), 1000);
-  EXPECT_EQ(a.path().status(), "waiting for goal");
+  EXPECT_EQ(a.path().status(), "waiting_for_goal");
   u = a.set_goal(45, 5);
   EXPECT_TRUE(u.path_changed);
   const auto& p = a.path();
@@ -103,9 +103,9 @@ TEST(RosAdapter, PrebuiltMapPathEndsAtTheGoal) {
 TEST(RosAdapter, GoalBeforeMapAndPoseThenPlans) {
   PlannerAdapter a(trg::Params{}, AdapterOptions{});
   a.set_goal(45, 5);
-  EXPECT_EQ(a.path().status(), "waiting for map");
+  EXPECT_EQ(a.path().status(), "waiting_for_map");
   a.set_pose(5, 25, 0);
-  EXPECT_EQ(a.path().status(), "waiting for map");
+  EXPECT_EQ(a.path().status(), "waiting_for_map");
   a.set_map(olinda_cloud());  // pose known: builds and plans at once
   ASSERT_TRUE(a.path().found) << a.path().message;
   EXPECT_EQ(a.path().reason, "new map");
@@ -178,7 +178,7 @@ TEST(RosAdapter, BuildFailsWhereTheRobotCannotStand) {
   PlannerAdapter a(trg::Params{}, AdapterOptions{});
   a.set_map(pts);
   a.set_pose(5.0, 5.0, 0);
-  EXPECT_EQ(a.path().status(), "build failed");
+  EXPECT_EQ(a.path().status(), "build_failed");
   EXPECT_NE(a.path().message.find("cannot stand"), std::string::npos) << a.path().message;
   a.set_pose(2.0, 5.0, 0);  // moved to flat ground: built now
   EXPECT_GT(a.manager()->graph().node_count(), 10);
@@ -230,14 +230,14 @@ TEST(RosAdapter, LocalMeasurementsGrowTheGraphAndReachTheGoal) {
   ASSERT_TRUE(a.path().found) << a.path().status() << ": " << a.path().message;
   EXPECT_TRUE(a.path().to_subgoal);
   // drive along: move to the end of each path, sense, tick
-  for (int k = 0; k < 20 && a.path().status() != "goal reached"; ++k) {
+  for (int k = 0; k < 20 && a.path().status() != "goal_reached"; ++k) {
     ASSERT_TRUE(a.path().found) << a.path().message;
     const Point3 end = a.path().raw.back();
     a.set_pose(end.x, end.y, 0);
     a.set_map(window({end.x, end.y}));
     a.tick();
   }
-  EXPECT_EQ(a.path().status(), "goal reached");
+  EXPECT_EQ(a.path().status(), "goal_reached");
   EXPECT_EQ(a.path().state, AdapterState::GoalReached);
   EXPECT_EQ(a.path().plan_status, trg::PlanStatus::Found);
   EXPECT_FALSE(a.path().to_subgoal);
@@ -660,7 +660,7 @@ TEST(RosAdapter, LocalModeDrawsTheZonesOnTheKnownMapAndDrivesRoundThem) {
   EXPECT_EQ(drawn, 1);
   ASSERT_TRUE(a.has_map());
   EXPECT_GE(a.manager()->zones().keep_out_cells(), 800u);  // 20 x 40 cells, and those touched
-  for (int k = 0; k < 30 && a.path().status() != "goal reached"; ++k) {
+  for (int k = 0; k < 30 && a.path().status() != "goal_reached"; ++k) {
     ASSERT_TRUE(a.path().found) << a.path().status() << ": " << a.path().message;
     EXPECT_GT(path_box_distance(a.path().raw, x0, y0, x1, y1), a.params().r_robot - 1e-9) << "step " << k;
     const Point3 end = a.path().raw.back();
@@ -669,6 +669,6 @@ TEST(RosAdapter, LocalModeDrawsTheZonesOnTheKnownMapAndDrivesRoundThem) {
     a.tick();
   }
   EXPECT_EQ(drawn, 1);  // the known map is made once
-  EXPECT_EQ(a.path().status(), "goal reached");
+  EXPECT_EQ(a.path().status(), "goal_reached");
   EXPECT_LT(dist(a.path().raw.back(), {15, 25}), 1e-9);
 }

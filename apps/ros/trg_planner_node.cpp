@@ -181,7 +181,7 @@ class Node {
         ROS_INFO("trg_planner_node: zone file %s '%s'", trg::to_string(f.kind), f.path.c_str());
     }
     log_note(pending_note_);
-    publish_path();  // the status "waiting for map" (or "waiting for pose") is there from the start
+    publish_path();  // the status "waiting_for_map" (or "waiting_for_pose") is there from the start
   }
 
  private:

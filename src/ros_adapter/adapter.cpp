@@ -21,12 +21,12 @@ namespace trg::ros_adapter {
 
 const char* to_string(AdapterState s) {
   switch (s) {
-    case AdapterState::WaitingForMap: return "waiting for map";
-    case AdapterState::WaitingForPose: return "waiting for pose";
-    case AdapterState::WaitingForGoal: return "waiting for goal";
-    case AdapterState::BuildFailed: return "build failed";
+    case AdapterState::WaitingForMap: return "waiting_for_map";
+    case AdapterState::WaitingForPose: return "waiting_for_pose";
+    case AdapterState::WaitingForGoal: return "waiting_for_goal";
+    case AdapterState::BuildFailed: return "build_failed";
     case AdapterState::Planned: return "planned";
-    case AdapterState::GoalReached: return "goal reached";
+    case AdapterState::GoalReached: return "goal_reached";
   }
   return "?";
 }

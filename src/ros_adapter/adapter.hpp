@@ -81,7 +81,7 @@ struct AdapterOptions {
 /// Where the adapter stands: waiting for one of its inputs, a failed build, a plan made (its
 /// PlanStatus says how it went) or the goal reached.
 enum class AdapterState { WaitingForMap, WaitingForPose, WaitingForGoal, BuildFailed, Planned, GoalReached };
-/// "waiting for map", "waiting for pose", "waiting for goal", "build failed", "planned", "goal reached".
+/// "waiting_for_map", "waiting_for_pose", "waiting_for_goal", "build_failed", "planned", "goal_reached".
 const char* to_string(AdapterState s);
 
 /// The current path and why it is what it is.
