@@ -364,9 +364,41 @@ void BM_PlanAtScale(benchmark::State& state) {
   state.counters["landmarks"] = landmarks;
 }
 
+/// The per-segment risk of BM_PlanAtScale's path alone (trg::path_risk, what Planner::plan
+/// computes after the search; its 8-landmark time less this is about the search).
+void BM_PathRiskAtScale(benchmark::State& state) {
+  const ScaleGraph& g = scale_graph();
+  const trg::Params params;
+  const trg::Planner planner(g.graph, g.map, params);
+  const auto node_near = [&](double x, double y) {
+    for (double r = 0.5;; r *= 2.0) {
+      const int n = g.graph.nearest_node_within({x, y}, r);
+      if (n >= 0 || r > g_scale_size) return n;
+    }
+  };
+  const int a = node_near(0.2 * g_scale_size, 0.2 * g_scale_size), b = node_near(0.8 * g_scale_size, 0.8 * g_scale_size);
+  if (a < 0 || b < 0) {
+    state.SkipWithError("no graph node near the query's ends");
+    return;
+  }
+  const trg::PlanResult r = planner.plan({g.graph.node(a).p.x, g.graph.node(a).p.y}, {g.graph.node(b).p.x, g.graph.node(b).p.y});
+  if (!r.found()) {
+    state.SkipWithError("the query found no path");
+    return;
+  }
+  const trg::RiskModel risk(g.map, params);
+  for (auto _ : state) {
+    const trg::PathRisk pr = trg::path_risk(r.path.points, risk);
+    benchmark::DoNotOptimize(pr.segments.data());
+  }
+  scale_counters(state, g);
+  state.counters["points"] = static_cast<double>(r.path.points.size());
+}
+
 }  // namespace
 
 BENCHMARK(BM_PlanAtScale)->Arg(0)->Arg(8)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK(BM_PathRiskAtScale)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_LoadGraphAtScale)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_SaveGraphAtScale)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_ImageAtScale)->Arg(1200)->Unit(benchmark::kMillisecond)->MinTime(2.0);
