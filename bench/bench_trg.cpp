@@ -93,6 +93,54 @@ void BM_BuildGraph(benchmark::State& state) {
   state.counters["map_cells"] = static_cast<double>(m.rows()) * m.cols();
 }
 
+/// The two checks every build, update and path risk is made of, on the bundled map: eq. 1's
+/// node circle (r_robot) at random positions, and eq. 3-4's edge ellipse between random
+/// positions r_exp apart (heights from the node check), in Check mode (the build's: stops at
+/// the first failed condition) or Score mode (path risk: always the whole ellipse).
+void BM_EvaluateNode(benchmark::State& state) {
+  const trg::ElevationMap& m = map();
+  const trg::RiskModel risk(m, trg::Params{});
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> ux(m.x_min() + 1, m.x_max() - 1), uy(m.y_min() + 1, m.y_max() - 1);
+  std::vector<trg::Point2> at(4096);
+  for (trg::Point2& p : at) p = {ux(rng), uy(rng)};
+  std::size_t k = 0, stable = 0, n = 0;
+  for (auto _ : state) {
+    const trg::NodeEval e = risk.evaluate_node(at[k++ & 4095]);
+    stable += e.stable, ++n;
+    benchmark::DoNotOptimize(e.z);
+  }
+  state.counters["stable_share"] = n ? static_cast<double>(stable) / n : 0.0;
+  state.SetItemsProcessed(static_cast<std::int64_t>(n));
+}
+
+void BM_EvaluateEdge(benchmark::State& state) {
+  const trg::ElevationMap& m = map();
+  const trg::Params prm;
+  const trg::RiskModel risk(m, prm);
+  std::mt19937_64 rng(6);
+  std::uniform_real_distribution<double> ux(m.x_min() + 1, m.x_max() - 1), uy(m.y_min() + 1, m.y_max() - 1), ua(0, 2 * std::numbers::pi);
+  std::vector<std::pair<trg::Point3, trg::Point3>> at;
+  while (at.size() < 4096) {
+    const trg::Point2 a{ux(rng), uy(rng)};
+    const double t = ua(rng);
+    const trg::Point2 b{a.x + prm.r_exp * std::cos(t), a.y + prm.r_exp * std::sin(t)};
+    const trg::NodeEval ea = risk.evaluate_node(a), eb = risk.evaluate_node(b);
+    if (!ea.stable || !eb.stable) continue;
+    at.push_back({{a.x, a.y, ea.z}, {b.x, b.y, eb.z}});
+  }
+  const trg::EdgeMode mode = state.range(0) ? trg::EdgeMode::Score : trg::EdgeMode::Check;
+  std::size_t k = 0, feasible = 0, n = 0;
+  for (auto _ : state) {
+    const auto& [a, b] = at[k++ & 4095];
+    const trg::EdgeEval e = risk.evaluate_edge(a, b, mode);
+    feasible += e.feasible(), ++n;
+    benchmark::DoNotOptimize(e.w);
+  }
+  state.counters["feasible_share"] = n ? static_cast<double>(feasible) / n : 0.0;
+  state.SetItemsProcessed(static_cast<std::int64_t>(n));
+}
+
 /// Loading a prebuilt graph file of the same graph BM_BuildGraph builds (compare the two).
 void BM_LoadGraph(benchmark::State& state) {
   const std::string file = (std::filesystem::temp_directory_path() / "trg_bench_olinda.trg").string();
@@ -404,6 +452,8 @@ BENCHMARK(BM_SaveGraphAtScale)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_ImageAtScale)->Arg(1200)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_LocalUpdate)->Arg(50)->Arg(400)->Unit(benchmark::kMillisecond)->Iterations(40);
 BENCHMARK(BM_SetZones)->Arg(50)->Arg(400)->Unit(benchmark::kMillisecond)->Iterations(10);
+BENCHMARK(BM_EvaluateNode);
+BENCHMARK(BM_EvaluateEdge)->Arg(0)->Arg(1);
 BENCHMARK(BM_BuildGraph)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_LoadGraph)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Plan)->Arg(10)->Arg(20)->Arg(30)->Unit(benchmark::kMillisecond);
