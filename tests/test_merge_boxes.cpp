@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -65,6 +66,43 @@ TEST(MergeNear, GivesWhatThePlainProcessGivesOnRandomBoxes) {
     expect_same(trg::detail::merge_near(boxes, gap), want);
   }
   EXPECT_GT(multi, 50);  // the cases joined some boxes and left others apart
+}
+
+TEST(MergeNear, BoxesExactlyTheGapApartOnAMapGridJoinAsInThePlainProcess) {
+  // the boxes of ZoneMask::difference lie on the map's cells (x_min + col * res) and the gap is
+  // 4 reach: edges exactly the gap apart are common, and b.x0 - gap <= c.x1 rounds otherwise
+  // than b.x0 <= c.x1 + gap. Found by an attack pass: the R-tree's one-sided window joined two
+  // boxes the plain test keeps apart (y: -5.35 - 2.6 <= -7.95 but -5.35 > -7.95 + 2.6) ...
+  expect_same(trg::detail::merge_near({{0, -5.3500000000000005, 1, -4.3500000000000005}, {0, -8.9500000000000011, 1, -7.9500000000000011}},
+                                      2.6000000000000001),
+              plain_merge({{0, -5.3500000000000005, 1, -4.3500000000000005}, {0, -8.9500000000000011, 1, -7.9500000000000011}},
+                          2.6000000000000001));
+  // ... and left two near ones apart: the union on the right missed the box to its left
+  const std::vector<Box> apart{{7.2200000000000015, -2.6799999999999997, 7.5200000000000005, -2.1799999999999997},
+                               {4.8200000000000012, -0.37999999999999989, 4.9200000000000008, -0.17999999999999972},
+                               {9.9200000000000017, 3.2200000000000015, 10.220000000000002, 3.7200000000000015},
+                               {12.520000000000003, 1.2200000000000006, 12.920000000000002, 1.7199999999999998}};
+  expect_same(trg::detail::merge_near(apart, 2.4000000000000004), plain_merge(apart, 2.4000000000000004));
+  ASSERT_EQ(plain_merge(apart, 2.4000000000000004).size(), 1u);
+  // and at random: boxes of cells of maps with odd origins, gaps of 4 reach (and some < 0)
+  std::mt19937_64 rng(3);
+  for (int trial = 0; trial < 3000; ++trial) {
+    const double res = rng() % 2 ? 0.1 : 0.05, origin = -7.35 + 0.01 * static_cast<double>(rng() % 100);
+    const double gap = (trial % 10 == 9 ? -0.5 : 4.0) * 0.1 * static_cast<double>(1 + rng() % 10);
+    std::vector<Box> boxes;
+    for (int k = 0, n = 2 + static_cast<int>(rng() % 30); k < n; ++k) {
+      const int c = static_cast<int>(rng() % 200), r = static_cast<int>(rng() % 200);
+      const int w = 1 + static_cast<int>(rng() % 5), h = 1 + static_cast<int>(rng() % 5);
+      boxes.push_back({origin + res * c, origin + res * r, origin + res * (c + w), origin + res * (r + h)});
+    }
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    expect_same(trg::detail::merge_near(boxes, gap), plain_merge(boxes, gap));
+  }
+}
+
+TEST(MergeNear, ANaNGapJoinsNothing) {
+  const std::vector<Box> boxes{{0, 0, 1, 1}, {0.5, 0.5, 6, 6}, {100, 100, 101, 101}};
+  expect_same(trg::detail::merge_near(boxes, std::numeric_limits<double>::quiet_NaN()), boxes);
 }
 
 TEST(MergeNear, AChainJoinsIntoOneBoxAndFarBoxesStayApart) {

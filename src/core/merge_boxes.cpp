@@ -26,11 +26,25 @@ bool usable(const Box& b) {
   return std::isfinite(b.x0) && std::isfinite(b.y0) && std::isfinite(b.x1) && std::isfinite(b.y1) && b.x0 <= b.x1 && b.y0 <= b.y1;
 }
 BBox to_bbox(const Box& b) { return BBox(BPoint(b.x0, b.y0), BPoint(b.x1, b.y1)); }
+Box to_box(const BBox& b) { return {b.min_corner().get<0>(), b.min_corner().get<1>(), b.max_corner().get<0>(), b.max_corner().get<1>()}; }
+// within gap, with the sums of the plain test in both directions: b.x0 - gap <= c.x1 rounds
+// otherwise than b.x0 <= c.x1 + gap, and a one-sided window joined boxes exactly gap apart
+// or not depending on which of the two looked
+bool near(const Box& a, const Box& b, double gap) {
+  return a.x0 <= b.x1 + gap && b.x0 <= a.x1 + gap && a.y0 <= b.y1 + gap && b.y0 <= a.y1 + gap;
+}
+// the tree's window for near(b, .): b grown by gap and by a slack of a few roundings (1e-15 of
+// the magnitudes, ~4.5 units in the last place), so that it holds every box near b
+BBox window(const Box& b, double gap) {
+  const auto lo = [&](double v) { return (v - gap) - 1e-15 * (std::abs(v) + std::abs(gap)); };
+  const auto hi = [&](double v) { return (v + gap) + 1e-15 * (std::abs(v) + std::abs(gap)); };
+  return BBox(BPoint(lo(b.x0), lo(b.y0)), BPoint(hi(b.x1), hi(b.y1)));
+}
 }  // namespace
 
 std::vector<Box> merge_near(const std::vector<Box>& boxes, double gap) {
   const std::size_t n = boxes.size();
-  if (n < 2) return boxes;
+  if (n < 2 || std::isnan(gap)) return boxes;  // nothing is within a NaN gap
   struct Group {
     Box box;
     std::size_t first;  // index in `boxes` of the group's first box
@@ -58,11 +72,14 @@ std::vector<Box> merge_near(const std::vector<Box>& boxes, double gap) {
     work.pop_back();
     if (!groups[gi].alive || !usable(groups[gi].box)) continue;
     const Box b = groups[gi].box;
-    // near b: intersects b grown by gap on every side (boundaries count, as in the plain test
-    // b.x0 <= c.x1 + gap && c.x0 <= b.x1 + gap, and the same in y)
+    // the others near b (boundaries count: closed intervals)
     found.clear();
-    tree.query(bgi::intersects(BBox(BPoint(b.x0 - gap, b.y0 - gap), BPoint(b.x1 + gap, b.y1 + gap))), std::back_inserter(found));
-    if (found.size() <= 1) continue;  // only itself
+    tree.query(bgi::intersects(window(b, gap)) && bgi::satisfies([&](const Item& it) { return it.second == gi || near(b, to_box(it.first), gap); }),
+               std::back_inserter(found));
+    // b itself is among them unless gap < 0 makes its window smaller than it
+    const bool self = std::any_of(found.begin(), found.end(), [&](const Item& it) { return it.second == gi; });
+    if (found.size() == (self ? 1u : 0u)) continue;
+    if (!self) found.emplace_back(to_bbox(b), gi);
     Group joined{b, groups[gi].first, true};
     for (const Item& it : found) {
       Group& o = groups[it.second];
