@@ -4,6 +4,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <signal.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -40,6 +41,15 @@ struct Fixture {
     o.idle_timeout = o.header_timeout = o.body_timeout = std::chrono::seconds(2);
     // a page to serve, with a symlink out of it (per process: fuzzers may run side by side)
     namespace fs = std::filesystem;
+    // folders of earlier runs stopped by a signal (libFuzzer then exits without atexit handlers)
+    // whose process is gone
+    std::error_code le;
+    for (const auto& e : fs::directory_iterator(fs::temp_directory_path(), le)) {
+      const std::string name = e.path().filename().string(), prefix = "trg_fuzz_http_web_";
+      if (name.rfind(prefix, 0) != 0) continue;
+      const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
+      if (pid > 0 && ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) fs::remove_all(e.path(), le);
+    }
     const fs::path web = fs::temp_directory_path() / ("trg_fuzz_http_web_" + std::to_string(getpid()));
     fs::remove_all(web);
     fs::create_directories(web / "assets");
@@ -48,7 +58,8 @@ struct Fixture {
     std::error_code ec;
     fs::create_directory_symlink("/etc", web / "etcdir", ec);
     o.web_dir = web.string();
-    // gone when libFuzzer exits (it calls exit(), which runs atexit handlers; a crash keeps it)
+    // gone when libFuzzer exits (it calls exit(), which runs atexit handlers; a crash or a signal
+    // keeps it, and the next run removes it, above)
     static std::string to_remove;
     to_remove = web.string();
     std::atexit([] {
