@@ -447,18 +447,29 @@ TEST(LoadMap, AnElevationGeoTiffIsWrittenWholeOrNotAtAll) {
       const rlim_t limit = static_cast<rlim_t>(std::max(vm_kb() + extra_kb, 1024L)) * 1024;
       rlimit rl{limit, limit};
       ::setrlimit(RLIMIT_AS, &rl);
+      // however the write ends, its in-memory file is gone (an exception thrown inside GDAL
+      // once leaked it and the dataset)
+      const auto left_in_memory = [] {
+        char** mem = VSIReadDir("/vsimem/");
+        bool left = false;
+        for (char** f = mem; f && *f; ++f) left = left || std::string(*f).rfind("trg_traversability_", 0) == 0;
+        CSLDestroy(mem);
+        return left;
+      };
+      int code = 0;
       try {
         io::write_elevation_tif(out, m);
       } catch (const io::IoError&) {
-        ::_exit(3);
+        code = 3;
       } catch (...) {
-        ::_exit(4);  // bad_alloc outside GDAL: also no file
+        code = 4;  // bad_alloc: also no file
       }
-      ::_exit(0);
+      ::_exit(left_in_memory() ? 5 : code);
     }
     int status = 0;
     ::waitpid(child, &status, 0);
     const long got = size_of(out);
+    EXPECT_FALSE(WIFEXITED(status) && WEXITSTATUS(status) == 5) << "a write left its in-memory file (limit " << extra_kb << " kB off)";
     const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
     if (ok) {
       ++whole;
