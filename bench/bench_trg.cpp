@@ -379,15 +379,9 @@ void BM_ImageAtScale(benchmark::State& state) {
   std::filesystem::remove(out);
 }
 
-/// A long plan on the scale graph (from near (0.2 S, 0.2 S) to near (0.8 S, 0.8 S), graph
-/// nodes both), with state.range(0) ALT landmarks (0: plain A*): the search and the path's
-/// per-segment risk, as Planner::plan returns them.
-void BM_PlanAtScale(benchmark::State& state) {
-  const ScaleGraph& g = scale_graph();
-  const trg::Params params;
-  const trg::Planner planner(g.graph, g.map, params);
-  const int landmarks = static_cast<int>(state.range(0));
-  if (landmarks > 0) planner.prepare_landmarks(landmarks);
+/// The ends of the scale benchmarks' long query: the graph nodes nearest (0.2 S, 0.2 S) and
+/// (0.8 S, 0.8 S), S the terrain's side; false (and the benchmark skipped) when there are none.
+bool scale_query(benchmark::State& state, const ScaleGraph& g, trg::Point2& start, trg::Point2& goal) {
   const auto node_near = [&](double x, double y) {
     for (double r = 0.5;; r *= 2.0) {
       const int n = g.graph.nearest_node_within({x, y}, r);
@@ -397,9 +391,24 @@ void BM_PlanAtScale(benchmark::State& state) {
   const int a = node_near(0.2 * g_scale_size, 0.2 * g_scale_size), b = node_near(0.8 * g_scale_size, 0.8 * g_scale_size);
   if (a < 0 || b < 0) {
     state.SkipWithError("no graph node near the query's ends");
-    return;
+    return false;
   }
-  const trg::Point2 start{g.graph.node(a).p.x, g.graph.node(a).p.y}, goal{g.graph.node(b).p.x, g.graph.node(b).p.y};
+  start = {g.graph.node(a).p.x, g.graph.node(a).p.y};
+  goal = {g.graph.node(b).p.x, g.graph.node(b).p.y};
+  return true;
+}
+
+/// A long plan on the scale graph (from near (0.2 S, 0.2 S) to near (0.8 S, 0.8 S), graph
+/// nodes both), with state.range(0) ALT landmarks (0: plain A*): the search and the path's
+/// per-segment risk, as Planner::plan returns them.
+void BM_PlanAtScale(benchmark::State& state) {
+  const ScaleGraph& g = scale_graph();
+  const trg::Params params;
+  const trg::Planner planner(g.graph, g.map, params);
+  const int landmarks = static_cast<int>(state.range(0));
+  if (landmarks > 0) planner.prepare_landmarks(landmarks);
+  trg::Point2 start, goal;
+  if (!scale_query(state, g, start, goal)) return;
   trg::PlanResult r;
   for (auto _ : state) {
     r = planner.plan(start, goal);
@@ -418,18 +427,9 @@ void BM_PathRiskAtScale(benchmark::State& state) {
   const ScaleGraph& g = scale_graph();
   const trg::Params params;
   const trg::Planner planner(g.graph, g.map, params);
-  const auto node_near = [&](double x, double y) {
-    for (double r = 0.5;; r *= 2.0) {
-      const int n = g.graph.nearest_node_within({x, y}, r);
-      if (n >= 0 || r > g_scale_size) return n;
-    }
-  };
-  const int a = node_near(0.2 * g_scale_size, 0.2 * g_scale_size), b = node_near(0.8 * g_scale_size, 0.8 * g_scale_size);
-  if (a < 0 || b < 0) {
-    state.SkipWithError("no graph node near the query's ends");
-    return;
-  }
-  const trg::PlanResult r = planner.plan({g.graph.node(a).p.x, g.graph.node(a).p.y}, {g.graph.node(b).p.x, g.graph.node(b).p.y});
+  trg::Point2 start, goal;
+  if (!scale_query(state, g, start, goal)) return;
+  const trg::PlanResult r = planner.plan(start, goal);
   if (!r.found()) {
     state.SkipWithError("the query found no path");
     return;
