@@ -51,6 +51,21 @@ TEST(Cli, BuildExportsTheGraph) {
   EXPECT_GT(std::filesystem::file_size(tmp("g.json")), 100000u);
 }
 
+TEST(Cli, ATruncatedBuildSaysSoAndHowToRaiseTheBound) {
+  {
+    std::ofstream(tmp("few_nodes.yaml")) << "max_nodes: 200\n";
+  }
+  const CliRun r = trg("build --map " + kMap + " --start 25,25 --config " + tmp("few_nodes.yaml"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(has(r, "200 nodes")) << r.out;
+  EXPECT_TRUE(has(r, "the build stopped at max_nodes = 200")) << r.out;
+  EXPECT_TRUE(has(r, "raise max_nodes in a --config file")) << r.out;
+  // a build that is not cut short says nothing of the kind
+  const CliRun full = trg("build --map " + kMap + " --start 25,25");
+  ASSERT_EQ(full.code, 0) << full.out;
+  EXPECT_FALSE(has(full, "max_nodes")) << full.out;
+}
+
 TEST(Cli, ErrorsExitNonZeroWithOneClearLine) {
   struct Case {
     std::string args, expect;

@@ -245,6 +245,10 @@ void print_graph(const trg::BuildResult& r, double secs) {
   fmt::print("graph     {} nodes ({} valid), {} edges, built in {:.3f} s ({} samples, {} node and {} edge checks{})\n",
              r.graph.node_count(), valid, r.graph.edge_count(), secs, r.stats.samples, r.stats.node_checks, r.stats.edge_checks,
              r.stats.truncated ? ", TRUNCATED at max_nodes" : "");
+  if (r.stats.truncated)
+    fmt::print("graph     the build stopped at max_nodes = {}: the graph does not cover all the ground it reaches; "
+               "raise max_nodes in a --config file (about 6 nodes per m^2 of standable ground at the defaults)\n",
+               r.graph.node_count());
 }
 
 /// A point as every message prints it.
