@@ -59,7 +59,14 @@ TEST(Cli, ATruncatedBuildSaysSoAndHowToRaiseTheBound) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(has(r, "200 nodes")) << r.out;
   EXPECT_TRUE(has(r, "the build stopped at max_nodes = 200")) << r.out;
-  EXPECT_TRUE(has(r, "raise max_nodes in a --config file")) << r.out;
+  EXPECT_TRUE(has(r, "raise it with --max-nodes N")) << r.out;
+  // --max-nodes overrides the config's bound, and is checked
+  const CliRun more = trg("build --map " + kMap + " --start 25,25 --config " + tmp("few_nodes.yaml") + " --max-nodes 300");
+  ASSERT_EQ(more.code, 0) << more.out;
+  EXPECT_TRUE(has(more, "the build stopped at max_nodes = 300")) << more.out;
+  const CliRun bad = trg("build --map " + kMap + " --start 25,25 --max-nodes 0");
+  EXPECT_NE(bad.code, 0);
+  EXPECT_TRUE(has(bad, "--max-nodes")) << bad.out;
   // a build that is not cut short says nothing of the kind
   const CliRun full = trg("build --map " + kMap + " --start 25,25");
   ASSERT_EQ(full.code, 0) << full.out;

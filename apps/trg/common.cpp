@@ -57,6 +57,9 @@ void add_map_options(CLI::App* app, MapOptions& o) {
   app->add_option("--z-range", o.z_range, "ZMIN,ZMAX [m]: map an 8/16-bit heightmap's value range onto these heights");
   app->add_option("--config", o.config, "parameters YAML (field names of trg::Params)")->check(CLI::ExistingFile);
   app->add_option("--seed", o.seed, "seed of the random sampling (overrides the config)");
+  app->add_option("--max-nodes", o.max_nodes,
+                  "bound on the graph's nodes (overrides the config; default 5,000,000, about 6 nodes per m^2 of standable ground)")
+      ->check(CLI::Range(1, 1'000'000'000));
 }
 
 /// --robot and --snap (plan, build, sim).
@@ -199,6 +202,7 @@ trg::Params load_params(const MapOptions& o) {
     for (const auto& w : warnings) fmt::print(stderr, "warning: {}\n", w);
   }
   if (o.seed) p.seed = *o.seed;
+  if (o.max_nodes) p.max_nodes = *o.max_nodes;
   p.validate();
   return p;
 }
@@ -247,7 +251,7 @@ void print_graph(const trg::BuildResult& r, double secs) {
              r.stats.truncated ? ", TRUNCATED at max_nodes" : "");
   if (r.stats.truncated)
     fmt::print("graph     the build stopped at max_nodes = {}: the graph does not cover all the ground it reaches; "
-               "raise max_nodes in a --config file (about 6 nodes per m^2 of standable ground at the defaults)\n",
+               "raise it with --max-nodes N or max_nodes in a --config file (about 6 nodes per m^2 of standable ground at the defaults)\n",
                r.graph.node_count());
 }
 

@@ -53,6 +53,7 @@ struct MapOptions {
   std::string z_range;  // "ZMIN,ZMAX" for PNG heightmaps
   std::string config;
   std::optional<std::uint64_t> seed;
+  std::optional<int> max_nodes;  // --max-nodes: overrides the config
   int threads = 0;  // for the graph build; 0: one per hardware thread
   std::string robot;          // --robot NAME: the planner profile config/robots/NAME.yaml (plan, build, sim)
   std::optional<double> snap;  // --snap R: move a start/goal the robot cannot stand at up to R m (plan, build, sim)
