@@ -483,8 +483,10 @@ struct Planner::Search {
 // When the search graph is made whole (new slot numbers), the table is carried over to the new
 // numbering (remapped). `slack` is subtracted from every bound: float rounding can make a
 // difference of two rounded distances exceed the true one by an ulp.
-struct Planner::Landmarks {
-  static constexpr float kUnreachable = 1e30f;
+namespace {
+// What a landmark table is of, apart from its distances: copied whole when the table follows
+// new slot numbers, so that no field is left behind.
+struct LandmarkFacts {
   std::uint64_t lineage = 0, revision = 0;
   std::uint64_t numbering = 0;  // of the search graphs whose slots index the table
   double gamma = 0.0;
@@ -492,18 +494,18 @@ struct Planner::Landmarks {
   int count = 0;
   int slots = 0;  // slots with a row
   double slack = 0.0;
+};
+}  // namespace
+
+struct Planner::Landmarks : LandmarkFacts {
+  static constexpr float kUnreachable = 1e30f;
   std::vector<float> dist;  // slot * count + l
   const float* of(int slot) const { return dist.data() + static_cast<std::size_t>(slot) * count; }
   /// This table for the slots of `to` (a whole copy of the same graph's history) from those of
   /// `from` (a version of the table's numbering): rows follow their nodes.
   std::shared_ptr<const Landmarks> remapped(const SearchGraph& from, const SearchGraph& to) const {
     auto out = std::make_shared<Landmarks>();  // (not a copy: the table is rewritten)
-    out->lineage = lineage;
-    out->revision = revision;
-    out->gamma = gamma;
-    out->w_max = w_max;
-    out->count = count;
-    out->slack = slack;
+    static_cast<LandmarkFacts&>(*out) = *this;
     out->numbering = to.numbering;
     out->slots = to.slots;
     detail::assign_huge(out->dist, static_cast<std::size_t>(to.slots) * count, kUnreachable);
