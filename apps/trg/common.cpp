@@ -215,7 +215,7 @@ trg::BuildResult build_graph(const trg::ElevationMap& map, const trg::Params& pa
   trg::service::WorkerPool pool(threads);  // evaluations ahead on every worker; the same graph
   const trg::Parallel parallel = pool.parallel();
   trg::cli::Progress progress("building graph");
-  const double expected = trg::cli::expected_build_nodes(map, params);
+  const double expected = trg::cli::expected_build_nodes(map, params, bounds);
   trg::BuildResult r = builder.build(start, [&](int nodes, int queued) {
     progress.update(std::min(0.99, nodes / expected), fmt::format("{} nodes, {} queued", nodes, queued), true);
   }, &parallel, bounds);
@@ -243,17 +243,19 @@ void print_map(const trg::io::LoadedMap& loaded, const std::string& file) {
   for (const std::string& n : loaded.notes) fmt::print("map       {}\n", n);
 }
 
-void print_graph(const trg::BuildResult& r, double secs) {
+void print_graph(const trg::Graph& g, const trg::BuildStats& st, double secs) {
   int valid = 0;
-  for (const auto& n : r.graph.nodes()) valid += n.state == trg::NodeState::Valid;
+  for (const auto& n : g.nodes()) valid += n.state == trg::NodeState::Valid;
   fmt::print("graph     {} nodes ({} valid), {} edges, built in {:.3f} s ({} samples, {} node and {} edge checks{})\n",
-             r.graph.node_count(), valid, r.graph.edge_count(), secs, r.stats.samples, r.stats.node_checks, r.stats.edge_checks,
-             r.stats.truncated ? ", TRUNCATED at max_nodes" : "");
-  if (r.stats.truncated)
+             g.node_count(), valid, g.edge_count(), secs, st.samples, st.node_checks, st.edge_checks,
+             st.truncated ? ", TRUNCATED at max_nodes" : "");
+  if (st.truncated)
     fmt::print("graph     the build stopped at max_nodes = {}: the graph does not cover all the ground it reaches; "
                "raise it with --max-nodes N or max_nodes in a --config file (about 6 nodes per m^2 of standable ground at the defaults)\n",
-               r.graph.node_count());
+               g.node_count());
 }
+
+void print_graph(const trg::BuildResult& r, double secs) { print_graph(r.graph, r.stats, secs); }
 
 /// A point as every message prints it.
 std::string xy(trg::Point2 p) { return fmt::format("({:.2f}, {:.2f})", p.x, p.y); }

@@ -166,6 +166,8 @@ void draw_picture(const std::string& file, const trg::ElevationMap& map, const t
 /// The summary lines of a map, a graph built in `secs`, and the robot's limits.
 void print_map(const trg::io::LoadedMap& loaded, const std::string& file);
 void print_graph(const trg::BuildResult& r, double secs);
+/// The same for a graph moved out of its BuildResult.
+void print_graph(const trg::Graph& g, const trg::BuildStats& st, double secs);
 void print_robot(const trg::Params& p);
 
 /// A point as every message prints it.

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <memory>
 #include <filesystem>
 
 #include "commands.hpp"
@@ -36,13 +37,16 @@ bool covers_map(const trg::ElevationMap& map, const trg::Box& b) {
   return b.x0 <= map.x_min() && b.y0 <= map.y_min() && b.x1 >= map.x_max() && b.y1 >= map.y_max();
 }
 
-/// The graph for one query on the map: the whole map's, or on a big map (or with --build-radius)
-/// one built only in a corridor round the query, widened (margin doubled) while the path runs
-/// along a side of the corridor that is not the map's edge or no path is found in it. Prints
-/// which it built. The corridor's path is optimal on the corridor's graph; the whole map's
-/// graph (another sampling) may hold a slightly different one.
-trg::BuildResult build_for_query(const trg::ElevationMap& map, const trg::Params& params, trg::Point2 start, trg::Point2 goal,
-                                 const MapOptions& mo, const PlanOptions& po, const trg::ZoneMask* zones) {
+/// The graph for one query on the map, into `graph`: the whole map's, or on a big map (or with
+/// --build-radius) one built only in a corridor round the query, widened (margin doubled) while
+/// the path runs along a side of the corridor that is not the map's edge or no path is found in
+/// it. Prints which it built. The corridor's path is optimal on the corridor's graph; the whole
+/// map's graph (another sampling) may hold a slightly different one. A corridor build returns
+/// the planner it tried the query with (on `graph`, so that its search graph is made once);
+/// the others nullptr.
+std::unique_ptr<trg::Planner> build_for_query(const trg::ElevationMap& map, const trg::Params& params, trg::Point2 start,
+                                              trg::Point2 goal, const MapOptions& mo, const PlanOptions& po,
+                                              const trg::ZoneMask* zones, trg::Graph& graph) {
   const double cells = static_cast<double>(map.rows()) * map.cols();
   const auto t0 = Clock::now();
   if (po.build_radius) {
@@ -51,12 +55,14 @@ trg::BuildResult build_for_query(const trg::ElevationMap& map, const trg::Params
     print_graph(built, seconds_since(t0));
     fmt::print("build     within {:.1f} m of the start (--build-radius): x [{:.1f}, {:.1f}] y [{:.1f}, {:.1f}]; paths are optimal on this graph only\n",
                *po.build_radius, b.x0, b.x1, b.y0, b.y1);
-    return built;
+    graph = std::move(built.graph);
+    return nullptr;
   }
   if (po.full_build || cells <= kCorridorCells) {
     trg::BuildResult built = build_graph(map, params, start, mo.threads, nullptr, zones);
     print_graph(built, seconds_since(t0));
-    return built;
+    graph = std::move(built.graph);
+    return nullptr;
   }
   double margin = std::max(10.0, 0.5 * std::hypot(goal.x - start.x, goal.y - start.y));
   for (int round = 1;; ++round) {
@@ -66,10 +72,12 @@ trg::BuildResult build_for_query(const trg::ElevationMap& map, const trg::Params
     if (whole) {
       print_graph(built, seconds_since(t0));
       fmt::print("build     the whole map (a corridor round the query would have been as big)\n");
-      return built;
+      graph = std::move(built.graph);
+      return nullptr;
     }
-    const trg::Planner probe(built.graph, map, params, zones);
-    const trg::PlanResult r = probe.plan(start, goal, po.safety ? *po.safety : params.safety_factor);
+    graph = std::move(built.graph);
+    auto probe = std::make_unique<trg::Planner>(graph, map, params, zones);
+    const trg::PlanResult r = probe->plan(start, goal);  // params hold --safety
     // a side of the corridor the path comes near (within 2 r_exp), where the map goes on
     const double near = 2.0 * params.r_exp;
     bool on_side = !r.found();
@@ -77,15 +85,16 @@ trg::BuildResult build_for_query(const trg::ElevationMap& map, const trg::Params
       on_side |= (p.x - b.x0 < near && b.x0 > map.x_min()) || (b.x1 - p.x < near && b.x1 < map.x_max()) ||
                  (p.y - b.y0 < near && b.y0 > map.y_min()) || (b.y1 - p.y < near && b.y1 < map.y_max());
     if (!on_side) {
-      print_graph(built, seconds_since(t0));
+      print_graph(graph, built.stats, seconds_since(t0));
       const double share = 100.0 * (b.x1 - b.x0) * (b.y1 - b.y0) / ((map.x_max() - map.x_min()) * (map.y_max() - map.y_min()));
       fmt::print("build     a corridor round the query, x [{:.1f}, {:.1f}] y [{:.1f}, {:.1f}] ({:.1f} % of the map, {} round{}): "
                  "the path is optimal on the corridor's graph (--full-build builds the whole map)\n",
                  b.x0, b.x1, b.y0, b.y1, share, round, round == 1 ? "" : "s");
-      return built;
+      return probe;
     }
     fmt::print("build     corridor x [{:.1f}, {:.1f}] y [{:.1f}, {:.1f}]: {}; widening\n", b.x0, b.x1, b.y0, b.y1,
                r.found() ? "the path runs along its side" : std::string("no path in it (") + trg::to_string(r.status) + ")");
+    probe.reset();  // before the next round's graph replaces the one it reads
     margin *= 2.0;
   }
 }
@@ -191,12 +200,11 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
     start = s.p;
     goal = g.p;
   }
-  if (po.graph.empty()) {
-    trg::BuildResult built = build_for_query(map, params, start, goal, mo, po, &zones);
-    graph = std::move(built.graph);
-  }
+  std::unique_ptr<trg::Planner> made;  // the corridor build's, when it made one on `graph`
+  if (po.graph.empty()) made = build_for_query(map, params, start, goal, mo, po, &zones, graph);
   if (!po.traversability.empty()) write_traversability(po.traversability, map, params, graph, loaded.crs, &zones);
-  trg::Planner planner(graph, map, params, &zones);
+  if (!made) made = std::make_unique<trg::Planner>(graph, map, params, &zones);
+  const trg::Planner& planner = *made;
   const auto t1 = Clock::now();
   const trg::PlanResult plan = planner.plan(start, goal);
   const double plan_s = seconds_since(t1);
