@@ -172,6 +172,12 @@ TEST(Progress, ExpectedBuildNodesIsNearARealBuild) {
   trg::Params p;
   EXPECT_NEAR(trg::cli::expected_build_nodes(half, p), 0.5 * trg::cli::expected_build_nodes(trg::test::flat(16.0, 0.05), p),
               1.0);
+  // a build kept in a box (a corridor): the known ground inside the box only
+  const trg::ElevationMap full = trg::test::flat(16.0, 0.05);
+  const trg::Box west{0.0, 0.0, 8.0, 16.0}, inside_unknown{1.0, 1.0, 7.0, 7.0}, off{20.0, 20.0, 30.0, 30.0};
+  EXPECT_NEAR(trg::cli::expected_build_nodes(full, p, &west), trg::cli::expected_build_nodes(half, p), 0.02 * trg::cli::expected_build_nodes(half, p));
+  EXPECT_EQ(trg::cli::expected_build_nodes(half, p, &inside_unknown), 1.0);  // no known ground: the floor of 1
+  EXPECT_EQ(trg::cli::expected_build_nodes(full, p, &off), 1.0);
   p.max_nodes = 100;
   EXPECT_EQ(trg::cli::expected_build_nodes(half, p), 100.0);
 }

@@ -102,8 +102,23 @@ std::function<void(double)> Progress::callback() {
   return [this](double fraction) { update(fraction); };
 }
 
-double expected_build_nodes(const ElevationMap& map, const Params& params) {
-  const double area = static_cast<double>(map.known_count()) * map.resolution() * map.resolution();
+double expected_build_nodes(const ElevationMap& map, const Params& params, const Box* bounds) {
+  double known = 0.0;
+  if (!bounds) {
+    known = static_cast<double>(map.known_count());
+  } else if (!map.empty() && bounds->x0 <= bounds->x1 && bounds->y0 <= bounds->y1) {
+    // the cells whose centres lie in the box (rows from the north)
+    const double res = map.resolution();
+    const int c0 = std::max(0, static_cast<int>(std::ceil((bounds->x0 - map.x_min()) / res - 0.5)));
+    const int c1 = std::min(map.cols() - 1, static_cast<int>(std::floor((bounds->x1 - map.x_min()) / res - 0.5)));
+    const int r0 = std::max(0, static_cast<int>(std::ceil((map.y_max() - bounds->y1) / res - 0.5)));
+    const int r1 = std::min(map.rows() - 1, static_cast<int>(std::floor((map.y_max() - bounds->y0) / res - 0.5)));
+    for (int r = r0; r <= r1; ++r) {
+      const float* line = map.row_data(r);
+      for (int c = c0; c <= c1; ++c) known += !std::isnan(line[c]);
+    }
+  }
+  const double area = known * map.resolution() * map.resolution();
   return std::clamp(0.55 * area / (params.r_robot * params.r_robot), 1.0, static_cast<double>(params.max_nodes));
 }
 

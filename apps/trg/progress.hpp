@@ -69,8 +69,9 @@ std::string format_seconds(double s);
 /// merge with nodes within r_robot, which packs them at that density for any r_exp: 6.1 per m^2
 /// at r_robot = 0.3 m on the 400 m terrain of `trg bench scale`, 5.4-6.0 on flat ground, and
 /// 0.49-0.60 / r_robot^2 for r_robot 0.2-0.4 m and r_exp 0.5-1.2 m), at most max_nodes. Less where ground is not standable or not reachable from the start, so a
-/// share of it is an estimate (Progress::update(..., estimate = true)).
-double expected_build_nodes(const ElevationMap& map, const Params& params);
+/// share of it is an estimate (Progress::update(..., estimate = true)). With `bounds` (a build
+/// kept inside a box: a corridor, --build-radius) only the known ground inside it counts.
+double expected_build_nodes(const ElevationMap& map, const Params& params, const Box* bounds = nullptr);
 
 /// Makes stdout line-buffered when it is not a terminal (a pipe or a file sees each line when it
 /// is printed, not at exit); a terminal is line-buffered already.
