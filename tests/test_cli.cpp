@@ -480,6 +480,11 @@ TEST(Cli, BigMapsGetACorridorRoundTheQuery) {
   EXPECT_EQ(bounded.code, 3) << bounded.out;  // the way round the wall is more than 25 m from the start
   EXPECT_TRUE(has(bounded, "--build-radius")) << bounded.out;
   EXPECT_EQ(trg("plan --map " + big + " --start 20,125 --goal 60,125 --build-radius 25 --full-build").code, 2);
+  // a corridor cut short by the node bound is not widened (a wider one stops at the same bound)
+  const CliRun capped = trg("plan --map " + big + " --start 20,125 --goal 60,125 --max-nodes 500");
+  EXPECT_EQ(capped.code, 3) << capped.out;
+  EXPECT_TRUE(has(capped, "cut short by max_nodes: not widened")) << capped.out;
+  EXPECT_FALSE(has(capped, "widening")) << capped.out;
   std::filesystem::remove(big);
 }
 

@@ -84,6 +84,12 @@ std::unique_ptr<trg::Planner> build_for_query(const trg::ElevationMap& map, cons
     for (const trg::Point3& p : r.path.points)
       on_side |= (p.x - b.x0 < near && b.x0 > map.x_min()) || (b.x1 - p.x < near && b.x1 < map.x_max()) ||
                  (p.y - b.y0 < near && b.y0 > map.y_min()) || (b.y1 - p.y < near && b.y1 < map.y_max());
+    if (built.stats.truncated) {  // a wider corridor stops at the same bound: no point building it again
+      print_graph(graph, built.stats, seconds_since(t0));
+      fmt::print("build     the corridor x [{:.1f}, {:.1f}] y [{:.1f}, {:.1f}] was cut short by max_nodes: not widened{}\n", b.x0, b.x1,
+                 b.y0, b.y1, on_side ? (r.found() ? " (the path runs along its side)" : " (no path in it)") : "");
+      return probe;
+    }
     if (!on_side) {
       print_graph(graph, built.stats, seconds_since(t0));
       const double share = 100.0 * (b.x1 - b.x0) * (b.y1 - b.y0) / ((map.x_max() - map.x_min()) * (map.y_max() - map.y_min()));
@@ -157,8 +163,8 @@ int run_plan(const MapOptions& mo, const PlanOptions& po) {
   trg::Graph graph;
   if (!po.graph.empty()) {
     trg::io::GraphFile g = load_graph_file(po.graph, map, po.allow_map_mismatch, &zones);
-    if (!mo.config.empty() || mo.seed || !mo.robot.empty())
-      fmt::print(stderr, "warning: --config/--robot/--seed ignored for construction: the graph file's parameters are used\n");
+    if (!mo.config.empty() || mo.seed || mo.max_nodes || !mo.robot.empty())
+      fmt::print(stderr, "warning: --config/--robot/--seed/--max-nodes ignored for construction: the graph file's parameters are used\n");
     params = g.params;
     graph = std::move(g.graph);
   }
