@@ -151,6 +151,7 @@ int main(int argc, char** argv) {
   trg::cli::TraverseCliOptions trav_opts;
   CLI::App* travc = trg::cli::add_traverse_command(app, trav_opts);
   add_map_options(travc, trav_map);
+  travc->remove_option(travc->get_option("--max-nodes"));  // traverse builds no graph
 
   MapOptions bench_map;
   trg::cli::BenchPaperOptions bench_opts;

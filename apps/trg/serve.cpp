@@ -38,6 +38,8 @@ int run_serve(const MapOptions& mo, const ServeOptions& so) {
   opt.start_mask = zones;
   if (!so.graph.empty()) {
     trg::io::GraphFile g = load_graph_file(so.graph, map, so.allow_map_mismatch, &zones);
+    if (!mo.config.empty() || mo.seed || mo.max_nodes || !mo.robot.empty())
+      fmt::print(stderr, "warning: --config/--robot/--seed/--max-nodes ignored for construction: the graph file's parameters are used\n");
     params = g.params;
     service = std::make_shared<trg::service::PlanningService>(map, params);
     service->set_zones(zones);
