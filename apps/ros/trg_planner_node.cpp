@@ -316,6 +316,11 @@ class Node {
   /// freed ground, and the plan is made again).
   void on_clear_zones() {
     guarded("clear_zones", [&] {
+      // nothing received to clear: no reload, no replan (a publisher in a loop costs nothing)
+      if (polygons_.empty()) {
+        ROS_INFO_THROTTLE(10.0, "trg_planner_node: clear_zones: no run-time zone polygon to clear");
+        return;
+      }
       // the zone files drawn first: if that fails (a file gone since), nothing is cleared
       const trg::GraphManager* m = adapter_->manager();
       std::optional<trg::ZoneMask> files;
