@@ -44,11 +44,16 @@ struct Fixture {
     // folders of earlier runs stopped by a signal (libFuzzer then exits without atexit handlers)
     // whose process is gone
     std::error_code le;
+    // (only folders, not symlinks, named exactly trg_fuzz_http_web_<pid> as below)
     for (const auto& e : fs::directory_iterator(fs::temp_directory_path(), le)) {
       const std::string name = e.path().filename().string(), prefix = "trg_fuzz_http_web_";
-      if (name.rfind(prefix, 0) != 0) continue;
-      const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
-      if (pid > 0 && ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) fs::remove_all(e.path(), le);
+      if (name.rfind(prefix, 0) != 0 || name.size() > prefix.size() + 9) continue;
+      const std::string digits = name.substr(prefix.size());
+      if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+      const long pid = std::stol(digits);
+      std::error_code se;
+      if (pid <= 0 || std::to_string(pid) != digits || !fs::is_directory(fs::symlink_status(e.path(), se))) continue;
+      if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) fs::remove_all(e.path(), le);
     }
     const fs::path web = fs::temp_directory_path() / ("trg_fuzz_http_web_" + std::to_string(getpid()));
     fs::remove_all(web);
